@@ -1,0 +1,180 @@
+//! One episode: a controller drives a robot for `steps` simulation steps (SPEC §2-3) and the
+//! episode's fitness is the goal-signed displacement of the mean corner x, in voxel lengths.
+//!
+//! The controller is called at every control step (0, 5, 10, ...) and once more after the last
+//! step with `last = true`, so a learner (DDPG) can close its final transition; a fixed brain
+//! simply ignores that call.
+
+use crate::body::Body;
+use crate::brain::Brain;
+use crate::terrain::Terrain;
+use crate::world::{VOXEL, World, WorldParams};
+use serde::{Deserialize, Serialize};
+
+/// Which way the robot should walk.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Goal {
+    /// +x.
+    #[default]
+    Right,
+    /// -x.
+    Left,
+}
+
+impl Goal {
+    /// +1 for right, -1 for left: the sign of fitness, reward and the direction sensor.
+    pub fn sign(self) -> f64 {
+        match self {
+            Goal::Right => 1.0,
+            Goal::Left => -1.0,
+        }
+    }
+
+    /// The other direction.
+    pub fn flipped(self) -> Goal {
+        match self {
+            Goal::Right => Goal::Left,
+            Goal::Left => Goal::Right,
+        }
+    }
+}
+
+/// How an episode runs; `Default` gives SPEC's values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EpisodeSpec {
+    /// Simulation steps (default 500).
+    pub steps: usize,
+    /// The controller acts every this many steps and its action is held (default 5).
+    pub control_every: usize,
+    /// Goal direction.
+    pub goal: Goal,
+    /// Whether actuators get the direction-sensor input.
+    pub sensor: bool,
+    /// Physical parameters.
+    pub world: WorldParams,
+}
+
+impl Default for EpisodeSpec {
+    fn default() -> Self {
+        EpisodeSpec {
+            steps: 500,
+            control_every: 5,
+            goal: Goal::Right,
+            sensor: false,
+            world: WorldParams::default(),
+        }
+    }
+}
+
+impl EpisodeSpec {
+    /// Inputs per actuator: 30, or 31 with the sensor.
+    pub fn inputs(&self) -> usize {
+        if self.sensor {
+            crate::brain::INPUTS_WITH_SENSOR
+        } else {
+            crate::brain::INPUTS
+        }
+    }
+
+    /// The direction-sensor value handed to [`World::sense`].
+    pub fn direction(&self) -> Option<f32> {
+        self.sensor.then(|| self.goal.sign() as f32)
+    }
+}
+
+/// What a controller sees at a control step.
+pub struct ControlStep<'a> {
+    /// Simulation step index t.
+    pub step: usize,
+    /// Inputs of every actuator, `n_act × inputs` row-major.
+    pub obs: &'a [f32],
+    /// Actuated voxels.
+    pub n_act: usize,
+    /// Inputs per actuator.
+    pub inputs: usize,
+    /// Goal-signed displacement of the mean corner x since step 0, in voxel lengths: the
+    /// fitness so far, from which DDPG computes its reward.
+    pub progress: f64,
+    /// True for the call after the last step; its actions are not applied.
+    pub last: bool,
+}
+
+/// Something that picks actions at control steps.
+pub trait Controller {
+    /// Writes one action per actuator into `actions` (each in [0.6, 1.6]).
+    fn control(&mut self, step: &ControlStep<'_>, actions: &mut [f32]);
+}
+
+impl Controller for Brain {
+    fn control(&mut self, step: &ControlStep<'_>, actions: &mut [f32]) {
+        if !step.last {
+            self.act(step.obs, actions);
+        }
+    }
+}
+
+/// Runs one episode and returns its fitness. `observer`, if given, sees the world after
+/// building and after every simulation step (rendering uses it).
+pub fn run(
+    body: &Body,
+    terrain: &Terrain,
+    spec: &EpisodeSpec,
+    controller: &mut dyn Controller,
+    mut observer: Option<&mut dyn FnMut(&World)>,
+) -> f64 {
+    let mut world = World::new(body, terrain, &spec.world);
+    let n_act = world.actuator_count();
+    let inputs = spec.inputs();
+    let direction = spec.direction();
+    let mut obs = vec![0.0f32; n_act * inputs];
+    let mut actions = vec![1.0f32; n_act];
+    let x0 = world.mean_x();
+    let sign = spec.goal.sign();
+    let progress = |w: &World| (w.mean_x() - x0) / VOXEL as f64 * sign;
+    if let Some(o) = observer.as_mut() {
+        o(&world);
+    }
+    for t in 0..spec.steps {
+        if t % spec.control_every == 0 {
+            world.sense(direction, &mut obs);
+            let view = ControlStep {
+                step: t,
+                obs: &obs,
+                n_act,
+                inputs,
+                progress: progress(&world),
+                last: false,
+            };
+            controller.control(&view, &mut actions);
+            world.set_actions(&actions);
+        }
+        world.step();
+        if let Some(o) = observer.as_mut() {
+            o(&world);
+        }
+    }
+    world.sense(direction, &mut obs);
+    let fitness = progress(&world);
+    let view = ControlStep {
+        step: spec.steps,
+        obs: &obs,
+        n_act,
+        inputs,
+        progress: fitness,
+        last: true,
+    };
+    controller.control(&view, &mut actions);
+    fitness
+}
+
+/// Fitness of a fixed genome: decodes it and runs one episode.
+pub fn evaluate_genome(
+    body: &Body,
+    terrain: &Terrain,
+    spec: &EpisodeSpec,
+    genome: &[f64],
+) -> Result<f64, crate::brain::GenomeError> {
+    let mut brain = Brain::decode(genome, spec.inputs())?;
+    Ok(run(body, terrain, spec, &mut brain, None))
+}

@@ -1,0 +1,1 @@
+//! Bayesian optimisation (SPEC §5.1). Being implemented.

@@ -1,0 +1,1 @@
+//! DDPG (SPEC §5.2). Being implemented.

@@ -1,0 +1,66 @@
+//! Counter-based seeds (ARCHITECTURE "Determinism"): every random stream is derived from
+//! `(run seed, generation, slot, purpose)`, so no result depends on thread count, scheduling
+//! order or how far a previous, interrupted process got.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+/// What a random stream is used for; part of its derivation, so streams never overlap.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u64)]
+pub enum Purpose {
+    /// The generation's environment (terrain profile).
+    Environment = 1,
+    /// Parent selection of a generation.
+    Selection = 2,
+    /// A robot's body: random body or mutation.
+    Body = 3,
+    /// A robot's initial genome or genome mutation.
+    Genome = 4,
+    /// A robot's lifetime learning.
+    Learning = 5,
+    /// Anything a tool outside evolution draws (benchmarks, analyses).
+    Analysis = 6,
+}
+
+/// SplitMix64's finaliser: a bijective mix, so distinct inputs give distinct outputs.
+pub fn mix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The seed of one stream.
+pub fn derive(run_seed: u64, generation: u64, slot: u64, purpose: Purpose) -> u64 {
+    let mut h = mix(run_seed);
+    h = mix(h ^ generation);
+    h = mix(h ^ slot);
+    mix(h ^ purpose as u64)
+}
+
+/// A sub-seed of a seed, e.g. one per trial of a robot.
+pub fn child(seed: u64, index: u64) -> u64 {
+    mix(mix(seed) ^ index)
+}
+
+/// The RNG of one stream.
+pub fn rng(seed: u64) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(seed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn streams_differ_by_every_coordinate() {
+        let base = derive(1, 2, 3, Purpose::Body);
+        assert_ne!(base, derive(2, 2, 3, Purpose::Body));
+        assert_ne!(base, derive(1, 3, 3, Purpose::Body));
+        assert_ne!(base, derive(1, 2, 4, Purpose::Body));
+        assert_ne!(base, derive(1, 2, 3, Purpose::Genome));
+        assert_eq!(base, derive(1, 2, 3, Purpose::Body));
+        assert_ne!(child(base, 0), child(base, 1));
+    }
+}
