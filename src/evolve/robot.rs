@@ -1,0 +1,130 @@
+//! The robot actor: one robot's lifetime learning, driven trial by trial on the compute pool.
+//!
+//! The actor owns its learner; for each trial it moves the learner into a compute job (ask,
+//! evaluate, tell) and takes it back, so no state is shared between threads and the actor can
+//! stop between trials when the run is cancelled.
+
+use super::pool::ComputePool;
+use crate::body::Body;
+use crate::learn::bo::BoLearner;
+use crate::learn::ddpg::DdpgLearner;
+use crate::learn::{Learner, Lifetime, Seed, Trial, TrialKind};
+use crate::scenario::{LearnerKind, Scenario};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+/// Everything a robot actor needs: plain owned data, so the boundary could cross machines.
+#[derive(Clone, Debug)]
+pub struct RobotOrder {
+    /// Generation.
+    pub generation: usize,
+    /// Slot in the population.
+    pub slot: usize,
+    /// The body.
+    pub body: Body,
+    /// The robot's own genome, if it has one (generation 0, Darwinian).
+    pub genome: Option<Vec<f64>>,
+    /// What its learner starts from.
+    pub seeds: Vec<Seed>,
+    /// Which learner.
+    pub learner: LearnerKind,
+    /// The robot's learning seed.
+    pub seed: u64,
+    /// Body, terrain and episode settings of its lifetime.
+    pub life: Lifetime,
+}
+
+/// A finished robot.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RobotReport {
+    /// Slot in the population.
+    pub slot: usize,
+    /// Every trial with its fitness.
+    pub trials: Vec<Trial>,
+    /// Best trial fitness.
+    pub fitness: f64,
+    /// Before-learning fitness (SPEC §5).
+    pub before_fitness: f64,
+}
+
+/// Before-learning fitness (SPEC §5): the best inherited trial when there are any (Lamarckian),
+/// else trial 0 (Darwinian trial 0, generation 0, the first RL episode).
+pub fn before_fitness(trials: &[Trial]) -> f64 {
+    let inherited = trials
+        .iter()
+        .filter(|t| t.kind == TrialKind::Inherited)
+        .filter_map(|t| t.fitness)
+        .fold(f64::NEG_INFINITY, f64::max);
+    if inherited > f64::NEG_INFINITY {
+        inherited
+    } else {
+        trials.first().and_then(|t| t.fitness).unwrap_or(f64::NAN)
+    }
+}
+
+/// Builds the learner of an order.
+pub fn learner_for(order: &RobotOrder, scenario: &Scenario) -> Box<dyn Learner> {
+    let inputs = order.life.spec.inputs();
+    let p = crate::brain::param_count(inputs);
+    match order.learner {
+        LearnerKind::Bo => Box::new(BoLearner::new(
+            scenario.bo.clone(),
+            p,
+            order.seeds.clone(),
+            order.seed,
+        )),
+        LearnerKind::Rl => Box::new(DdpgLearner::new(
+            scenario.ddpg.clone(),
+            order.body.actuators().len(),
+            inputs,
+            order.seeds[0].clone(),
+            order.seed,
+        )),
+    }
+}
+
+/// Lives one robot's lifetime. Returns `None` when `cancel` is set before it finishes (its
+/// partial work is dropped: resume re-runs it from its seed).
+pub async fn live(
+    order: RobotOrder,
+    scenario: Arc<Scenario>,
+    pool: ComputePool,
+    cancel: Arc<AtomicBool>,
+    trials_done: Arc<AtomicU64>,
+) -> Option<RobotReport> {
+    let mut learner = learner_for(&order, &scenario);
+    let life = Arc::new(order.life);
+    loop {
+        if cancel.load(Ordering::Relaxed) {
+            return None;
+        }
+        let life = life.clone();
+        let (back, more) = pool
+            .run(move || match learner.ask() {
+                None => (learner, false),
+                Some(trial) => {
+                    let f = learner.evaluate(&trial, &life);
+                    learner.tell(f);
+                    (learner, true)
+                }
+            })
+            .await;
+        learner = back;
+        if !more {
+            break;
+        }
+        trials_done.fetch_add(1, Ordering::Relaxed);
+    }
+    let trials = learner.trials().to_vec();
+    let fitness = learner
+        .best()
+        .and_then(|t| t.fitness)
+        .unwrap_or(f64::NEG_INFINITY);
+    Some(RobotReport {
+        slot: order.slot,
+        before_fitness: before_fitness(&trials),
+        trials,
+        fitness,
+    })
+}

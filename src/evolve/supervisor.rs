@@ -1,0 +1,215 @@
+//! The population supervisor: one per run. It owns the run's population and decides, per
+//! generation, the environment, the parents, the offspring's bodies and what they inherit; it
+//! spawns one robot actor per missing slot and stores each report as it arrives.
+//!
+//! Every random draw comes from `seed::derive(run seed, generation, slot, purpose)`, and reports
+//! are collected by slot, never by arrival, so the run is the same on any number of threads and
+//! after any number of interruptions: a resumed generation reads its finished robots back from
+//! the store and re-runs only the missing slots from their seeds.
+
+use super::inheritance::{mutate_genome, offspring_seeds, random_genome};
+use super::robot::{RobotOrder, RobotReport, live};
+use super::selection::tournament;
+use super::{EvolveError, Member, Progress, RunContext};
+use crate::body::Body;
+use crate::episode::Goal;
+use crate::learn::Lifetime;
+use crate::scenario::{EnvironmentKind, Inheritance};
+use crate::seed::{self, Purpose};
+use crate::terrain::{RuggedProfile, Terrain};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use tokio::task::JoinSet;
+
+/// The environment of one generation: shared by every robot in it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Environment {
+    /// The ground.
+    pub terrain: Terrain,
+    /// The goal direction.
+    pub goal: Goal,
+}
+
+/// The environments of generations `0..=generation`, computed from the run's environment seed
+/// (cheap: a profile is 100 steps).
+pub fn environments(ctx: &RunContext, upto: usize) -> Vec<Environment> {
+    let c = &ctx.task.condition;
+    let env_seed = ctx.scenario.environment_seed(c, ctx.task.repetition);
+    let mut out: Vec<Environment> = Vec::with_capacity(upto + 1);
+    for g in 0..=upto {
+        let mut rng = seed::rng(seed::derive(env_seed, g as u64, 0, Purpose::Environment));
+        let env = match c.environment {
+            EnvironmentKind::Rugged => {
+                let profile = match out.last() {
+                    None => RuggedProfile::random(&mut rng),
+                    Some(Environment {
+                        terrain: Terrain::Rugged(prev),
+                        ..
+                    }) => prev.changed(c.change, &mut rng),
+                    Some(_) => unreachable!("rugged runs only have rugged terrain"),
+                };
+                Environment {
+                    terrain: Terrain::Rugged(profile),
+                    goal: Goal::Right,
+                }
+            }
+            EnvironmentKind::Bidirectional | EnvironmentKind::BidirectionalSensor => Environment {
+                terrain: Terrain::Flat,
+                goal: if g % 2 == 0 { Goal::Right } else { Goal::Left },
+            },
+        };
+        out.push(env);
+    }
+    out
+}
+
+/// The order of one slot of a generation: its body, genome and seeds, from the parents.
+fn order_for(
+    ctx: &RunContext,
+    generation: usize,
+    slot: usize,
+    env: &Environment,
+    parents: &[Member],
+) -> (RobotOrder, Option<usize>) {
+    let sc = &ctx.scenario;
+    let c = &ctx.task.condition;
+    let run_seed = ctx.task.seed;
+    let derive = |p| seed::derive(run_seed, generation as u64, slot as u64, p);
+    let spec = sc.episode_spec(c, env.goal);
+    let p = crate::brain::param_count(spec.inputs());
+    let (body, genome, parent) = if generation == 0 {
+        let body = Body::random(&mut seed::rng(derive(Purpose::Body)));
+        let genome = random_genome(p, &mut seed::rng(derive(Purpose::Genome)));
+        (body, Some(genome), None)
+    } else {
+        let fitness: Vec<f64> = parents.iter().map(|m| m.fitness).collect();
+        let k = tournament(
+            &fitness,
+            sc.evolution.tournament,
+            &mut seed::rng(derive(Purpose::Selection)),
+        );
+        let parent = &parents[k];
+        let body = parent.body.mutate(&mut seed::rng(derive(Purpose::Body)));
+        let genome = match c.inheritance {
+            Inheritance::Darwinian => Some(mutate_genome(
+                parent
+                    .genome
+                    .as_deref()
+                    .expect("Darwinian robots always have a genome"),
+                sc.evolution.genome_sigma,
+                &mut seed::rng(derive(Purpose::Genome)),
+            )),
+            Inheritance::Lamarckian => None,
+        };
+        (body, genome, Some(k))
+    };
+    let parent_trials = parent.map(|k| parents[k].trials.as_slice()).unwrap_or(&[]);
+    let seeds = offspring_seeds(
+        c.inheritance,
+        c.learner,
+        genome.as_deref(),
+        parent_trials,
+        sc.evolution.inherited_samples,
+    );
+    let order = RobotOrder {
+        generation,
+        slot,
+        body,
+        genome,
+        seeds,
+        learner: c.learner,
+        seed: derive(Purpose::Learning),
+        life: Lifetime {
+            body,
+            terrain: env.terrain.clone(),
+            spec,
+        },
+    };
+    (order, parent)
+}
+
+/// Runs (or resumes) one run to its last generation, or until cancelled.
+pub async fn supervise(ctx: Arc<RunContext>, progress: Arc<Progress>) -> Result<bool, EvolveError> {
+    let sc = &ctx.scenario;
+    let generations = sc.evolution.generations;
+    let population = sc.evolution.population;
+    let run_id = ctx.run_id;
+    let envs = environments(&ctx, generations - 1);
+    let done = ctx.lineage.completed_generations(run_id).await?;
+    let mut parents: Vec<Member> = if done > 0 {
+        ctx.lineage.members(run_id, done - 1).await?
+    } else {
+        Vec::new()
+    };
+    progress
+        .robots_skipped
+        .fetch_add((done * population) as u64, Ordering::Relaxed);
+    for generation in done..generations {
+        let env = &envs[generation];
+        ctx.lineage
+            .begin_generation(run_id, generation, env, ctx.task.condition.sensor())
+            .await?;
+        let mut members: Vec<Option<Member>> = vec![None; population];
+        for m in ctx.lineage.members(run_id, generation).await? {
+            let slot = m.slot;
+            members[slot] = Some(m);
+            progress.robots_skipped.fetch_add(1, Ordering::Relaxed);
+        }
+        let mut actors = JoinSet::new();
+        let mut orders = Vec::new();
+        for (slot, m) in members.iter().enumerate() {
+            if m.is_some() {
+                continue;
+            }
+            let (order, parent) = order_for(&ctx, generation, slot, env, &parents);
+            orders.push((order.clone(), parent));
+            let fut = live(
+                order,
+                ctx.scenario.clone(),
+                ctx.pool.clone(),
+                ctx.cancel.clone(),
+                progress.trials_done.clone(),
+            );
+            let lifetimes = ctx.lifetimes.clone();
+            actors.spawn(async move {
+                // Bound the robots in flight so robots finish (and are stored) steadily,
+                // which keeps the work lost to an interruption small.
+                let _permit = lifetimes.acquire_owned().await.expect("never closed");
+                (slot, fut.await)
+            });
+        }
+        let mut reports: Vec<Option<RobotReport>> = vec![None; population];
+        let mut cancelled = false;
+        while let Some(joined) = actors.join_next().await {
+            let (slot, report) = joined.map_err(|e| EvolveError::Actor(e.to_string()))?;
+            match report {
+                Some(r) => {
+                    let (order, parent) = orders
+                        .iter()
+                        .find(|(o, _)| o.slot == slot)
+                        .expect("every actor has an order");
+                    let parent = parent.map(|k| &parents[k]);
+                    let member = ctx.lineage.store_robot(&ctx, order, &r, parent).await?;
+                    members[slot] = Some(member);
+                    reports[slot] = Some(r);
+                    progress.robots_done.fetch_add(1, Ordering::Relaxed);
+                }
+                None => cancelled = true,
+            }
+        }
+        if cancelled || ctx.cancel.load(Ordering::Relaxed) {
+            return Ok(false);
+        }
+        let members: Vec<Member> = members
+            .into_iter()
+            .map(|m| m.expect("every slot is filled"))
+            .collect();
+        ctx.lineage
+            .finish_generation(run_id, generation, &members)
+            .await?;
+        progress.generations_done.fetch_add(1, Ordering::Relaxed);
+        parents = members;
+    }
+    Ok(true)
+}

@@ -1,0 +1,552 @@
+//! Scenario files (TOML): what to run, with every SPEC *default* as a field.
+//!
+//! A scenario names one or more conditions (learner × inheritance × environment) and a number of
+//! repetitions; each (condition, repetition) is one run, numbered as a task (see [`Scenario::tasks`]).
+//! Unknown fields are errors, not silently ignored, because a misspelt field would otherwise run
+//! the default and spoil an experiment. Errors name the file, the line and the field.
+
+use crate::episode::EpisodeSpec;
+use crate::learn::bo::BoConfig;
+use crate::learn::ddpg::DdpgConfig;
+use crate::world::WorldParams;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::path::Path;
+use thiserror::Error;
+
+/// Why a scenario cannot be used.
+#[derive(Debug, Error)]
+pub enum ScenarioError {
+    /// The file could not be read.
+    #[error("cannot read scenario file {path}: {source}")]
+    Read {
+        /// The file.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The TOML is malformed or a field has the wrong type or name.
+    #[error("{path}: {message}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// toml's message, which names the line, column and field.
+        message: String,
+    },
+    /// A field has a value outside its valid range.
+    #[error("{path}:{line}: field `{field}`: {message}")]
+    Invalid {
+        /// The file.
+        path: String,
+        /// 1-based line of the field (or of its table when the field is absent).
+        line: usize,
+        /// Dotted field name.
+        field: String,
+        /// What is wrong and what would be valid.
+        message: String,
+    },
+}
+
+/// The lifetime learner.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LearnerKind {
+    /// Bayesian optimisation (SPEC §5.1).
+    Bo,
+    /// DDPG reinforcement learning (SPEC §5.2).
+    Rl,
+}
+
+/// How learned behaviour passes to offspring.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Inheritance {
+    /// Learned trials are inherited.
+    Lamarckian,
+    /// The genome (before learning) is inherited, with Gaussian mutation.
+    Darwinian,
+}
+
+/// The environment family.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EnvironmentKind {
+    /// Rugged terrain that changes with probability `change` per step each generation.
+    Rugged,
+    /// Flat ground, goal direction flips every generation.
+    Bidirectional,
+    /// As bidirectional, with the direction-sensor input.
+    BidirectionalSensor,
+}
+
+/// One experimental condition.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Condition {
+    /// `bo` or `rl`.
+    pub learner: LearnerKind,
+    /// `lamarckian` or `darwinian`.
+    pub inheritance: Inheritance,
+    /// `rugged`, `bidirectional` or `bidirectional-sensor`.
+    pub environment: EnvironmentKind,
+    /// Rugged only: probability that a terrain step changes between generations, in [0, 1].
+    #[serde(default)]
+    pub change: f64,
+}
+
+impl Condition {
+    /// A stable name, e.g. `bo-lamarckian-rugged-c10`, used in the database and reports.
+    pub fn name(&self) -> String {
+        let l = match self.learner {
+            LearnerKind::Bo => "bo",
+            LearnerKind::Rl => "rl",
+        };
+        let i = match self.inheritance {
+            Inheritance::Lamarckian => "lamarckian",
+            Inheritance::Darwinian => "darwinian",
+        };
+        let e = match self.environment {
+            EnvironmentKind::Rugged => format!("rugged-c{}", (self.change * 100.0).round() as i64),
+            EnvironmentKind::Bidirectional => "bidirectional".into(),
+            EnvironmentKind::BidirectionalSensor => "bidirectional-sensor".into(),
+        };
+        format!("{l}-{i}-{e}")
+    }
+
+    /// The environment's name without learner and inheritance (how reports group runs).
+    pub fn environment_name(&self) -> String {
+        let n = self.name();
+        n.splitn(3, '-').nth(2).unwrap_or_default().to_string()
+    }
+
+    /// Whether actuators get the direction sensor.
+    pub fn sensor(&self) -> bool {
+        self.environment == EnvironmentKind::BidirectionalSensor
+    }
+}
+
+/// Evolution settings (SPEC §6).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EvolutionConfig {
+    /// Robots per generation (default 100).
+    pub population: usize,
+    /// Generations, including generation 0 (default 100).
+    pub generations: usize,
+    /// Tournament size for parent selection, drawn with replacement (default 4).
+    pub tournament: usize,
+    /// Darwinian genome mutation: Gaussian σ per gene (default 0.1).
+    pub genome_sigma: f64,
+    /// Lamarckian BO: how many of the parent's best trials are inherited (default 8).
+    pub inherited_samples: usize,
+}
+
+impl Default for EvolutionConfig {
+    fn default() -> Self {
+        EvolutionConfig {
+            population: 100,
+            generations: 100,
+            tournament: 4,
+            genome_sigma: 0.1,
+            inherited_samples: 8,
+        }
+    }
+}
+
+/// Episode and physics settings (SPEC §2).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EpisodeConfig {
+    /// Simulation steps per episode (default 500).
+    pub steps: usize,
+    /// Control interval in steps (default 5).
+    pub control_every: usize,
+    /// Ground friction coefficient (default 1.0).
+    pub friction: f64,
+}
+
+impl Default for EpisodeConfig {
+    fn default() -> Self {
+        EpisodeConfig {
+            steps: 500,
+            control_every: 5,
+            friction: 1.0,
+        }
+    }
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+fn default_repetitions() -> usize {
+    20
+}
+
+/// A whole scenario file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Name, stored with every run.
+    pub name: String,
+    /// Master seed; every random stream derives from it.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Runs per condition (default 20).
+    #[serde(default = "default_repetitions")]
+    pub repetitions: usize,
+    /// Evolution settings.
+    #[serde(default)]
+    pub evolution: EvolutionConfig,
+    /// Episode settings.
+    #[serde(default)]
+    pub episode: EpisodeConfig,
+    /// Bayesian optimisation settings.
+    #[serde(default)]
+    pub bo: BoConfig,
+    /// DDPG settings.
+    #[serde(default)]
+    pub ddpg: DdpgConfig,
+    /// The conditions, as `[[condition]]` tables.
+    #[serde(rename = "condition", default)]
+    pub conditions: Vec<Condition>,
+}
+
+/// One run of a scenario: a condition and a repetition.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Task {
+    /// 0-based task index: condition-major, `condition * repetitions + repetition`.
+    pub index: usize,
+    /// Index into the scenario's conditions.
+    pub condition_index: usize,
+    /// The condition.
+    pub condition: Condition,
+    /// 0-based repetition.
+    pub repetition: usize,
+    /// The run's derived seed.
+    pub seed: u64,
+}
+
+impl fmt::Display for Task {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} repetition {} (seed {})",
+            self.condition.name(),
+            self.repetition,
+            self.seed
+        )
+    }
+}
+
+/// A stable 64-bit hash of a string (FNV-1a), for seeds and scenario identity: std's hasher is
+/// not guaranteed stable across Rust versions, and a stored seed must mean the same forever.
+pub fn stable_hash(s: &str) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in s.as_bytes() {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+impl Scenario {
+    /// Reads, parses and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Scenario::parse(&text, &path.display().to_string())
+    }
+
+    /// Parses and validates scenario text; `origin` names it in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<Scenario, ScenarioError> {
+        let s: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            path: origin.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        s.validate(text, origin)?;
+        Ok(s)
+    }
+
+    fn validate(&self, text: &str, origin: &str) -> Result<(), ScenarioError> {
+        let err = |table: &str, key: &str, message: String| ScenarioError::Invalid {
+            path: origin.to_string(),
+            line: line_of(text, table, key),
+            field: if table.is_empty() {
+                key.to_string()
+            } else {
+                format!("{table}.{key}")
+            },
+            message,
+        };
+        if self.name.trim().is_empty() {
+            return Err(err("", "name", "must not be empty".into()));
+        }
+        if self.repetitions == 0 {
+            return Err(err("", "repetitions", "must be at least 1".into()));
+        }
+        let ev = &self.evolution;
+        if !(1..=MAX_SLOTS).contains(&ev.population) {
+            return Err(err(
+                "evolution",
+                "population",
+                format!("is {}, must be 1 to {MAX_SLOTS}", ev.population),
+            ));
+        }
+        if !(1..=MAX_GENERATIONS).contains(&ev.generations) {
+            return Err(err(
+                "evolution",
+                "generations",
+                format!("is {}, must be 1 to {MAX_GENERATIONS}", ev.generations),
+            ));
+        }
+        if ev.tournament == 0 {
+            return Err(err("evolution", "tournament", "must be at least 1".into()));
+        }
+        if !(ev.genome_sigma >= 0.0 && ev.genome_sigma.is_finite()) {
+            return Err(err(
+                "evolution",
+                "genome_sigma",
+                format!("is {}, must be a number ≥ 0", ev.genome_sigma),
+            ));
+        }
+        if ev.inherited_samples == 0 {
+            return Err(err(
+                "evolution",
+                "inherited_samples",
+                "must be at least 1".into(),
+            ));
+        }
+        let ep = &self.episode;
+        if ep.steps == 0 {
+            return Err(err("episode", "steps", "must be at least 1".into()));
+        }
+        if ep.control_every == 0 {
+            return Err(err("episode", "control_every", "must be at least 1".into()));
+        }
+        if !(ep.friction >= 0.0 && ep.friction.is_finite()) {
+            return Err(err(
+                "episode",
+                "friction",
+                format!("is {}, must be a number ≥ 0", ep.friction),
+            ));
+        }
+        self.bo
+            .validate()
+            .map_err(|(key, m)| err("bo", key, m))?;
+        self.ddpg
+            .validate()
+            .map_err(|(key, m)| err("ddpg", key, m))?;
+        if self.bo.trials > MAX_TRIALS || self.ddpg.episodes > MAX_TRIALS {
+            return Err(err(
+                "bo",
+                "trials",
+                format!("trials and episodes must be at most {MAX_TRIALS}"),
+            ));
+        }
+        if self.conditions.is_empty() {
+            return Err(err(
+                "",
+                "condition",
+                "the scenario names no condition: add a [[condition]] table with learner, inheritance and environment".into(),
+            ));
+        }
+        let mut names = std::collections::HashSet::new();
+        for c in &self.conditions {
+            let rugged = c.environment == EnvironmentKind::Rugged;
+            if rugged && !(0.0..=1.0).contains(&c.change) {
+                return Err(err(
+                    "condition",
+                    "change",
+                    format!("is {}, must be a probability in [0, 1]", c.change),
+                ));
+            }
+            if !rugged && c.change != 0.0 {
+                return Err(err(
+                    "condition",
+                    "change",
+                    "applies to rugged environments only".into(),
+                ));
+            }
+            if !names.insert(c.name()) {
+                return Err(err(
+                    "condition",
+                    "learner",
+                    format!("condition {} appears twice", c.name()),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Every run of the scenario, numbered condition-major.
+    pub fn tasks(&self) -> Vec<Task> {
+        let mut out = Vec::new();
+        for (ci, c) in self.conditions.iter().enumerate() {
+            for r in 0..self.repetitions {
+                out.push(Task {
+                    index: out.len(),
+                    condition_index: ci,
+                    condition: c.clone(),
+                    repetition: r,
+                    seed: self.run_seed(c, r),
+                });
+            }
+        }
+        out
+    }
+
+    /// A run's seed: from the master seed, the condition's name and the repetition, so a run's
+    /// results do not change when conditions are added to or reordered in the file.
+    pub fn run_seed(&self, c: &Condition, repetition: usize) -> u64 {
+        crate::seed::mix(
+            crate::seed::mix(self.seed ^ stable_hash(&c.name())) ^ repetition as u64,
+        )
+    }
+
+    /// The seed of the environment sequence of a repetition: shared by every condition with
+    /// the same environment family, so Lamarckian and Darwinian runs of one repetition meet the
+    /// same terrains (paired comparisons, less variance between conditions).
+    pub fn environment_seed(&self, c: &Condition, repetition: usize) -> u64 {
+        let family = match c.environment {
+            EnvironmentKind::Rugged => format!("rugged-{}", c.change),
+            _ => "flat".to_string(),
+        };
+        crate::seed::mix(crate::seed::mix(self.seed ^ stable_hash(&family)) ^ repetition as u64)
+    }
+
+    /// The episode settings for a condition and goal.
+    pub fn episode_spec(&self, c: &Condition, goal: crate::episode::Goal) -> EpisodeSpec {
+        EpisodeSpec {
+            steps: self.episode.steps,
+            control_every: self.episode.control_every,
+            goal,
+            sensor: c.sensor(),
+            world: WorldParams {
+                friction: self.episode.friction as f32,
+                ..WorldParams::default()
+            },
+        }
+    }
+
+    /// The lifetime budget of a condition's learner.
+    pub fn trials(&self, c: &Condition) -> usize {
+        match c.learner {
+            LearnerKind::Bo => self.bo.trials,
+            LearnerKind::Rl => self.ddpg.episodes,
+        }
+    }
+}
+
+/// Most robots per generation: robot ids pack the slot into 16 bits.
+pub const MAX_SLOTS: usize = 65_535;
+/// Most generations: robot ids pack the generation into 16 bits.
+pub const MAX_GENERATIONS: usize = 65_535;
+/// Most trials per robot.
+pub const MAX_TRIALS: usize = 100_000;
+
+/// 1-based line where `key = ...` appears inside `[table]` (or `[[table]]`), else the table's
+/// header line, else 1. A plain scan is enough: this is only for pointing at the line.
+fn line_of(text: &str, table: &str, key: &str) -> usize {
+    let mut current = String::new();
+    let mut table_line = None;
+    for (i, raw) in text.lines().enumerate() {
+        let line = raw.trim();
+        if line.starts_with('[') {
+            current = line.trim_matches(|c| c == '[' || c == ']').trim().to_string();
+            if current == table && table_line.is_none() {
+                table_line = Some(i + 1);
+            }
+            continue;
+        }
+        if current == table
+            && let Some((k, _)) = line.split_once('=')
+            && k.trim() == key
+        {
+            return i + 1;
+        }
+    }
+    table_line.unwrap_or(1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+name = "t"
+seed = 5
+repetitions = 2
+
+[evolution]
+population = 6
+generations = 3
+
+[[condition]]
+learner = "bo"
+inheritance = "lamarckian"
+environment = "rugged"
+change = 0.1
+
+[[condition]]
+learner = "rl"
+inheritance = "darwinian"
+environment = "bidirectional-sensor"
+"#;
+
+    #[test]
+    fn a_good_scenario_parses_with_defaults() {
+        let s = Scenario::parse(GOOD, "good.toml").unwrap();
+        assert_eq!(s.evolution.population, 6);
+        assert_eq!(s.evolution.tournament, 4);
+        assert_eq!(s.episode.steps, 500);
+        assert_eq!(s.conditions[0].name(), "bo-lamarckian-rugged-c10");
+        assert_eq!(s.conditions[1].name(), "rl-darwinian-bidirectional-sensor");
+        assert_eq!(s.conditions[0].environment_name(), "rugged-c10");
+        let t = s.tasks();
+        assert_eq!(t.len(), 4);
+        assert_eq!((t[3].condition_index, t[3].repetition), (1, 1));
+        assert_ne!(t[0].seed, t[1].seed);
+    }
+
+    #[test]
+    fn unknown_fields_name_the_field_and_line() {
+        let bad = GOOD.replace("generations = 3", "generatoins = 3");
+        let e = Scenario::parse(&bad, "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains("generatoins"), "{e}");
+        assert!(e.contains("line 8"), "{e}");
+    }
+
+    #[test]
+    fn a_negative_population_is_rejected_with_its_line() {
+        let bad = GOOD.replace("population = 6", "population = -6");
+        let e = Scenario::parse(&bad, "neg.toml").unwrap_err().to_string();
+        assert!(e.contains("neg.toml") && e.contains("line 7"), "{e}");
+        let bad = GOOD.replace("population = 6", "population = 0");
+        let e = Scenario::parse(&bad, "zero.toml").unwrap_err().to_string();
+        assert!(e.contains("zero.toml:7") && e.contains("evolution.population"), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_change_is_rejected() {
+        let bad = GOOD.replace("change = 0.1", "change = 1.5");
+        let e = Scenario::parse(&bad, "c.toml").unwrap_err().to_string();
+        assert!(e.contains("c.toml:14") && e.contains("condition.change"), "{e}");
+    }
+
+    #[test]
+    fn a_scenario_without_conditions_is_rejected() {
+        let e = Scenario::parse("name = \"x\"\n", "e.toml").unwrap_err().to_string();
+        assert!(e.contains("[[condition]]"), "{e}");
+    }
+
+    #[test]
+    fn run_seeds_do_not_depend_on_condition_order() {
+        let s = Scenario::parse(GOOD, "a").unwrap();
+        let mut r = s.clone();
+        r.conditions.reverse();
+        assert_eq!(s.tasks()[0].seed, r.tasks()[2].seed);
+    }
+}
