@@ -1,1 +1,633 @@
-fn main() {}
+//! The `lamarck` command line. Clap options are resolved here into the library's plain config
+//! types; no clap type goes below `main`.
+//!
+//! Exit codes: 0 success; 1 runtime failure (I/O, database, simulation); 2 usage or
+//! configuration error (bad flags, scenario, body, genome, a database of another scenario);
+//! 130 interrupted by Ctrl-C or SIGTERM (the run is resumable).
+
+use anyhow::{Context, anyhow};
+use clap::{Parser, Subcommand, ValueEnum};
+use lamarck::body::Body;
+use lamarck::episode::{self, EpisodeSpec, Goal};
+use lamarck::evolve::{self, Outcome, Progress, lineage::Lineage};
+use lamarck::learn::{self, Learner, Lifetime, Seed, TrialKind};
+use lamarck::scenario::{Scenario, Task};
+use lamarck::seed;
+use lamarck::terrain::{RuggedProfile, Terrain};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+#[derive(Parser)]
+#[command(name = "lamarck", version, about = "Evolve voxel soft robots that learn, with Lamarckian or Darwinian inheritance")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum TerrainArg {
+    Flat,
+    Rugged,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum GoalArg {
+    Right,
+    Left,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum LearnerArg {
+    Bo,
+    Rl,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FormatArg {
+    Csv,
+}
+
+#[derive(clap::Args)]
+struct RobotArgs {
+    /// Body in text form: 5 rows of 5 digits joined by '/', e.g. 00300/01330/11111/01010/01010
+    /// (0 empty, 1 rigid, 2 soft, 3 horizontal actuator, 4 vertical actuator).
+    #[arg(long)]
+    body: String,
+    /// Ground: flat, or a rugged profile drawn from --seed.
+    #[arg(long, value_enum, default_value = "flat")]
+    terrain: TerrainArg,
+    /// Seed of the rugged profile and any random genome.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Goal direction.
+    #[arg(long, value_enum, default_value = "right")]
+    goal: GoalArg,
+    /// Give actuators the direction-sensor input (genomes then have 331 values).
+    #[arg(long)]
+    sensor: bool,
+    /// Simulation steps per episode.
+    #[arg(long, default_value_t = 500)]
+    steps: usize,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Evaluate one body with one genome for one episode and print its fitness.
+    Evaluate {
+        #[command(flatten)]
+        robot: RobotArgs,
+        /// JSON array of P numbers in [-1, 1] (P = 321, or 331 with --sensor).
+        #[arg(long, conflicts_with = "random_genome")]
+        genome: Option<PathBuf>,
+        /// Use a uniform random genome drawn from --seed.
+        #[arg(long)]
+        random_genome: bool,
+    },
+    /// Run one robot's lifetime learning and print each trial's fitness.
+    Learn {
+        #[command(flatten)]
+        robot: RobotArgs,
+        /// Lifetime learner.
+        #[arg(long, value_enum, default_value = "bo")]
+        learner: LearnerArg,
+        /// Trials (BO) or episodes (RL).
+        #[arg(long, default_value_t = 50)]
+        trials: usize,
+    },
+    /// Print benchmark figures (release build, one thread unless stated).
+    Bench {
+        /// Print one JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+        /// Which groups to run (default: world, bo, ddpg, lifetime).
+        #[arg(long, value_delimiter = ',')]
+        only: Vec<String>,
+    },
+    /// Validate a scenario file without running it.
+    Check {
+        /// Scenario files.
+        #[arg(required = true)]
+        scenarios: Vec<PathBuf>,
+    },
+    /// Run a scenario into a database (resumes it if the database already holds it).
+    Run {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// SQLite database file; created if missing.
+        #[arg(long, default_value = "lamarck.db")]
+        db: PathBuf,
+        /// Override the scenario's master seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Compute threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Run only this task of `lamarck tasks` (for job arrays).
+        #[arg(long)]
+        task_index: Option<usize>,
+    },
+    /// Resume every unfinished run in a database.
+    Resume {
+        /// SQLite database file written by `lamarck run`.
+        #[arg(long)]
+        db: PathBuf,
+        /// Compute threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Show the runs in a database, the generation each reached and its best fitness.
+    Status {
+        /// SQLite database file.
+        #[arg(long)]
+        db: PathBuf,
+    },
+    /// Show a robot's ancestry with fitness and what it inherited.
+    Lineage {
+        /// SQLite database file.
+        #[arg(long)]
+        db: PathBuf,
+        /// Robot id (robots.id).
+        #[arg(long)]
+        robot: i64,
+    },
+    /// Export per-generation statistics.
+    Export {
+        /// SQLite database file.
+        #[arg(long)]
+        db: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "csv")]
+        format: FormatArg,
+        /// Output file (default: standard output).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Print the numbered task list (condition × repetition) and the job-array size.
+    Tasks {
+        /// Scenario files.
+        #[arg(required = true)]
+        scenarios: Vec<PathBuf>,
+    },
+}
+
+/// A failure with its exit code.
+enum Failure {
+    /// Usage or configuration: exit code 2.
+    Config(anyhow::Error),
+    /// Runtime: exit code 1.
+    Runtime(anyhow::Error),
+}
+
+impl<E: Into<anyhow::Error>> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Failure::Runtime(e.into())
+    }
+}
+
+fn config<E: Into<anyhow::Error>>(e: E) -> Failure {
+    Failure::Config(e.into())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match dispatch(cli) {
+        Ok(code) => code,
+        Err(Failure::Config(e)) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Runtime(e)) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn runtime() -> Result<tokio::runtime::Runtime, Failure> {
+    Ok(tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?)
+}
+
+fn dispatch(cli: Cli) -> Result<ExitCode, Failure> {
+    match cli.command {
+        Command::Evaluate {
+            robot,
+            genome,
+            random_genome,
+        } => evaluate(robot, genome, random_genome),
+        Command::Learn {
+            robot,
+            learner,
+            trials,
+        } => learn_cmd(robot, learner, trials),
+        Command::Bench { json, only } => bench(json, only),
+        Command::Check { scenarios } => {
+            for path in scenarios {
+                let s = Scenario::load(&path).map_err(config)?;
+                println!(
+                    "{}: ok ({} conditions × {} repetitions = {} runs, {} generations of {} robots)",
+                    path.display(),
+                    s.conditions.len(),
+                    s.repetitions,
+                    s.tasks().len(),
+                    s.evolution.generations,
+                    s.evolution.population
+                );
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Tasks { scenarios } => tasks_cmd(scenarios),
+        Command::Run {
+            scenario,
+            db,
+            seed,
+            threads,
+            task_index,
+        } => {
+            let mut s = Scenario::load(&scenario).map_err(config)?;
+            if let Some(seed) = seed {
+                s.seed = seed;
+            }
+            let tasks = s.tasks();
+            let tasks = match task_index {
+                None => tasks,
+                Some(i) => vec![tasks.get(i).cloned().ok_or_else(|| {
+                    config(anyhow!(
+                        "--task-index {i} is out of range: {} has tasks 0 to {}",
+                        scenario.display(),
+                        tasks.len() - 1
+                    ))
+                })?],
+            };
+            run_scenario(s, tasks, &db, threads)
+        }
+        Command::Resume { db, threads } => resume(&db, threads),
+        Command::Status { db } => status(&db),
+        Command::Lineage { db, robot } => lineage_cmd(&db, robot),
+        Command::Export { db, format, out } => export(&db, format, out),
+    }
+}
+
+fn terrain_of(robot: &RobotArgs) -> Terrain {
+    match robot.terrain {
+        TerrainArg::Flat => Terrain::Flat,
+        TerrainArg::Rugged => Terrain::Rugged(RuggedProfile::random(&mut seed::rng(
+            seed::derive(robot.seed, 0, 0, seed::Purpose::Environment),
+        ))),
+    }
+}
+
+fn lifetime_of(robot: &RobotArgs) -> Result<Lifetime, Failure> {
+    let body = Body::parse(&robot.body).map_err(|e| config(anyhow!("--body: {e}")))?;
+    if robot.steps == 0 {
+        return Err(config(anyhow!("--steps must be at least 1")));
+    }
+    let spec = EpisodeSpec {
+        steps: robot.steps,
+        goal: match robot.goal {
+            GoalArg::Right => Goal::Right,
+            GoalArg::Left => Goal::Left,
+        },
+        sensor: robot.sensor,
+        ..EpisodeSpec::default()
+    };
+    Ok(Lifetime {
+        body,
+        terrain: terrain_of(robot),
+        spec,
+    })
+}
+
+fn evaluate(robot: RobotArgs, genome: Option<PathBuf>, random: bool) -> Result<ExitCode, Failure> {
+    let life = lifetime_of(&robot)?;
+    let p = lamarck::brain::param_count(life.spec.inputs());
+    let genome: Vec<f64> = match genome {
+        Some(path) => {
+            let text = std::fs::read_to_string(&path)
+                .with_context(|| format!("cannot read genome file {}", path.display()))
+                .map_err(config)?;
+            serde_json::from_str(&text)
+                .with_context(|| {
+                    format!(
+                        "genome file {} must be a JSON array of {p} numbers in [-1, 1]",
+                        path.display()
+                    )
+                })
+                .map_err(config)?
+        }
+        None if random => evolve::inheritance::random_genome(
+            p,
+            &mut seed::rng(seed::derive(robot.seed, 0, 0, seed::Purpose::Genome)),
+        ),
+        None => {
+            return Err(config(anyhow!(
+                "give a genome: --genome FILE (a JSON array of {p} numbers in [-1, 1]) or --random-genome"
+            )));
+        }
+    };
+    let fitness = episode::evaluate_genome(&life.body, &life.terrain, &life.spec, &genome)
+        .map_err(|e| config(anyhow!("{e}")))?;
+    println!("{fitness}");
+    Ok(ExitCode::SUCCESS)
+}
+
+fn learn_cmd(robot: RobotArgs, learner: LearnerArg, trials: usize) -> Result<ExitCode, Failure> {
+    let life = lifetime_of(&robot)?;
+    if trials == 0 {
+        return Err(config(anyhow!("--trials must be at least 1")));
+    }
+    let inputs = life.spec.inputs();
+    let p = lamarck::brain::param_count(inputs);
+    let genome = evolve::inheritance::random_genome(
+        p,
+        &mut seed::rng(seed::derive(robot.seed, 0, 0, seed::Purpose::Genome)),
+    );
+    let start = Seed {
+        genome,
+        kind: TrialKind::Initial,
+        source: None,
+    };
+    let learn_seed = seed::derive(robot.seed, 0, 0, seed::Purpose::Learning);
+    let mut l: Box<dyn Learner> = match learner {
+        LearnerArg::Bo => Box::new(learn::bo::BoLearner::new(
+            learn::bo::BoConfig {
+                trials,
+                ..Default::default()
+            },
+            p,
+            vec![start],
+            learn_seed,
+        )),
+        LearnerArg::Rl => Box::new(learn::ddpg::DdpgLearner::new(
+            learn::ddpg::DdpgConfig {
+                episodes: trials,
+                ..Default::default()
+            },
+            life.body.actuators().len(),
+            inputs,
+            start,
+            learn_seed,
+        )),
+    };
+    let t0 = Instant::now();
+    while let Some(trial) = l.ask() {
+        let f = l.evaluate(&trial, &life);
+        l.tell(f);
+        println!("trial {:>3}  {:<9}  {f:>10.4}", trial.index, trial.kind.as_str());
+    }
+    let best = l.best().expect("at least one trial");
+    println!(
+        "best: trial {} fitness {:.4} ({:.1} s)",
+        best.index,
+        best.fitness.unwrap_or(f64::NAN),
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn bench(json: bool, only: Vec<String>) -> Result<ExitCode, Failure> {
+    let groups = if only.is_empty() {
+        vec!["world".to_string(), "bo".into(), "ddpg".into(), "lifetime".into()]
+    } else {
+        only
+    };
+    let mut out = serde_json::Map::new();
+    for g in &groups {
+        if !json {
+            eprintln!("measuring {g} ...");
+        }
+        let v = lamarck::bench::group(g).map_err(|e| config(anyhow!(e)))?;
+        if !json {
+            println!("{g}: {}", serde_json::to_string_pretty(&v)?);
+        }
+        out.insert(g.clone(), v);
+    }
+    if json {
+        println!("{}", serde_json::Value::Object(out));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn tasks_cmd(paths: Vec<PathBuf>) -> Result<ExitCode, Failure> {
+    let mut total = 0;
+    for path in &paths {
+        let s = Scenario::load(path).map_err(config)?;
+        println!("# {} ({})", path.display(), s.name);
+        for t in s.tasks() {
+            println!(
+                "{:>4}  {:<36} repetition {:>3}  seed {}",
+                t.index,
+                t.condition.name(),
+                t.repetition,
+                t.seed
+            );
+        }
+        println!(
+            "# array size {}: sbatch --array=0-{} (one task per run)",
+            s.tasks().len(),
+            s.tasks().len() - 1
+        );
+        total += s.tasks().len();
+    }
+    if paths.len() > 1 {
+        println!("# {total} tasks in all");
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn threads_or_default(threads: Option<usize>) -> Result<usize, Failure> {
+    match threads {
+        Some(0) => Err(config(anyhow!("--threads must be at least 1"))),
+        Some(n) => Ok(n),
+        None => Ok(std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)),
+    }
+}
+
+fn run_scenario(
+    scenario: Scenario,
+    tasks: Vec<Task>,
+    db: &Path,
+    threads: Option<usize>,
+) -> Result<ExitCode, Failure> {
+    let threads = threads_or_default(threads)?;
+    let rt = runtime()?;
+    rt.block_on(async move {
+        let lineage = Lineage::open(db).await.map_err(config)?;
+        lineage
+            .check_scenario(&scenario)
+            .await
+            .map_err(config)?;
+        drive(lineage, scenario, tasks, db, threads).await
+    })
+}
+
+fn resume(db: &Path, threads: Option<usize>) -> Result<ExitCode, Failure> {
+    let threads = threads_or_default(threads)?;
+    let rt = runtime()?;
+    rt.block_on(async move {
+        if !db.exists() {
+            return Err(config(anyhow!(
+                "database {} does not exist; start a run with `lamarck run SCENARIO --db {}`",
+                db.display(),
+                db.display()
+            )));
+        }
+        let lineage = Lineage::open(db).await.map_err(config)?;
+        let (scenario, tasks) = lineage.unfinished().await.map_err(config)?;
+        drive(lineage, scenario, tasks, db, threads).await
+    })
+}
+
+async fn drive(
+    lineage: Lineage,
+    scenario: Scenario,
+    tasks: Vec<Task>,
+    db: &Path,
+    threads: usize,
+) -> Result<ExitCode, Failure> {
+    let cancel = Arc::new(AtomicBool::new(false));
+    let progress = Arc::new(Progress::default());
+    let signals = tokio::spawn(watch_signals(cancel.clone()));
+    let ticker = tokio::spawn(show_progress(progress.clone(), cancel.clone()));
+    let t0 = Instant::now();
+    let n_tasks = tasks.len();
+    let scenario = Arc::new(scenario);
+    let outcome = evolve::run_tasks(
+        scenario.clone(),
+        tasks,
+        lineage.clone(),
+        threads,
+        cancel.clone(),
+        progress.clone(),
+    )
+    .await;
+    ticker.abort();
+    signals.abort();
+    lineage.flush().await?;
+    eprintln!();
+    let summary = lineage.summary().await;
+    lineage.close().await;
+    match outcome? {
+        Outcome::Finished => {
+            let trials = progress.trials_done.load(Ordering::Relaxed);
+            let secs = t0.elapsed().as_secs_f64();
+            println!(
+                "finished {n_tasks} run(s) of {} in {:.1} s: {} robots, {} trials ({:.1} trials/s) on {threads} thread(s)",
+                scenario.name,
+                secs,
+                progress.robots_done.load(Ordering::Relaxed),
+                trials,
+                trials as f64 / secs.max(1e-9)
+            );
+            for line in summary? {
+                println!("{line}");
+            }
+            println!("database: {}", db.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Outcome::Interrupted => {
+            eprintln!(
+                "interrupted: every finished robot is stored. Resume with:\n  lamarck resume --db {}",
+                db.display()
+            );
+            Ok(ExitCode::from(130))
+        }
+    }
+}
+
+/// Ctrl-C and SIGTERM (SLURM pre-emption) set the cancel flag; robots stop between trials.
+async fn watch_signals(cancel: Arc<AtomicBool>) {
+    let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+        .expect("installing a SIGTERM handler");
+    tokio::select! {
+        _ = tokio::signal::ctrl_c() => {}
+        _ = term.recv() => {}
+    }
+    eprintln!("\nstopping: finishing the store, unfinished robots will be re-run on resume ...");
+    cancel.store(true, Ordering::Relaxed);
+}
+
+async fn show_progress(p: Arc<Progress>, cancel: Arc<AtomicBool>) {
+    let tty = std::io::stderr().is_terminal();
+    let every = if tty {
+        Duration::from_millis(500)
+    } else {
+        Duration::from_secs(30)
+    };
+    let t0 = Instant::now();
+    loop {
+        tokio::time::sleep(every).await;
+        if cancel.load(Ordering::Relaxed) {
+            return;
+        }
+        let done = p.robots_done.load(Ordering::Relaxed);
+        let skipped = p.robots_skipped.load(Ordering::Relaxed);
+        let total = p.robots_total.load(Ordering::Relaxed);
+        let trials = p.trials_done.load(Ordering::Relaxed);
+        let secs = t0.elapsed().as_secs_f64();
+        let left = total.saturating_sub(done + skipped);
+        let eta = if done > 0 {
+            format!("{:.0} s", secs / done as f64 * left as f64)
+        } else {
+            "?".into()
+        };
+        let line = format!(
+            "generations done {} | robots {}/{} | {:.1} trials/s | ETA {}",
+            p.generations_done.load(Ordering::Relaxed),
+            done + skipped,
+            total,
+            trials as f64 / secs.max(1e-9),
+            eta
+        );
+        if tty {
+            eprint!("\r{line}   ");
+        } else {
+            eprintln!("{line}");
+        }
+    }
+}
+
+fn status(db: &Path) -> Result<ExitCode, Failure> {
+    runtime()?.block_on(async {
+        let lineage = Lineage::open_read_only(db).await.map_err(config)?;
+        for line in lineage.status_lines().await? {
+            println!("{line}");
+        }
+        Ok(ExitCode::SUCCESS)
+    })
+}
+
+fn lineage_cmd(db: &Path, robot: i64) -> Result<ExitCode, Failure> {
+    runtime()?.block_on(async {
+        let lineage = Lineage::open_read_only(db).await.map_err(config)?;
+        let lines = lineage.lineage_lines(robot).await?;
+        if lines.is_empty() {
+            return Err(config(anyhow!("{}: there is no robot with id {robot}", db.display())));
+        }
+        for line in lines {
+            println!("{line}");
+        }
+        Ok(ExitCode::SUCCESS)
+    })
+}
+
+fn export(db: &Path, _format: FormatArg, out: Option<PathBuf>) -> Result<ExitCode, Failure> {
+    runtime()?.block_on(async {
+        let lineage = Lineage::open_read_only(db).await.map_err(config)?;
+        let csv = lineage.export_csv().await?;
+        match out {
+            Some(path) => std::fs::write(&path, csv)
+                .with_context(|| format!("cannot write {}", path.display()))?,
+            None => print!("{csv}"),
+        }
+        Ok(ExitCode::SUCCESS)
+    })
+}

@@ -1,2 +1,31 @@
 //! Whole-component benchmarks behind `lamarck bench`: each submodule measures one component
-//! and returns plain figures that the CLI prints as text or as one JSON object.
+//! and returns plain figures that the CLI prints as text or as one JSON object. Figures are
+//! measurements on a shared machine: compare two things only within one run.
+
+pub mod bo;
+pub mod ddpg;
+pub mod generation;
+pub mod lifetime;
+pub mod world;
+
+/// The benchmark groups `lamarck bench --only` accepts.
+/// `generation` takes minutes and is only run when asked for.
+pub const GROUPS: [&str; 5] = ["world", "bo", "ddpg", "lifetime", "generation"];
+
+/// Runs one benchmark group and returns its figures as JSON.
+pub fn group(name: &str) -> Result<serde_json::Value, String> {
+    let v = match name {
+        "world" => serde_json::to_value(world::figures()),
+        "bo" => serde_json::to_value(bo::figures()),
+        "ddpg" => serde_json::to_value(ddpg::figures()),
+        "lifetime" => serde_json::to_value(lifetime::figures()),
+        "generation" => serde_json::to_value(generation::figures()),
+        other => {
+            return Err(format!(
+                "unknown benchmark group '{other}'; valid groups: {}",
+                GROUPS.join(", ")
+            ));
+        }
+    };
+    Ok(v.expect("figures serialise"))
+}

@@ -65,6 +65,8 @@ pub struct Progress {
     pub generations_done: AtomicU64,
     /// Robots of the whole experiment.
     pub robots_total: AtomicU64,
+    /// Nanoseconds spent in compute jobs, summed over threads.
+    pub compute_ns: Arc<AtomicU64>,
 }
 
 /// What one run's supervisor works with.
@@ -104,7 +106,7 @@ pub async fn run_tasks(
     cancel: Arc<AtomicBool>,
     progress: Arc<Progress>,
 ) -> Result<Outcome, EvolveError> {
-    let pool = ComputePool::new(threads);
+    let pool = ComputePool::new(threads, progress.compute_ns.clone());
     let lifetimes = Arc::new(Semaphore::new(2 * pool.threads()));
     let mut contexts = Vec::new();
     for task in tasks {
@@ -138,18 +140,18 @@ pub async fn run_tasks(
     while let Some(joined) = set.join_next().await {
         let (ctx, r) = joined.map_err(|e| EvolveError::Actor(e.to_string()))?;
         match r {
-            Ok(true) => lineage.set_status(ctx.run_id, lineage::Status::Finished).await?,
+            Ok(true) => lineage.set_status(ctx.run_id, crate::store::RunState::Finished).await?,
             Ok(false) => {
                 outcome = Outcome::Interrupted;
                 lineage
-                    .set_status(ctx.run_id, lineage::Status::Interrupted)
+                    .set_status(ctx.run_id, crate::store::RunState::Interrupted)
                     .await?;
             }
             Err(e) => {
                 // Stop the other runs between trials; what they finished stays stored.
                 cancel.store(true, Ordering::Relaxed);
                 let _ = lineage
-                    .set_status(ctx.run_id, lineage::Status::Interrupted)
+                    .set_status(ctx.run_id, crate::store::RunState::Interrupted)
                     .await;
                 first_error.get_or_insert(e);
             }

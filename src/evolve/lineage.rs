@@ -1,0 +1,446 @@
+//! The evolution engine's view of the lineage store: it turns robots, trials and environments
+//! into store rows and back, and decides what a database may continue.
+//!
+//! Row ids are derived, not allocated: run id = task index + 1, robot id packs (run,
+//! generation, slot), trial id packs (robot, index). The same scenario and seed therefore give
+//! the same database, row for row, whatever the thread count, the interleaving of concurrent
+//! runs or the number of interruptions; and databases of different tasks merge without clashes.
+
+use super::robot::{RobotOrder, RobotReport};
+use super::supervisor::Environment;
+use super::{EvolveError, Member, RunContext};
+use crate::body::Body;
+use crate::learn::Trial;
+use crate::scenario::{Scenario, Task, stable_hash};
+use crate::store::{
+    GenerationRow, GenerationStats, NewRobot, NewRun, NewTrial, RunState, Store, StoreHandle,
+    StoredRobot,
+};
+use std::path::Path;
+
+/// Bits of the slot in a robot id, and of the generation.
+const SLOT_BITS: u32 = 14;
+/// Bits of the trial index in a trial id.
+const TRIAL_BITS: u32 = 14;
+
+/// The id of a robot.
+pub fn robot_id(run_id: i64, generation: usize, slot: usize) -> i64 {
+    (((run_id << SLOT_BITS) | generation as i64) << SLOT_BITS) | slot as i64
+}
+
+/// The id of a trial.
+pub fn trial_id(robot_id: i64, index: usize) -> i64 {
+    (robot_id << TRIAL_BITS) | index as i64
+}
+
+/// The canonical text of a scenario (what is stored and hashed): the parsed scenario written
+/// back as TOML, so comments and layout do not change a scenario's identity but every value,
+/// including defaults, does.
+pub fn canonical_text(s: &Scenario) -> String {
+    toml::to_string(s).expect("a scenario always serialises")
+}
+
+/// The identity of a scenario.
+pub fn scenario_hash(s: &Scenario) -> String {
+    format!("{:016x}", stable_hash(&canonical_text(s)))
+}
+
+/// Reading and writing the lineage of runs.
+#[derive(Clone)]
+pub struct Lineage {
+    store: Store,
+    writer: Option<StoreHandle>,
+}
+
+impl Lineage {
+    /// Opens (creating if missing) a database for running.
+    pub async fn open(path: &Path) -> Result<Lineage, EvolveError> {
+        let store = Store::open(path).await?;
+        let writer = Some(crate::store::LineageStore::spawn(store.clone()));
+        Ok(Lineage { store, writer })
+    }
+
+    /// Opens an existing database for queries; never creates or writes it.
+    pub async fn open_read_only(path: &Path) -> Result<Lineage, EvolveError> {
+        Ok(Lineage {
+            store: Store::open_read_only(path).await?,
+            writer: None,
+        })
+    }
+
+    fn writer(&self) -> &StoreHandle {
+        self.writer
+            .as_ref()
+            .expect("a read-only lineage never writes")
+    }
+
+    /// The store underneath, for queries.
+    pub fn store(&self) -> &Store {
+        &self.store
+    }
+
+    /// Refuses a database that holds runs of another scenario.
+    pub async fn check_scenario(&self, s: &Scenario) -> Result<(), EvolveError> {
+        let hash = scenario_hash(s);
+        if let Some(other) = self
+            .store
+            .runs()
+            .await?
+            .into_iter()
+            .find(|r| r.run.scenario_hash != hash)
+        {
+            return Err(EvolveError::Mismatch(format!(
+                "database {} holds runs of another scenario ('{}', hash {}; this one is '{}', hash {hash}); \
+                 use another --db, or `lamarck resume --db {}` to continue what it holds",
+                self.store.path().display(),
+                other.run.scenario_name,
+                other.run.scenario_hash,
+                s.name,
+                self.store.path().display(),
+            )));
+        }
+        Ok(())
+    }
+
+    /// The run row of a task: created if missing; `None` when it is finished already.
+    pub async fn open_run(
+        &self,
+        s: &Scenario,
+        _text: &str,
+        task: &Task,
+    ) -> Result<Option<i64>, EvolveError> {
+        let id = task.index as i64 + 1;
+        if let Some(row) = self.store.run(id).await? {
+            if row.run.scenario_hash != scenario_hash(s)
+                || row.run.condition != task.condition.name()
+                || row.run.repetition as usize != task.repetition
+            {
+                return Err(EvolveError::Mismatch(format!(
+                    "database {}: run {id} is {} repetition {} of another scenario, not {task}",
+                    self.store.path().display(),
+                    row.run.condition,
+                    row.run.repetition
+                )));
+            }
+            if row.status == RunState::Finished {
+                return Ok(None);
+            }
+            self.writer()
+                .set_run_status(id, RunState::Running)
+                .await?;
+            return Ok(Some(id));
+        }
+        let run = NewRun {
+            scenario_name: s.name.clone(),
+            scenario_hash: scenario_hash(s),
+            scenario_text: canonical_text(s),
+            condition: task.condition.name(),
+            condition_json: serde_json::to_string(&task.condition).expect("serialisable"),
+            repetition: task.repetition as u32,
+            seed: task.seed,
+            generations: s.evolution.generations as u32,
+        };
+        self.writer().create_run(id, run).await?;
+        Ok(Some(id))
+    }
+
+    /// The scenario of a database and its unfinished tasks, for `lamarck resume`.
+    pub async fn unfinished(&self) -> Result<(Scenario, Vec<Task>), EvolveError> {
+        let runs = self.store.runs().await?;
+        let path = self.store.path().display().to_string();
+        let Some(first) = runs.first() else {
+            return Err(EvolveError::Mismatch(format!(
+                "database {path} holds no runs; start one with `lamarck run SCENARIO --db {path}`"
+            )));
+        };
+        let scenario = Scenario::parse(&first.run.scenario_text, &format!("{path} (stored scenario)"))
+            .map_err(|e| EvolveError::Mismatch(e.to_string()))?;
+        let tasks = scenario.tasks();
+        let mut out = Vec::new();
+        for r in &runs {
+            if r.run.scenario_hash != first.run.scenario_hash {
+                return Err(EvolveError::Mismatch(format!(
+                    "database {path} mixes scenarios; resume each task's own database instead"
+                )));
+            }
+            if r.status == RunState::Finished {
+                continue;
+            }
+            let task = tasks
+                .get((r.id - 1) as usize)
+                .filter(|t| t.condition.name() == r.run.condition)
+                .ok_or_else(|| {
+                    EvolveError::Mismatch(format!(
+                        "database {path}: run {} does not match its stored scenario",
+                        r.id
+                    ))
+                })?;
+            out.push(task.clone());
+        }
+        if out.is_empty() {
+            return Err(EvolveError::Mismatch(format!(
+                "every run in {path} is finished; nothing to resume (see `lamarck status --db {path}`)"
+            )));
+        }
+        Ok((scenario, out))
+    }
+
+    /// How many generations of a run are complete, counted from generation 0.
+    pub async fn completed_generations(&self, run_id: i64) -> Result<usize, EvolveError> {
+        let mut g = 0;
+        while let Some(row) = self.store.generation(run_id, g as u32).await? {
+            if !row.is_finished() {
+                break;
+            }
+            g += 1;
+        }
+        Ok(g)
+    }
+
+    /// The stored robots of a generation, in slot order.
+    pub async fn members(&self, run_id: i64, generation: usize) -> Result<Vec<Member>, EvolveError> {
+        let rows = self.store.robots(run_id, generation as u32).await?;
+        rows.into_iter().map(member_of).collect()
+    }
+
+    /// Stores a generation's environment, or checks it against the stored one.
+    pub async fn begin_generation(
+        &self,
+        run_id: i64,
+        generation: usize,
+        env: &Environment,
+        sensor: bool,
+    ) -> Result<(), EvolveError> {
+        let environment_json = serde_json::to_string(&env.terrain).expect("serialisable");
+        if let Some(row) = self.store.generation(run_id, generation as u32).await? {
+            if row.environment_json != environment_json || row.goal != env.goal {
+                return Err(EvolveError::Mismatch(format!(
+                    "database {}: the stored environment of run {run_id} generation {generation} \
+                     differs from the one this scenario derives; the database was altered or \
+                     written by another version",
+                    self.store.path().display()
+                )));
+            }
+            return Ok(());
+        }
+        self.writer()
+            .insert_generation(GenerationRow {
+                run_id,
+                generation: generation as u32,
+                environment_json,
+                goal: env.goal,
+                sensor,
+                stats: None,
+            })
+            .await?;
+        Ok(())
+    }
+
+    /// Stores a finished robot with all its trials (one transaction) and returns it as a member.
+    pub async fn store_robot(
+        &self,
+        ctx: &RunContext,
+        order: &RobotOrder,
+        report: &RobotReport,
+        parent: Option<&Member>,
+    ) -> Result<Member, EvolveError> {
+        let id = robot_id(ctx.run_id, order.generation, order.slot);
+        let robot = NewRobot {
+            run_id: ctx.run_id,
+            generation: order.generation as u32,
+            slot: order.slot as u32,
+            parent_id: parent.map(|p| p.id),
+            body: order.body.to_string(),
+            genome: order.genome.clone(),
+            fitness: report.fitness,
+            before_fitness: Some(report.before_fitness),
+            seed: order.seed,
+        };
+        let trials: Vec<(i64, NewTrial)> = report
+            .trials
+            .iter()
+            .map(|t| {
+                (
+                    trial_id(id, t.index),
+                    NewTrial {
+                        idx: t.index as u32,
+                        kind: t.kind,
+                        source_trial_id: match (t.source, parent) {
+                            (Some(s), Some(p)) => Some(trial_id(p.id, s)),
+                            _ => None,
+                        },
+                        genome: t.genome.clone(),
+                        fitness: t.fitness.unwrap_or(f64::NEG_INFINITY),
+                    },
+                )
+            })
+            .collect();
+        self.writer().insert_robot(id, robot, trials).await?;
+        Ok(Member {
+            id,
+            slot: order.slot,
+            body: order.body,
+            genome: order.genome.clone(),
+            fitness: report.fitness,
+            before_fitness: report.before_fitness,
+            trials: report.trials.clone(),
+        })
+    }
+
+    /// Stores a finished generation's statistics: its completion mark.
+    pub async fn finish_generation(
+        &self,
+        run_id: i64,
+        generation: usize,
+        members: &[Member],
+    ) -> Result<(), EvolveError> {
+        let n = members.len() as f64;
+        let stats = GenerationStats {
+            mean: members.iter().map(|m| m.fitness).sum::<f64>() / n,
+            best: members
+                .iter()
+                .map(|m| m.fitness)
+                .fold(f64::NEG_INFINITY, f64::max),
+            mean_before: Some(members.iter().map(|m| m.before_fitness).sum::<f64>() / n),
+        };
+        self.writer()
+            .finish_generation(run_id, generation as u32, stats)
+            .await?;
+        Ok(())
+    }
+
+    /// Sets a run's status.
+    pub async fn set_status(&self, run_id: i64, status: RunState) -> Result<(), EvolveError> {
+        self.writer().set_run_status(run_id, status).await?;
+        Ok(())
+    }
+
+    /// Returns once everything sent to the writer is committed.
+    pub async fn flush(&self) -> Result<(), EvolveError> {
+        if let Some(w) = &self.writer {
+            w.flush().await?;
+        }
+        Ok(())
+    }
+
+    /// Commits everything queued, stops the writer and closes the database, folding the
+    /// write-ahead log into the main file so the database is one self-contained file.
+    pub async fn close(&self) {
+        if let Some(w) = &self.writer {
+            let _ = w.shutdown().await;
+        }
+        self.store.close().await;
+    }
+
+    /// One line per run: condition, repetition, status, generations, best fitness.
+    pub async fn status_lines(&self) -> Result<Vec<String>, EvolveError> {
+        let rows = self.store.status().await?;
+        let mut out = vec![format!(
+            "{:>4}  {:<34} {:>4}  {:<11} {:>11}  {:>8}  {:>10}",
+            "run", "condition", "rep", "status", "generations", "robots", "best"
+        )];
+        for r in rows {
+            out.push(format!(
+                "{:>4}  {:<34} {:>4}  {:<11} {:>5}/{:<5}  {:>8}  {:>10}",
+                r.run_id,
+                r.condition,
+                r.repetition,
+                r.status.as_str(),
+                r.generations_done,
+                r.generations_planned,
+                r.robots,
+                r.best_fitness
+                    .map(|f| format!("{f:.3}"))
+                    .unwrap_or_else(|| "-".into())
+            ));
+        }
+        Ok(out)
+    }
+
+    /// The end-of-run summary: per run, the first and last generation's mean fitness.
+    pub async fn summary(&self) -> Result<Vec<String>, EvolveError> {
+        self.status_lines().await
+    }
+
+    /// A robot's ancestry, the robot first; empty when there is no such robot.
+    pub async fn lineage_lines(&self, robot: i64) -> Result<Vec<String>, EvolveError> {
+        let steps = self.store.lineage(robot).await?;
+        let mut out = Vec::new();
+        if !steps.is_empty() {
+            out.push(format!(
+                "{:>16}  {:>4} {:>5} {:>5}  {:<29} {:>9} {:>9}  inherited (improved)",
+                "robot", "run", "gen", "slot", "body", "fitness", "before"
+            ));
+        }
+        for s in steps {
+            out.push(format!(
+                "{:>16}  {:>4} {:>5} {:>5}  {:<29} {:>9.3} {:>9}  {} ({})",
+                s.robot_id,
+                s.run_id,
+                s.generation,
+                s.slot,
+                s.body,
+                s.fitness,
+                s.before_fitness
+                    .map(|f| format!("{f:.3}"))
+                    .unwrap_or_else(|| "-".into()),
+                s.inherited_trials,
+                s.inherited_improved
+            ));
+        }
+        Ok(out)
+    }
+
+    /// Per-generation statistics as CSV.
+    pub async fn export_csv(&self) -> Result<String, EvolveError> {
+        let stats = self.store.generation_stats(None).await?;
+        Ok(crate::store::stats_csv(&stats))
+    }
+}
+
+fn member_of(s: StoredRobot) -> Result<Member, EvolveError> {
+    let r = &s.robot.robot;
+    let body = Body::parse(&r.body).map_err(|e| {
+        EvolveError::Mismatch(format!("stored robot {} has a bad body: {e}", s.robot.id))
+    })?;
+    let trials = s
+        .trials
+        .iter()
+        .map(|t| Trial {
+            index: t.trial.idx as usize,
+            kind: t.trial.kind,
+            source: t
+                .trial
+                .source_trial_id
+                .map(|id| (id & ((1 << TRIAL_BITS) - 1)) as usize),
+            genome: t.trial.genome.clone(),
+            fitness: Some(t.trial.fitness),
+        })
+        .collect();
+    Ok(Member {
+        id: s.robot.id,
+        slot: r.slot as usize,
+        body,
+        genome: r.genome.clone(),
+        fitness: r.fitness,
+        before_fitness: r.before_fitness.unwrap_or(f64::NAN),
+        trials,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ids_are_distinct_and_decodable() {
+        let a = robot_id(3, 99, 16_383);
+        let b = robot_id(3, 100, 0);
+        assert!(a < b);
+        assert_eq!(trial_id(a, 49) >> TRIAL_BITS, a);
+        assert_eq!(trial_id(a, 49) & ((1 << TRIAL_BITS) - 1), 49);
+        // The largest run, generation, slot and trial still fit in an i64.
+        let big = robot_id((1 << 21) - 1, 16_383, 16_383);
+        assert!(trial_id(big, 16_383) > 0);
+    }
+}
