@@ -1,1 +1,807 @@
-//! DDPG (SPEC §5.2). Being implemented.
+//! DDPG lifetime learning (SPEC §5.2): the modular brain is the actor, a centralised critic
+//! per robot scores the joint observation and actions of all its actuated voxels, and both
+//! learn online inside the robot's episodes.
+//!
+//! # One lifetime
+//! Trials 0 … `episodes − 2` are learning episodes that continue the same actor, critic, Adam
+//! moments and replay buffer; a trial's genome is the actor at the *start* of its episode and
+//! its fitness that episode's fitness. Trial 0 stores the [`Seed`]'s genome unchanged (with its
+//! kind and source); the actor holds it rounded to `f32`, which decodes to the same brain since
+//! [`crate::brain::Brain::decode`] rounds to `f32` too. The last trial re-runs the best
+//! start-of-episode genome so far as a plain episode without updates (kind `Episode`, no
+//! source).
+//!
+//! # One learning episode
+//! At every control step `t` the controller closes the previous transition
+//! `(s_{t-5}, a_{t-5}, r, s_t)` with `r = 10·(progress_t − progress_{t-5})` (progress is the
+//! goal-signed displacement in voxel lengths), pushes it into the FIFO replay buffer, runs
+//! `critic_updates` critic steps and `actor_updates` actor steps, then acts on `s_t` with the
+//! updated actor. The call after the last step (`last = true`) closes the final transition and
+//! learns from it, so an episode of 500 steps yields 100 transitions.
+//!
+//! A critic step samples `min(batch, len)` distinct transitions, computes the targets
+//! `y = r + γ·Q'(s', π(s'))` with the target critic and the *current* actor (no target actor,
+//! no terminal states), takes one Adam step on the mean squared TD error with the gradient
+//! clipped to global norm `clip`, and soft-updates the target (`τ`). An actor step samples its
+//! own batch and takes one Adam step on `−mean Q(s, π(s))`, the gradient flowing through the
+//! critic's action inputs into the shared actor (summed over voxels and transitions), clipped
+//! likewise; the genome is then clamped to `[-1, 1]`.
+//!
+//! # Determinism and resume
+//! All randomness comes from [`seed::rng`] streams derived from the learner's seed: critic
+//! initialisation (`child(seed, 0)`), batch sampling (`child(seed, 1)`) and exploration noise
+//! (`child(seed, 2)`, only drawn when `noise > 0`). The network kernels are single-threaded with
+//! fixed summation orders, so the same seed gives bit-identical trials on one machine (across
+//! machines, `matrixmultiply` picks its kernel by CPU features, which can change rounding).
+//! The critic, buffer and Adam state are not stored, so a lifetime cannot be resumed from its
+//! trials alone: [`DdpgLearner::restore`] rebuilds it by re-running the stored episodes and
+//! checks that every re-run genome and fitness equal the stored ones bit for bit.
+
+mod actor;
+mod critic;
+mod replay;
+
+pub use actor::{Actor, ActorScratch};
+pub use critic::{Critic, CriticScratch, HIDDEN1, HIDDEN2};
+pub use replay::Replay;
+
+use crate::brain::{GenomeError, check_genome};
+use crate::episode::{self, ControlStep, Controller};
+use crate::learn::nn::{Adam, clip_grad_norm};
+use crate::learn::{Learner, Lifetime, Seed, Trial, TrialKind, best_of};
+use crate::seed;
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// DDPG settings; `Default` gives SPEC §5.2's values. Every field is a scenario field.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DdpgConfig {
+    /// Trials per lifetime: `episodes − 1` learning episodes and one final re-run (50).
+    pub episodes: usize,
+    /// Adam learning rate of actor and critic (1e-4).
+    pub lr: f64,
+    /// Discount γ (0.95).
+    pub gamma: f64,
+    /// Soft target-update rate τ (0.01).
+    pub tau: f64,
+    /// Replay buffer capacity in transitions (2000).
+    pub buffer: usize,
+    /// Largest batch (64); smaller while the buffer holds fewer transitions.
+    pub batch: usize,
+    /// Critic steps after each transition (5).
+    pub critic_updates: usize,
+    /// Actor steps after the critic steps (1).
+    pub actor_updates: usize,
+    /// Global gradient-norm limit of each network (1.0).
+    pub clip: f64,
+    /// Standard deviation of Gaussian noise added to the raw action `a ∈ [0, 1]` (then
+    /// clipped back into [0, 1]) while learning (0: none).
+    pub noise: f64,
+}
+
+impl Default for DdpgConfig {
+    fn default() -> Self {
+        DdpgConfig {
+            episodes: 50,
+            lr: 1e-4,
+            gamma: 0.95,
+            tau: 0.01,
+            buffer: 2000,
+            batch: 64,
+            critic_updates: 5,
+            actor_updates: 1,
+            clip: 1.0,
+            noise: 0.0,
+        }
+    }
+}
+
+impl DdpgConfig {
+    /// Checks every field's range; the error names the field, its value and what is valid.
+    pub fn check(&self) -> Result<(), DdpgError> {
+        let bad = |field: &'static str, value: String, valid: &'static str| {
+            Err(DdpgError::Config {
+                field,
+                value,
+                valid,
+            })
+        };
+        if self.episodes < 2 {
+            return bad(
+                "episodes",
+                self.episodes.to_string(),
+                "at least 2 (learning episodes plus the final re-run)",
+            );
+        }
+        if !(self.lr.is_finite() && self.lr >= 0.0) {
+            return bad("lr", self.lr.to_string(), "a finite number ≥ 0");
+        }
+        if !(0.0..=1.0).contains(&self.gamma) {
+            return bad("gamma", self.gamma.to_string(), "a number in [0, 1]");
+        }
+        if !(0.0..=1.0).contains(&self.tau) {
+            return bad("tau", self.tau.to_string(), "a number in [0, 1]");
+        }
+        if self.buffer == 0 {
+            return bad("buffer", "0".into(), "at least 1 transition");
+        }
+        if self.batch == 0 {
+            return bad("batch", "0".into(), "at least 1 transition");
+        }
+        if !(self.clip > 0.0 && self.clip.is_finite()) {
+            return bad("clip", self.clip.to_string(), "a finite number > 0");
+        }
+        if !(self.noise.is_finite() && self.noise >= 0.0) {
+            return bad("noise", self.noise.to_string(), "a finite number ≥ 0");
+        }
+        Ok(())
+    }
+}
+
+/// Why a DDPG learner cannot be built or restored.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum DdpgError {
+    /// A configuration field is out of range.
+    #[error("ddpg {field} = {value} is invalid: expected {valid}")]
+    Config {
+        /// The field name.
+        field: &'static str,
+        /// Its value.
+        value: String,
+        /// What is valid.
+        valid: &'static str,
+    },
+    /// The starting genome does not fit the brain.
+    #[error("ddpg start genome: {0}")]
+    Genome(#[from] GenomeError),
+    /// The body has no actuated voxel.
+    #[error("ddpg needs at least one actuated voxel, the robot has 0")]
+    NoActuators,
+    /// `inputs` is neither 30 nor 31.
+    #[error("ddpg inputs per voxel = {0}, expected 30 or 31")]
+    Inputs(usize),
+    /// Restoring: more trials stored than the budget.
+    #[error("{stored} trials stored, but a DDPG lifetime has only {budget}")]
+    TooManyTrials {
+        /// Stored trials.
+        stored: usize,
+        /// The budget (`episodes`).
+        budget: usize,
+    },
+    /// Restoring: a re-run trial's genome differs from the stored one.
+    #[error("re-running DDPG trial {index} gave a different genome than the one stored")]
+    GenomeMismatch {
+        /// The trial index.
+        index: usize,
+    },
+    /// Restoring: a re-run fitness differs from the stored one.
+    #[error("re-running DDPG trial {index} gave fitness {rerun}, but {stored} is stored")]
+    FitnessMismatch {
+        /// The trial index.
+        index: usize,
+        /// The stored fitness.
+        stored: f64,
+        /// The re-run fitness.
+        rerun: f64,
+    },
+}
+
+/// The learning state of one robot: actor, critic and target, their Adam moments, the replay
+/// buffer, the random streams and every work buffer, all allocated once.
+#[derive(Clone, Debug)]
+pub struct Agent {
+    n_act: usize,
+    inputs: usize,
+    gamma: f32,
+    tau: f32,
+    clip: f32,
+    noise: f64,
+    batch: usize,
+    critic_updates: usize,
+    actor_updates: usize,
+    actor: Actor,
+    critic: Critic,
+    /// The actor's parameters: the genome, in `f32`.
+    g: Vec<f32>,
+    g_adam: Adam,
+    g_grad: Vec<f32>,
+    q: Vec<f32>,
+    q_target: Vec<f32>,
+    q_adam: Adam,
+    q_grad: Vec<f32>,
+    replay: Replay,
+    sample_rng: ChaCha8Rng,
+    noise_rng: ChaCha8Rng,
+    idx: Vec<usize>,
+    bs: Vec<f32>,
+    ba: Vec<f32>,
+    br: Vec<f32>,
+    bs2: Vec<f32>,
+    y: Vec<f32>,
+    da: Vec<f32>,
+    cw: CriticScratch,
+    aw: ActorScratch,
+}
+
+impl Agent {
+    /// A fresh agent whose actor starts at `genome` (already checked) and whose critic is
+    /// initialised from `rng_seed`'s stream.
+    pub fn new(
+        config: &DdpgConfig,
+        n_act: usize,
+        inputs: usize,
+        genome: &[f64],
+        rng_seed: u64,
+    ) -> Agent {
+        let actor = Actor { inputs };
+        let d_obs = n_act * inputs;
+        let critic = Critic { d_obs, n_act };
+        let q = critic.init(&mut seed::rng(seed::child(rng_seed, 0)));
+        let b = config.batch.min(config.buffer);
+        let p = actor.param_count();
+        Agent {
+            n_act,
+            inputs,
+            gamma: config.gamma as f32,
+            tau: config.tau as f32,
+            clip: config.clip as f32,
+            noise: config.noise,
+            batch: b,
+            critic_updates: config.critic_updates,
+            actor_updates: config.actor_updates,
+            actor,
+            critic,
+            g: genome.iter().map(|&x| x as f32).collect(),
+            g_adam: Adam::new(p, config.lr as f32),
+            g_grad: vec![0.0; p],
+            q_target: q.clone(),
+            q_adam: Adam::new(q.len(), config.lr as f32),
+            q_grad: vec![0.0; q.len()],
+            q,
+            replay: Replay::new(config.buffer, d_obs, n_act),
+            sample_rng: seed::rng(seed::child(rng_seed, 1)),
+            noise_rng: seed::rng(seed::child(rng_seed, 2)),
+            idx: Vec::with_capacity(b),
+            bs: vec![0.0; b * d_obs],
+            ba: vec![0.0; b * n_act],
+            br: vec![0.0; b],
+            bs2: vec![0.0; b * d_obs],
+            y: vec![0.0; b],
+            da: vec![0.0; b * n_act],
+            cw: CriticScratch::new(b),
+            aw: ActorScratch::new(actor, b * n_act),
+        }
+    }
+
+    /// The actor's parameters (the genome) in `f32`.
+    pub fn genome(&self) -> &[f32] {
+        &self.g
+    }
+
+    /// The genome as stored in trials.
+    pub fn genome_f64(&self) -> Vec<f64> {
+        self.g.iter().map(|&x| x as f64).collect()
+    }
+
+    /// The replay buffer.
+    pub fn replay(&self) -> &Replay {
+        &self.replay
+    }
+
+    /// Raw actions `a ∈ [0, 1]` for one control step (with exploration noise if configured).
+    pub fn act(&mut self, obs: &[f32], a: &mut [f32]) {
+        self.actor.act(&self.g, obs, a);
+        if self.noise > 0.0 {
+            for x in a.iter_mut() {
+                let n = gaussian(&mut self.noise_rng) * self.noise;
+                *x = (*x as f64 + n).clamp(0.0, 1.0) as f32;
+            }
+        }
+    }
+
+    /// Stores a transition, then runs the configured critic and actor steps.
+    pub fn observe(&mut self, s: &[f32], a: &[f32], r: f32, s2: &[f32]) {
+        self.replay.push(s, a, r, s2);
+        for _ in 0..self.critic_updates {
+            self.critic_step();
+        }
+        for _ in 0..self.actor_updates {
+            self.actor_step();
+        }
+    }
+
+    fn batch_size(&self) -> usize {
+        self.batch.min(self.replay.len())
+    }
+
+    /// One critic step on a fresh batch: TD targets from the target critic and the current
+    /// actor, an Adam step on the clipped MSE gradient, a soft target update. Returns the loss.
+    pub fn critic_step(&mut self) -> f32 {
+        let b = self.batch_size();
+        let n = self.n_act;
+        self.replay.sample(&mut self.sample_rng, b, &mut self.idx);
+        self.replay.gather(
+            &self.idx,
+            &mut self.bs,
+            &mut self.ba,
+            &mut self.br,
+            &mut self.bs2,
+        );
+        // Next actions from the current actor, then the target critic's value of them.
+        self.actor.forward(&self.g, &self.bs2, b * n, &mut self.aw);
+        self.critic
+            .forward(&self.q_target, &self.bs2, &self.aw.a, b, &mut self.cw);
+        for ((y, &r), &q2) in self.y[..b].iter_mut().zip(&self.br).zip(&self.cw.q) {
+            *y = r + self.gamma * q2;
+        }
+        let loss = self.critic.loss_grad(
+            &self.q,
+            &self.bs,
+            &self.ba,
+            &self.y,
+            b,
+            &mut self.cw,
+            &mut self.q_grad,
+        );
+        clip_grad_norm(&mut self.q_grad, self.clip);
+        self.q_adam.step(&mut self.q, &self.q_grad);
+        crate::learn::nn::soft_update(&mut self.q_target, &self.q, self.tau);
+        loss
+    }
+
+    /// The actor loss `−mean Q(s, π(s))` of the batch in `bs` (size `b`) and its genome-space
+    /// gradient in `g_grad`.
+    fn actor_loss_grad(&mut self, b: usize) -> f32 {
+        let rows = b * self.n_act;
+        self.actor.forward(&self.g, &self.bs, rows, &mut self.aw);
+        self.critic
+            .forward(&self.q, &self.bs, &self.aw.a, b, &mut self.cw);
+        let loss = -self.cw.q[..b].iter().sum::<f32>() / b as f32;
+        self.cw.dq[..b].fill(-1.0 / b as f32);
+        self.critic
+            .backward(&self.q, &self.bs, &self.aw.a, b, &mut self.cw, None);
+        self.critic.action_grad(&self.q, b, &self.cw, &mut self.da);
+        self.actor
+            .backward(&self.bs, rows, &self.da, &mut self.aw, &mut self.g_grad);
+        loss
+    }
+
+    /// One actor step on a fresh batch: Adam on the clipped gradient of `−mean Q(s, π(s))`,
+    /// then the genome is clamped to `[-1, 1]`. Returns the loss before the step.
+    pub fn actor_step(&mut self) -> f32 {
+        let b = self.batch_size();
+        self.replay.sample(&mut self.sample_rng, b, &mut self.idx);
+        self.replay.gather_s(&self.idx, &mut self.bs);
+        let loss = self.actor_loss_grad(b);
+        clip_grad_norm(&mut self.g_grad, self.clip);
+        self.g_adam.step(&mut self.g, &self.g_grad);
+        for x in &mut self.g {
+            *x = x.clamp(-1.0, 1.0);
+        }
+        loss
+    }
+}
+
+/// A standard normal draw (Box–Muller), so noise needs no extra dependency.
+fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
+    let u2: f64 = rng.random::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// The episode controller that learns: it turns control steps into transitions.
+struct LearningController<'a> {
+    agent: &'a mut Agent,
+    s: Vec<f32>,
+    a: Vec<f32>,
+    progress: f64,
+    open: bool,
+}
+
+impl Controller for LearningController<'_> {
+    fn control(&mut self, step: &ControlStep<'_>, actions: &mut [f32]) {
+        assert_eq!(
+            (step.n_act, step.inputs),
+            (self.agent.n_act, self.agent.inputs),
+            "the episode's robot does not match the DDPG learner's shape"
+        );
+        if self.open {
+            let r = (10.0 * (step.progress - self.progress)) as f32;
+            self.agent.observe(&self.s, &self.a, r, step.obs);
+        }
+        if step.last {
+            self.open = false;
+            return;
+        }
+        self.agent.act(step.obs, &mut self.a);
+        for (u, &a) in actions.iter_mut().zip(&self.a) {
+            *u = Actor::action_of(a);
+        }
+        self.s.copy_from_slice(step.obs);
+        self.progress = step.progress;
+        self.open = true;
+    }
+}
+
+/// A robot's DDPG lifetime behind the ask/tell [`Learner`] interface.
+#[derive(Clone, Debug)]
+pub struct DdpgLearner {
+    episodes: usize,
+    start: Seed,
+    agent: Agent,
+    trials: Vec<Trial>,
+    pending: Option<Trial>,
+    /// The fitness of `pending` once evaluated, so evaluating it again does not learn twice.
+    evaluated: Option<f64>,
+}
+
+impl DdpgLearner {
+    /// A learner for a robot with `n_act` actuated voxels and `inputs` inputs each, starting
+    /// from `start`, with every random stream derived from `rng_seed`.
+    pub fn new(
+        config: DdpgConfig,
+        n_act: usize,
+        inputs: usize,
+        start: Seed,
+        rng_seed: u64,
+    ) -> Result<DdpgLearner, DdpgError> {
+        config.check()?;
+        if n_act == 0 {
+            return Err(DdpgError::NoActuators);
+        }
+        if inputs != crate::brain::INPUTS && inputs != crate::brain::INPUTS_WITH_SENSOR {
+            return Err(DdpgError::Inputs(inputs));
+        }
+        check_genome(&start.genome, inputs)?;
+        let agent = Agent::new(&config, n_act, inputs, &start.genome, rng_seed);
+        Ok(DdpgLearner {
+            episodes: config.episodes,
+            start,
+            agent,
+            trials: Vec::new(),
+            pending: None,
+            evaluated: None,
+        })
+    }
+
+    /// Rebuilds an unfinished lifetime by re-running its stored trials in `life` (told ones,
+    /// in order; a trailing untold one is dropped and will be asked again). Fails if any
+    /// re-run genome or fitness differs from the stored one in any bit.
+    #[allow(clippy::too_many_arguments)]
+    pub fn restore(
+        config: DdpgConfig,
+        n_act: usize,
+        inputs: usize,
+        start: Seed,
+        rng_seed: u64,
+        stored: &[Trial],
+        life: &Lifetime,
+    ) -> Result<DdpgLearner, DdpgError> {
+        let mut l = DdpgLearner::new(config, n_act, inputs, start, rng_seed)?;
+        let told: Vec<&Trial> = stored.iter().take_while(|t| t.fitness.is_some()).collect();
+        if told.len() > l.episodes {
+            return Err(DdpgError::TooManyTrials {
+                stored: told.len(),
+                budget: l.episodes,
+            });
+        }
+        for s in told {
+            let t = l.ask().expect("within the budget");
+            if t.genome != s.genome || t.kind != s.kind || t.index != s.index {
+                return Err(DdpgError::GenomeMismatch { index: s.index });
+            }
+            let f = l.evaluate(&t, life);
+            let stored = s.fitness.expect("told");
+            if f.to_bits() != stored.to_bits() {
+                return Err(DdpgError::FitnessMismatch {
+                    index: s.index,
+                    stored,
+                    rerun: f,
+                });
+            }
+            l.tell(f);
+        }
+        Ok(l)
+    }
+
+    /// The learning state (actor, critic, buffer).
+    pub fn agent(&self) -> &Agent {
+        &self.agent
+    }
+
+    fn is_final(&self, index: usize) -> bool {
+        index + 1 == self.episodes
+    }
+}
+
+impl Learner for DdpgLearner {
+    fn ask(&mut self) -> Option<Trial> {
+        if let Some(p) = &self.pending {
+            return Some(p.clone());
+        }
+        let index = self.trials.len();
+        if index >= self.episodes {
+            return None;
+        }
+        let trial = if self.is_final(index) {
+            let best = best_of(&self.trials).expect("every earlier trial was told");
+            Trial {
+                index,
+                kind: TrialKind::Episode,
+                source: None,
+                genome: best.genome.clone(),
+                fitness: None,
+            }
+        } else if index == 0 {
+            Trial {
+                index,
+                kind: self.start.kind,
+                source: self.start.source,
+                genome: self.start.genome.clone(),
+                fitness: None,
+            }
+        } else {
+            Trial {
+                index,
+                kind: TrialKind::Episode,
+                source: None,
+                genome: self.agent.genome_f64(),
+                fitness: None,
+            }
+        };
+        self.pending = Some(trial.clone());
+        Some(trial)
+    }
+
+    /// Runs the asked trial: a learning episode, or for the last trial a plain episode of the
+    /// best genome. Evaluating the same asked trial again returns the first result without
+    /// learning twice.
+    fn evaluate(&mut self, trial: &Trial, life: &Lifetime) -> f64 {
+        let pending = self
+            .pending
+            .as_ref()
+            .expect("DdpgLearner::evaluate called without a pending ask");
+        assert_eq!(
+            pending.index, trial.index,
+            "DdpgLearner::evaluate must get the trial from the last ask"
+        );
+        if let Some(f) = self.evaluated {
+            return f;
+        }
+        let f = if self.is_final(trial.index) {
+            life.evaluate(&trial.genome)
+        } else {
+            let (n, i) = (self.agent.n_act, self.agent.inputs);
+            let mut c = LearningController {
+                agent: &mut self.agent,
+                s: vec![0.0; n * i],
+                a: vec![0.0; n],
+                progress: 0.0,
+                open: false,
+            };
+            episode::run(&life.body, &life.terrain, &life.spec, &mut c, None)
+        };
+        self.evaluated = Some(f);
+        f
+    }
+
+    fn tell(&mut self, fitness: f64) {
+        let mut t = self
+            .pending
+            .take()
+            .expect("DdpgLearner::tell called without a pending ask");
+        t.fitness = Some(fitness);
+        self.trials.push(t);
+        self.evaluated = None;
+    }
+
+    fn trials(&self) -> &[Trial] {
+        &self.trials
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::brain::{INPUTS, param_count};
+    use rand::SeedableRng;
+
+    fn agent(n_act: usize, config: &DdpgConfig, seed: u64) -> Agent {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let g: Vec<f64> = (0..param_count(INPUTS))
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        Agent::new(config, n_act, INPUTS, &g, seed)
+    }
+
+    fn fill(a: &mut Agent, k: usize, seed: u64) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let d = a.n_act * a.inputs;
+        for _ in 0..k {
+            let s: Vec<f32> = (0..d).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let s2: Vec<f32> = (0..d).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let act: Vec<f32> = (0..a.n_act).map(|_| rng.random_range(0.0..1.0)).collect();
+            a.replay.push(&s, &act, rng.random_range(-1.0..1.0), &s2);
+        }
+    }
+
+    #[test]
+    fn actor_gradient_through_the_critic_matches_finite_differences() {
+        let config = DdpgConfig {
+            batch: 5,
+            ..DdpgConfig::default()
+        };
+        let mut a = agent(3, &config, 11);
+        // Shrink the genome so the sigmoids are not saturated and the gradient is not tiny.
+        for x in &mut a.g {
+            *x *= 0.2;
+        }
+        // Larger critic weights so the ReLUs are mixed.
+        for x in &mut a.q {
+            *x *= 3.0;
+        }
+        fill(&mut a, 5, 12);
+        let b = 5;
+        a.replay.sample(&mut a.sample_rng, b, &mut a.idx);
+        a.replay.gather_s(&a.idx, &mut a.bs);
+        a.actor_loss_grad(b);
+        let grad = a.g_grad.clone();
+        let f64s = |x: &[f32]| x.iter().map(|&v| v as f64).collect::<Vec<f64>>();
+        let (q64, s64) = (f64s(&a.q), f64s(&a.bs));
+        let loss = |g: &[f64]| {
+            let acts = actor::reference::act(&a.actor, g, &s64, b * a.n_act);
+            let q = critic::reference::q(&a.critic, &q64, &s64, &acts, b);
+            -q.iter().sum::<f64>() / b as f64
+        };
+        let scale = grad.iter().fold(0.0f64, |m, v| m.max(v.abs() as f64));
+        assert!(scale > 1e-6, "{scale}");
+        let h = 1e-6;
+        let g0 = f64s(&a.g);
+        for i in 0..grad.len() {
+            let mut g = g0.clone();
+            g[i] += h;
+            let up = loss(&g);
+            g[i] -= 2.0 * h;
+            let fd = (up - loss(&g)) / (2.0 * h);
+            // f32 analytic vs f64 central difference: see critic::tests::close.
+            let err = (grad[i] as f64 - fd).abs();
+            assert!(
+                err <= 1e-3 * fd.abs() + 1e-4 * scale,
+                "gene {i}: {} vs {fd}",
+                grad[i]
+            );
+        }
+    }
+
+    #[test]
+    fn actor_steps_keep_the_genome_in_the_box() {
+        // A huge learning rate drives genes against the walls.
+        let config = DdpgConfig {
+            lr: 0.5,
+            ..DdpgConfig::default()
+        };
+        let mut a = agent(2, &config, 21);
+        fill(&mut a, 100, 22);
+        let mut at_wall = 0;
+        for _ in 0..30 {
+            a.actor_step();
+            assert!(a.g.iter().all(|x| (-1.0..=1.0).contains(x)));
+            at_wall = a.g.iter().filter(|x| x.abs() == 1.0).count();
+        }
+        assert!(
+            at_wall > 0,
+            "the test must actually push genes out of the box"
+        );
+    }
+
+    #[test]
+    fn critic_steps_reduce_the_td_error_on_a_fixed_buffer() {
+        let config = DdpgConfig {
+            lr: 1e-3,
+            gamma: 0.0, // targets are the rewards: plain regression
+            batch: 32,
+            ..DdpgConfig::default()
+        };
+        let mut a = agent(2, &config, 31);
+        fill(&mut a, 32, 32);
+        let first = a.critic_step();
+        let mut last = first;
+        for _ in 0..300 {
+            last = a.critic_step();
+        }
+        assert!(last < 0.2 * first, "{first} → {last}");
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_updates() {
+        let config = DdpgConfig::default();
+        let mut a = agent(3, &config, 41);
+        let mut b = agent(3, &config, 41);
+        fill(&mut a, 80, 42);
+        fill(&mut b, 80, 42);
+        for _ in 0..5 {
+            assert_eq!(a.critic_step().to_bits(), b.critic_step().to_bits());
+            assert_eq!(a.actor_step().to_bits(), b.actor_step().to_bits());
+        }
+        assert_eq!(a.g, b.g);
+        assert_eq!(a.q, b.q);
+        let mut c = agent(3, &config, 43);
+        fill(&mut c, 80, 42);
+        assert_ne!(a.q_target, c.q_target);
+    }
+
+    #[test]
+    fn noise_perturbs_actions_within_range_and_zero_noise_does_not() {
+        let mut quiet = agent(4, &DdpgConfig::default(), 51);
+        let mut noisy = agent(
+            4,
+            &DdpgConfig {
+                noise: 0.3,
+                ..DdpgConfig::default()
+            },
+            51,
+        );
+        let obs = vec![0.3f32; 4 * INPUTS];
+        let (mut a, mut b) = (vec![0.0; 4], vec![0.0; 4]);
+        quiet.act(&obs, &mut a);
+        let mut plain = vec![0.0; 4];
+        quiet.actor.act(&quiet.g, &obs, &mut plain);
+        assert_eq!(a, plain);
+        noisy.act(&obs, &mut b);
+        assert_ne!(a, b);
+        assert!(b.iter().all(|x| (0.0..=1.0).contains(x)));
+    }
+
+    #[test]
+    fn bad_settings_are_rejected_with_their_name() {
+        let seed = Seed {
+            genome: vec![0.0; param_count(INPUTS)],
+            kind: TrialKind::Initial,
+            source: None,
+        };
+        let e = DdpgLearner::new(
+            DdpgConfig {
+                batch: 0,
+                ..DdpgConfig::default()
+            },
+            2,
+            INPUTS,
+            seed.clone(),
+            1,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("batch = 0"), "{e}");
+        let e = DdpgLearner::new(
+            DdpgConfig {
+                gamma: 1.5,
+                ..DdpgConfig::default()
+            },
+            2,
+            INPUTS,
+            seed.clone(),
+            1,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("gamma = 1.5"), "{e}");
+        let e = DdpgLearner::new(DdpgConfig::default(), 0, INPUTS, seed.clone(), 1).unwrap_err();
+        assert_eq!(e, DdpgError::NoActuators);
+        let e = DdpgLearner::new(DdpgConfig::default(), 2, 31, seed, 1).unwrap_err();
+        assert!(matches!(e, DdpgError::Genome(_)), "{e}");
+    }
+
+    #[test]
+    fn config_defaults_follow_the_spec_and_fill_missing_fields() {
+        let c: DdpgConfig = toml::from_str("episodes = 10\nnoise = 0.1").unwrap();
+        assert_eq!(c.episodes, 10);
+        assert_eq!(c.noise, 0.1);
+        assert_eq!(c.batch, 64);
+        assert_eq!(c.buffer, 2000);
+        assert_eq!(c.critic_updates, 5);
+        assert_eq!(c.actor_updates, 1);
+        assert_eq!((c.lr, c.gamma, c.tau, c.clip), (1e-4, 0.95, 0.01, 1.0));
+        assert!(toml::from_str::<DdpgConfig>("batchsize = 3").is_err());
+    }
+}

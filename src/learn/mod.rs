@@ -9,6 +9,7 @@
 
 pub mod bo;
 pub mod ddpg;
+pub mod nn;
 
 use crate::body::Body;
 use crate::episode::{self, EpisodeSpec};

@@ -1,0 +1,327 @@
+//! Small dense-network kernels for DDPG: a bounds-checked matrix product over
+//! `matrixmultiply::sgemm`, Adam, global-norm gradient clipping and soft target updates.
+//!
+//! Everything is `f32` over flat parameter slices, so one network's parameters are one slice
+//! and Adam, clipping and the soft update are single passes over it. The passes are written
+//! over fixed-width chunks with independent accumulators so the compiler vectorises them; each
+//! fixes its summation order, so results are bit-identical from run to run on one machine.
+
+/// A strided view of a matrix: element `(r, c)` is `data[r·rs + c·cs]`.
+///
+/// Transposing is swapping the strides, which is how the backward passes read `Xᵀ` without
+/// copying.
+#[derive(Clone, Copy, Debug)]
+pub struct Mat<'a> {
+    data: &'a [f32],
+    rows: usize,
+    cols: usize,
+    rs: usize,
+    cs: usize,
+}
+
+impl<'a> Mat<'a> {
+    /// A row-major `rows × cols` matrix at the start of `data`.
+    pub fn rm(data: &'a [f32], rows: usize, cols: usize) -> Mat<'a> {
+        Mat::strided(data, rows, cols, cols, 1)
+    }
+
+    /// A matrix with explicit row and column strides.
+    pub fn strided(data: &'a [f32], rows: usize, cols: usize, rs: usize, cs: usize) -> Mat<'a> {
+        assert!(
+            rows == 0 || cols == 0 || (rows - 1) * rs + (cols - 1) * cs < data.len(),
+            "a {rows}×{cols} matrix with strides ({rs}, {cs}) does not fit in {} values",
+            data.len()
+        );
+        Mat {
+            data,
+            rows,
+            cols,
+            rs,
+            cs,
+        }
+    }
+
+    /// The transpose (no copy).
+    pub fn t(self) -> Mat<'a> {
+        Mat {
+            data: self.data,
+            rows: self.cols,
+            cols: self.rows,
+            rs: self.cs,
+            cs: self.rs,
+        }
+    }
+
+    /// Rows.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// Columns.
+    pub fn cols(&self) -> usize {
+        self.cols
+    }
+}
+
+/// `C ← α·A·B + β·C` with `C` row-major `a.rows × b.cols` at the start of `c`. With `β = 0`,
+/// `C`'s old contents are never read (they may be garbage).
+pub fn gemm(alpha: f32, a: Mat<'_>, b: Mat<'_>, beta: f32, c: &mut [f32]) {
+    assert_eq!(
+        a.cols, b.rows,
+        "inner dimensions differ: {}×{} · {}×{}",
+        a.rows, a.cols, b.rows, b.cols
+    );
+    let (m, k, n) = (a.rows, a.cols, b.cols);
+    assert!(
+        c.len() >= m * n,
+        "output of {m}×{n} does not fit in {}",
+        c.len()
+    );
+    if m == 0 || n == 0 {
+        return;
+    }
+    if k == 0 {
+        for x in &mut c[..m * n] {
+            *x = if beta == 0.0 { 0.0 } else { beta * *x };
+        }
+        return;
+    }
+    // SAFETY: `Mat::strided` checked that every element (r, c) of A and B lies inside its
+    // slice, and `c` holds the m·n row-major outputs; the slices do not alias (`c` is `&mut`).
+    unsafe {
+        matrixmultiply::sgemm(
+            m,
+            k,
+            n,
+            alpha,
+            a.data.as_ptr(),
+            a.rs as isize,
+            a.cs as isize,
+            b.data.as_ptr(),
+            b.rs as isize,
+            b.cs as isize,
+            beta,
+            c.as_mut_ptr(),
+            n as isize,
+            1,
+        );
+    }
+}
+
+/// Lanes of the chunked reductions: wide enough for AVX-512, fixed so the summation order
+/// (and so every result bit) does not depend on the machine's vector width.
+const LANES: usize = 16;
+
+/// `Σ xᵢ²`, summed in a fixed chunked order.
+pub fn sum_squares(x: &[f32]) -> f32 {
+    let mut acc = [0.0f32; LANES];
+    let mut chunks = x.chunks_exact(LANES);
+    for ch in &mut chunks {
+        for l in 0..LANES {
+            acc[l] += ch[l] * ch[l];
+        }
+    }
+    let mut s: f32 = chunks.remainder().iter().map(|v| v * v).sum();
+    for a in acc {
+        s += a;
+    }
+    s
+}
+
+/// `Σ aᵢ·bᵢ`, summed in a fixed chunked order.
+pub fn dot(a: &[f32], b: &[f32]) -> f32 {
+    debug_assert_eq!(a.len(), b.len());
+    let mut acc = [0.0f32; LANES];
+    let mut ca = a.chunks_exact(LANES);
+    let mut cb = b.chunks_exact(LANES);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        for l in 0..LANES {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let mut s: f32 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for v in acc {
+        s += v;
+    }
+    s
+}
+
+/// Clips a gradient to global L2 norm `max_norm` the way PyTorch's `clip_grad_norm_` does
+/// (scale by `max_norm / (norm + 1e-6)` when that is below 1). Returns the norm before
+/// clipping. The norm is over the whole slice: one network's gradient.
+pub fn clip_grad_norm(grad: &mut [f32], max_norm: f32) -> f32 {
+    let norm = sum_squares(grad).sqrt();
+    let coef = max_norm / (norm + 1e-6);
+    if coef < 1.0 {
+        for g in grad.iter_mut() {
+            *g *= coef;
+        }
+    }
+    norm
+}
+
+/// `target ← τ·source + (1 − τ)·target`, the soft (Polyak) update of a target network.
+pub fn soft_update(target: &mut [f32], source: &[f32], tau: f32) {
+    debug_assert_eq!(target.len(), source.len());
+    let keep = 1.0 - tau;
+    for (t, s) in target.iter_mut().zip(source) {
+        *t = tau * s + keep * *t;
+    }
+}
+
+/// Adam (Kingma & Ba) with PyTorch's defaults and bias correction, for one flat parameter
+/// slice; its moments persist across a robot's episodes.
+#[derive(Clone, Debug)]
+pub struct Adam {
+    lr: f32,
+    beta1: f32,
+    beta2: f32,
+    eps: f32,
+    m: Vec<f32>,
+    v: Vec<f32>,
+    t: i32,
+}
+
+impl Adam {
+    /// Adam for `len` parameters with learning rate `lr` and β1 0.9, β2 0.999, ε 1e-8.
+    pub fn new(len: usize, lr: f32) -> Adam {
+        Adam {
+            lr,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            m: vec![0.0; len],
+            v: vec![0.0; len],
+            t: 0,
+        }
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> i32 {
+        self.t
+    }
+
+    /// One descent step: `θ ← θ − lr·m̂/(√v̂ + ε)`.
+    pub fn step(&mut self, params: &mut [f32], grad: &[f32]) {
+        assert_eq!(params.len(), self.m.len(), "Adam built for another size");
+        assert_eq!(grad.len(), self.m.len(), "gradient of another size");
+        self.t += 1;
+        let (b1, b2) = (self.beta1, self.beta2);
+        // Bias corrections in f64, as PyTorch computes them in Python floats.
+        let bc1 = 1.0 - (b1 as f64).powi(self.t);
+        let bc2 = 1.0 - (b2 as f64).powi(self.t);
+        let step = (self.lr as f64 / bc1) as f32;
+        let inv_sqrt_bc2 = (1.0 / bc2.sqrt()) as f32;
+        let eps = self.eps;
+        for (((p, &g), m), v) in params
+            .iter_mut()
+            .zip(grad)
+            .zip(self.m.iter_mut())
+            .zip(self.v.iter_mut())
+        {
+            *m = b1 * *m + (1.0 - b1) * g;
+            *v = b2 * *v + (1.0 - b2) * g * g;
+            *p -= step * *m / (v.sqrt() * inv_sqrt_bc2 + eps);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gemm_matches_naive_products_with_transposes() {
+        let a: Vec<f32> = (0..12).map(|i| i as f32 * 0.5 - 2.0).collect(); // 3×4
+        let b: Vec<f32> = (0..20).map(|i| (i as f32).sin()).collect(); // 4×5
+        let mut c = vec![f32::NAN; 15];
+        gemm(1.0, Mat::rm(&a, 3, 4), Mat::rm(&b, 4, 5), 0.0, &mut c);
+        for r in 0..3 {
+            for j in 0..5 {
+                let e: f32 = (0..4).map(|k| a[r * 4 + k] * b[k * 5 + j]).sum();
+                assert!((c[r * 5 + j] - e).abs() < 1e-5, "{r},{j}");
+            }
+        }
+        // (Aᵀ)ᵀ·B with beta = 1 accumulates.
+        let at: Vec<f32> = (0..12).map(|i| a[(i % 3) * 4 + i / 3]).collect(); // 4×3 = Aᵀ
+        let c0 = c.clone();
+        gemm(1.0, Mat::rm(&at, 4, 3).t(), Mat::rm(&b, 4, 5), 1.0, &mut c);
+        for (x, y) in c.iter().zip(&c0) {
+            assert!((x - 2.0 * y).abs() < 1e-4);
+        }
+    }
+
+    #[test]
+    #[should_panic(expected = "does not fit")]
+    fn a_view_larger_than_its_slice_is_refused() {
+        Mat::rm(&[0.0; 5], 2, 3);
+    }
+
+    #[test]
+    fn clipping_caps_the_global_norm_and_leaves_small_gradients_alone() {
+        let mut g: Vec<f32> = (0..1000).map(|i| ((i * 7919) % 13) as f32 - 6.0).collect();
+        let before = sum_squares(&g).sqrt();
+        assert!(before > 1.0);
+        let dir: Vec<f32> = g.iter().map(|x| x / before).collect();
+        let reported = clip_grad_norm(&mut g, 1.0);
+        assert_eq!(reported, before);
+        let after = sum_squares(&g).sqrt();
+        assert!((after - 1.0).abs() < 1e-4, "{after}");
+        for (x, d) in g.iter().zip(&dir) {
+            assert!((x - d).abs() < 1e-5, "clipping keeps the direction");
+        }
+        let mut small = vec![0.01f32; 100]; // norm 0.1
+        let copy = small.clone();
+        clip_grad_norm(&mut small, 1.0);
+        assert_eq!(small, copy);
+    }
+
+    #[test]
+    fn adam_first_step_moves_each_parameter_by_lr_against_its_gradient_sign() {
+        // With bias correction, step 1 is lr·g/(|g| + ε) ≈ lr·sign(g).
+        let mut p = vec![0.5f32, -0.5, 0.0];
+        let g = [2.0f32, -0.001, 1e3];
+        let mut adam = Adam::new(3, 1e-2);
+        adam.step(&mut p, &g);
+        assert!((p[0] - 0.49).abs() < 1e-6, "{p:?}");
+        assert!((p[1] + 0.49).abs() < 1e-5, "{p:?}");
+        assert!((p[2] + 0.01).abs() < 1e-6, "{p:?}");
+        assert_eq!(adam.steps(), 1);
+    }
+
+    #[test]
+    fn adam_minimises_a_quadratic() {
+        let mut p = vec![3.0f32, -2.0];
+        let mut adam = Adam::new(2, 0.05);
+        for _ in 0..2000 {
+            let g = [2.0 * (p[0] - 1.0), 2.0 * (p[1] + 1.0)];
+            adam.step(&mut p, &g);
+        }
+        assert!(
+            (p[0] - 1.0).abs() < 1e-2 && (p[1] + 1.0).abs() < 1e-2,
+            "{p:?}"
+        );
+    }
+
+    #[test]
+    fn soft_update_moves_tau_of_the_way() {
+        let mut t = vec![0.0f32, 1.0];
+        soft_update(&mut t, &[1.0, 1.0], 0.25);
+        assert_eq!(t, vec![0.25, 1.0]);
+    }
+
+    #[test]
+    fn reductions_match_plain_sums() {
+        let x: Vec<f32> = (0..37).map(|i| i as f32 * 0.1).collect();
+        let y: Vec<f32> = (0..37).map(|i| 1.0 - i as f32 * 0.01).collect();
+        let d: f64 = x.iter().zip(&y).map(|(a, b)| *a as f64 * *b as f64).sum();
+        let s: f64 = x.iter().map(|a| (*a as f64).powi(2)).sum();
+        assert!((dot(&x, &y) as f64 - d).abs() < 1e-4);
+        assert!((sum_squares(&x) as f64 - s).abs() < 1e-3);
+    }
+}
