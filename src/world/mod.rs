@@ -1,0 +1,485 @@
+//! The soft-voxel world on rapier2d (SPEC §2-3).
+//!
+//! A body is a lattice of point masses (one dynamic rapier body per grid point, rotations
+//! locked, a small ball collider each) joined by rapier spring joints along every voxel edge
+//! (shared edges once) and both diagonals of every voxel; see [`lattice`] for the topology and
+//! the stiffness table. The terrain is fixed cuboids, one per run of equal column height
+//! ([`ground`]), so risers are vertical faces.
+//!
+//! Choices the SPEC leaves open, and why:
+//! - Corner balls rest *on* the surface: a ball's centre starts one [`BALL_RADIUS`] above the
+//!   surface, so the lowest voxel row's bottom edge is at `surface + BALL_RADIUS`.
+//! - An edge shared by an actuator and a passive voxel follows the actuator's target alone (the
+//!   passive voxel resists through the shared edge's stiffness, the mean of both types, and
+//!   through its own diagonals); an edge shared by two actuators that both actuate it takes the
+//!   mean target, as SPEC says.
+//! - Touch (input 27) is an exact geometric test against the terrain columns, not rapier's
+//!   contact list: a corner touches when its ball is within [`TOUCH_TOLERANCE`] of the surface.
+//!   It is cheaper, deterministic by construction and does not depend on speculative contacts.
+//! - Inversion guard: after each step's forces are reset, any voxel whose area falls below
+//!   [`AREA_GUARD`]·L² gets a one-sided force along the area gradient of its corners, pushing the
+//!   area back up. Rapier's springs alone let an occasional voxel fold under heavy load.
+
+pub mod ground;
+pub mod lattice;
+
+use crate::body::{Body, GRID, Voxel};
+use crate::terrain::Terrain;
+use ground::Ground;
+use lattice::Lattice;
+use rapier2d::prelude::*;
+
+/// Voxel edge length L in metres.
+pub const VOXEL: f32 = 0.1;
+/// Simulation step in seconds.
+pub const DT: f32 = 0.01;
+/// Gravitational acceleration, m/s².
+pub const GRAVITY: f32 = 9.81;
+/// Radius of each corner's ball collider, metres.
+pub const BALL_RADIUS: f32 = 0.01;
+/// Mass of each corner point, kg.
+pub const CORNER_MASS: f32 = 0.05;
+/// A corner touches the terrain when its ball is at most this far from the surface (metres).
+pub const TOUCH_TOLERANCE: f32 = 0.002;
+/// Below this fraction of L² a voxel's area is pushed back up by the inversion guard.
+pub const AREA_GUARD: f32 = 0.35;
+/// Stiffness of the inversion guard, N per (m² of missing area · m of gradient).
+const AREA_GUARD_STIFFNESS: f32 = 6.0e5;
+/// Rapier substeps per step (`num_solver_iterations`).
+pub const SOLVER_ITERATIONS: usize = 8;
+/// Period of the time signal inputs, in steps.
+pub const CLOCK_PERIOD: usize = 25;
+
+const BALL_GROUP: Group = Group::GROUP_1;
+const TERRAIN_GROUP: Group = Group::GROUP_2;
+
+/// Physical parameters of the world; `Default` gives SPEC's values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WorldParams {
+    /// Ground friction coefficient (scenario field, default 1.0).
+    pub friction: f32,
+}
+
+impl Default for WorldParams {
+    fn default() -> Self {
+        WorldParams { friction: 1.0 }
+    }
+}
+
+/// Set-ups beyond SPEC's world, for tests and tools: the default is SPEC's world.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Setup {
+    /// Gravitational acceleration in m/s² (pointing down).
+    pub gravity: f32,
+    /// Extra height of the body above its resting position, metres.
+    pub lift: f32,
+    /// Fix the corners of the body's leftmost grid column in place (a cantilever).
+    pub pin_left: bool,
+}
+
+impl Default for Setup {
+    fn default() -> Self {
+        Setup {
+            gravity: GRAVITY,
+            lift: 0.0,
+            pin_left: false,
+        }
+    }
+}
+
+struct Joint {
+    handle: ImpulseJointHandle,
+    /// Index into `lattice.springs`.
+    spring: usize,
+    /// Current rest length, metres.
+    rest: f32,
+    stiffness: f32,
+    damping: f32,
+}
+
+/// One robot in its world.
+pub struct World {
+    physics: PhysicsWorld,
+    lattice: Lattice,
+    ground: Ground,
+    corners: Vec<RigidBodyHandle>,
+    joints: Vec<Joint>,
+    /// Indices into `joints` of the springs some actuator drives.
+    driven: Vec<usize>,
+    actions: Vec<f32>,
+    step: usize,
+    /// Scratch positions, one per corner, refreshed each step.
+    pos: Vec<[f32; 2]>,
+}
+
+impl World {
+    /// Builds the robot `body` standing at the terrain's start position.
+    pub fn new(body: &Body, terrain: &Terrain, params: &WorldParams) -> World {
+        World::with_setup(body, terrain, params, &Setup::default())
+    }
+
+    /// Builds the world with a non-default [`Setup`].
+    pub fn with_setup(
+        body: &Body,
+        terrain: &Terrain,
+        params: &WorldParams,
+        setup: &Setup,
+    ) -> World {
+        let lattice = Lattice::new(body);
+        let ground = Ground::new(terrain, VOXEL);
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = Vector::new(0.0, -setup.gravity);
+        let ip = &mut physics.integration_parameters;
+        ip.dt = DT;
+        ip.num_solver_iterations = SOLVER_ITERATIONS;
+        // Stiffer contacts than rapier's defaults: with them balls sank 5-7 mm, most of a
+        // ball's radius.
+        ip.static_contact_softness = SpringCoefficients::new(120.0, 5.0);
+        ip.contact_softness = SpringCoefficients::new(120.0, 5.0);
+        ip.normalized_allowed_linear_error = 0.0005;
+        ip.normalized_prediction_distance = 0.005;
+
+        for (x0, x1, h) in ground.runs() {
+            let hx = (x1 - x0) / 2.0;
+            let hy = (h - (ground.min_height() - ground::DEPTH)) / 2.0;
+            let collider = ColliderBuilder::cuboid(hx, hy)
+                .translation(Vector::new(x0 + hx, h - hy))
+                .friction(params.friction)
+                .collision_groups(InteractionGroups::new(
+                    TERRAIN_GROUP,
+                    BALL_GROUP,
+                    InteractionTestMode::And,
+                ))
+                .build();
+            physics.colliders.insert(collider);
+        }
+
+        // Placement: bottom-left of the body's bounding box at terrain.start(width).
+        let filled: Vec<(usize, usize)> = (0..GRID * GRID)
+            .filter(|&i| body.cells()[i].is_filled())
+            .map(|i| (i / GRID, i % GRID))
+            .collect();
+        let min_c = filled.iter().map(|p| p.1).min().unwrap_or(0);
+        let max_c = filled.iter().map(|p| p.1).max().unwrap_or(0);
+        let max_r = filled.iter().map(|p| p.0).max().unwrap_or(0);
+        let (sx, sy) = terrain.start(max_c - min_c + 1);
+        let base_x = sx as f32 * VOXEL;
+        let base_y = sy as f32 * VOXEL + BALL_RADIUS + setup.lift;
+
+        let mut corners = Vec::with_capacity(lattice.points.len());
+        let mut pos = Vec::with_capacity(lattice.points.len());
+        for &(r, c) in &lattice.points {
+            let x = base_x + (c as f32 - min_c as f32) * VOXEL;
+            let y = base_y + (max_r as f32 + 1.0 - r as f32) * VOXEL;
+            let pinned = setup.pin_left && c == min_c;
+            let rb = if pinned {
+                RigidBodyBuilder::fixed()
+            } else {
+                RigidBodyBuilder::dynamic()
+            }
+            .translation(Vector::new(x, y))
+            .lock_rotations()
+            .additional_mass(CORNER_MASS)
+            .can_sleep(false)
+            .build();
+            let h = physics.bodies.insert(rb);
+            let ball = ColliderBuilder::ball(BALL_RADIUS)
+                .density(0.0)
+                .friction(params.friction)
+                .collision_groups(InteractionGroups::new(
+                    BALL_GROUP,
+                    TERRAIN_GROUP,
+                    InteractionTestMode::And,
+                ))
+                .build();
+            physics
+                .colliders
+                .insert_with_parent(ball, h, &mut physics.bodies);
+            corners.push(h);
+            pos.push([x, y]);
+        }
+
+        let actions = vec![1.0; lattice.actuators.len()];
+        let mut joints = Vec::with_capacity(lattice.springs.len());
+        let mut driven = Vec::new();
+        // Effective mass of a spring between two equal corner masses.
+        let m_eff = CORNER_MASS / 2.0;
+        for (i, s) in lattice.springs.iter().enumerate() {
+            let rest = Lattice::rest_length(s, &actions) * VOXEL;
+            let damping = 2.0 * s.damping_ratio * (s.stiffness * m_eff).sqrt();
+            let joint = SpringJointBuilder::new(rest, s.stiffness, damping)
+                .spring_model(MotorModel::ForceBased)
+                .build();
+            let handle = physics
+                .impulse_joints
+                .insert(corners[s.a], corners[s.b], joint, true);
+            if !s.actuators.is_empty() {
+                driven.push(joints.len());
+            }
+            joints.push(Joint {
+                handle,
+                spring: i,
+                rest,
+                stiffness: s.stiffness,
+                damping,
+            });
+        }
+
+        World {
+            physics,
+            lattice,
+            ground,
+            corners,
+            joints,
+            driven,
+            actions,
+            step: 0,
+            pos,
+        }
+    }
+
+    /// Number of actuated voxels (row-major order, as [`Body::actuators`]).
+    pub fn actuator_count(&self) -> usize {
+        self.lattice.actuators.len()
+    }
+
+    /// Sets each actuator's action `u ∈ [0.6, 1.6]` (values outside are clamped); held until
+    /// the next call. `actions` has one value per actuator; extra values are ignored and
+    /// missing ones keep their previous action.
+    pub fn set_actions(&mut self, actions: &[f32]) {
+        for (a, &u) in self.actions.iter_mut().zip(actions) {
+            *a = u.clamp(crate::brain::ACTION_MIN, crate::brain::ACTION_MAX);
+        }
+        for &j in &self.driven {
+            let joint = &mut self.joints[j];
+            let rest =
+                Lattice::rest_length(&self.lattice.springs[joint.spring], &self.actions) * VOXEL;
+            if rest != joint.rest {
+                joint.rest = rest;
+                if let Some(ij) = self.physics.impulse_joints.get_mut(joint.handle, false) {
+                    ij.data.set_motor_position(
+                        JointAxis::LinX,
+                        rest,
+                        joint.stiffness,
+                        joint.damping,
+                    );
+                }
+            }
+        }
+    }
+
+    /// Advances one step of [`DT`].
+    pub fn step(&mut self) {
+        self.apply_area_guard();
+        self.physics.step();
+        self.step += 1;
+        for (p, &h) in self.pos.iter_mut().zip(&self.corners) {
+            let t = self.physics.bodies[h].translation();
+            *p = [t.x, t.y];
+        }
+    }
+
+    /// Resets user forces and pushes every voxel whose area is below [`AREA_GUARD`]·L² back up
+    /// along its area gradient (one-sided, so it never acts on a healthy voxel).
+    fn apply_area_guard(&mut self) {
+        let threshold = AREA_GUARD * VOXEL * VOXEL;
+        for &h in &self.corners {
+            self.physics.bodies[h].reset_forces(false);
+        }
+        for &(_, _, c) in &self.lattice.voxels {
+            let p = c.map(|i| self.pos[i]);
+            let area = quad_area(&p);
+            if area >= threshold {
+                continue;
+            }
+            let k = AREA_GUARD_STIFFNESS * (threshold - area);
+            // Counter-clockwise order (y up): bottom-left, bottom-right, top-right, top-left.
+            let ccw = [c[3], c[2], c[1], c[0]];
+            for i in 0..4 {
+                let next = self.pos[ccw[(i + 1) % 4]];
+                let prev = self.pos[ccw[(i + 3) % 4]];
+                // ∂A/∂x_i = (y_{i+1} - y_{i-1}) / 2, ∂A/∂y_i = (x_{i-1} - x_{i+1}) / 2.
+                let g = Vector::new((next[1] - prev[1]) / 2.0, (prev[0] - next[0]) / 2.0);
+                self.physics.bodies[self.corners[ccw[i]]].add_force(g * k, false);
+            }
+        }
+    }
+
+    /// Steps taken since the start.
+    pub fn step_index(&self) -> usize {
+        self.step
+    }
+
+    /// Writes every actuator's input vector (SPEC §3), `actuator_count × inputs` row-major;
+    /// `direction` is `Some(±1)` in sensing scenarios (then inputs = 31), else `None` (30).
+    pub fn sense(&self, direction: Option<f32>, out: &mut [f32]) {
+        let inputs = if direction.is_some() {
+            crate::brain::INPUTS_WITH_SENSOR
+        } else {
+            crate::brain::INPUTS
+        };
+        let theta =
+            2.0 * std::f32::consts::PI * (self.step % CLOCK_PERIOD) as f32 / CLOCK_PERIOD as f32;
+        let vel: Vec<[f32; 2]> = self
+            .corners
+            .iter()
+            .map(|&h| {
+                let v = self.physics.bodies[h].linvel();
+                [v.x, v.y]
+            })
+            .collect();
+        for (a, (&(r, c), o)) in self
+            .lattice
+            .actuators
+            .iter()
+            .zip(out.chunks_exact_mut(inputs))
+            .enumerate()
+        {
+            let _ = a;
+            let mut k = 0;
+            for dr in -1isize..=1 {
+                for dc in -1isize..=1 {
+                    let (nr, nc) = (r as isize + dr, c as isize + dc);
+                    let voxel = self.voxel_at(nr, nc);
+                    match voxel {
+                        Some(vi) => {
+                            let corners = self.lattice.voxels[vi].2;
+                            o[k] = quad_area(&corners.map(|i| self.pos[i])) / (VOXEL * VOXEL);
+                            let (mut vx, mut vy) = (0.0, 0.0);
+                            for &i in &corners {
+                                vx += vel[i][0];
+                                vy += vel[i][1];
+                            }
+                            o[9 + 2 * k] = (vx / 4.0).tanh();
+                            o[10 + 2 * k] = (vy / 4.0).tanh();
+                        }
+                        None => {
+                            o[k] = 0.0;
+                            o[9 + 2 * k] = 0.0;
+                            o[10 + 2 * k] = 0.0;
+                        }
+                    }
+                    k += 1;
+                }
+            }
+            let vi = self
+                .voxel_at(r as isize, c as isize)
+                .expect("actuator voxel");
+            o[27] = if self.voxel_touching(vi) { 1.0 } else { 0.0 };
+            let mut i = 28;
+            if let Some(d) = direction {
+                o[i] = d;
+                i += 1;
+            }
+            o[i] = theta.sin();
+            o[i + 1] = theta.cos();
+        }
+    }
+
+    fn voxel_at(&self, r: isize, c: isize) -> Option<usize> {
+        if r < 0 || c < 0 || r >= GRID as isize || c >= GRID as isize {
+            return None;
+        }
+        self.lattice.voxel_of_cell[r as usize * GRID + c as usize]
+    }
+
+    fn corner_touching(&self, i: usize) -> bool {
+        let [x, y] = self.pos[i];
+        self.ground.signed_distance(x, y) <= BALL_RADIUS + TOUCH_TOLERANCE
+    }
+
+    fn voxel_touching(&self, vi: usize) -> bool {
+        self.lattice.voxels[vi]
+            .2
+            .iter()
+            .any(|&i| self.corner_touching(i))
+    }
+
+    /// Mean x of all corner masses, in metres.
+    pub fn mean_x(&self) -> f64 {
+        let sum: f64 = self.pos.iter().map(|p| p[0] as f64).sum();
+        sum / self.pos.len() as f64
+    }
+
+    /// Mean y of all corner masses, in metres.
+    pub fn mean_y(&self) -> f64 {
+        let sum: f64 = self.pos.iter().map(|p| p[1] as f64).sum();
+        sum / self.pos.len() as f64
+    }
+
+    /// Every voxel's type and its 4 corner positions (metres; top-left, top-right,
+    /// bottom-right, bottom-left), row-major: what a renderer draws.
+    pub fn voxel_quads(&self) -> Vec<(Voxel, [[f32; 2]; 4])> {
+        self.lattice
+            .voxels
+            .iter()
+            .map(|&(_, v, c)| (v, c.map(|i| self.pos[i])))
+            .collect()
+    }
+
+    /// Positions of every corner mass (metres), in grid-point row-major order.
+    pub fn corner_positions(&self) -> &[[f32; 2]] {
+        &self.pos
+    }
+
+    /// Grid point `(row, col)` of every corner, in the order of [`World::corner_positions`].
+    pub fn corner_grid_points(&self) -> &[(usize, usize)] {
+        &self.lattice.points
+    }
+
+    /// Velocity of every corner mass (m/s).
+    pub fn corner_velocities(&self) -> Vec<[f32; 2]> {
+        self.corners
+            .iter()
+            .map(|&h| {
+                let v = self.physics.bodies[h].linvel();
+                [v.x, v.y]
+            })
+            .collect()
+    }
+
+    /// Area of the voxel at body cell `(row, col)` in m² (positive unless inverted), or `None`
+    /// for an empty or outside cell.
+    pub fn voxel_area(&self, row: usize, col: usize) -> Option<f32> {
+        let vi = self.voxel_at(row as isize, col as isize)?;
+        Some(quad_area(&self.lattice.voxels[vi].2.map(|i| self.pos[i])))
+    }
+
+    /// Areas of every voxel in row-major order, m².
+    pub fn voxel_areas(&self) -> Vec<f32> {
+        self.lattice
+            .voxels
+            .iter()
+            .map(|&(_, _, c)| quad_area(&c.map(|i| self.pos[i])))
+            .collect()
+    }
+
+    /// Whether the voxel at `(row, col)` touches the terrain (input 27), `None` if empty.
+    pub fn voxel_touches(&self, row: usize, col: usize) -> Option<bool> {
+        let vi = self.voxel_at(row as isize, col as isize)?;
+        Some(self.voxel_touching(vi))
+    }
+
+    /// Signed distance from each corner's centre to the terrain surface, metres (negative
+    /// inside the terrain).
+    pub fn corner_clearances(&self) -> Vec<f32> {
+        self.pos
+            .iter()
+            .map(|&[x, y]| self.ground.signed_distance(x, y))
+            .collect()
+    }
+}
+
+/// Area of a quad given as top-left, top-right, bottom-right, bottom-left (y up): positive
+/// while the voxel is not inverted.
+pub fn quad_area(p: &[[f32; 2]; 4]) -> f32 {
+    // Shoelace over the counter-clockwise order bl, br, tr, tl.
+    let q = [p[3], p[2], p[1], p[0]];
+    let mut s = 0.0;
+    for i in 0..4 {
+        let a = q[i];
+        let b = q[(i + 1) % 4];
+        s += a[0] * b[1] - b[0] * a[1];
+    }
+    s / 2.0
+}
