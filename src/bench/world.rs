@@ -1,0 +1,127 @@
+//! Speed of the soft-voxel world: microseconds per simulation step and milliseconds per
+//! 500-step episode driven by a random-genome brain through [`episode::run`], for a filled
+//! 5×5 body on flat and rugged ground and for random bodies on rugged ground.
+//!
+//! Everything is seeded, so two runs time the same work; the figures still vary with machine
+//! load, which is why they are reported, never asserted.
+
+use crate::body::Body;
+use crate::brain::{Brain, param_count};
+use crate::episode::{self, EpisodeSpec};
+use crate::seed;
+use crate::terrain::{RuggedProfile, Terrain};
+use crate::world::World;
+use rand::RngExt;
+use serde::Serialize;
+use std::time::Instant;
+
+/// The filled, mixed 5×5 body timed in the first two figures: every type in every row.
+pub const FILLED_BODY: &str = "13241/24132/31423/42314/14243";
+/// Seed of the rugged profile, genomes, actions and random bodies.
+pub const SEED: u64 = 2026;
+
+/// Timings of one configuration.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct StepFigures {
+    /// Microseconds per simulation step (`World::step` alone, actions changed every 5 steps).
+    pub step_us: f64,
+    /// Milliseconds per 500-step episode, brain and sensing included.
+    pub episode_ms: f64,
+}
+
+/// The world's benchmark figures.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct WorldFigures {
+    /// Filled 5×5 body on flat ground.
+    pub flat_filled: StepFigures,
+    /// The same body on a rugged profile.
+    pub rugged_filled: StepFigures,
+    /// Mean over random valid bodies on the rugged profile.
+    pub rugged_random: StepFigures,
+}
+
+/// Times one body on one terrain: `step_us` over one episode's steps with random actions,
+/// `episode_ms` over one full episode with a random-genome brain.
+fn time_body(body: &Body, terrain: &Terrain, rng: &mut rand_chacha::ChaCha8Rng) -> StepFigures {
+    let spec = EpisodeSpec::default();
+    let mut world = World::new(body, terrain, &spec.world);
+    let mut actions = vec![1.0f32; world.actuator_count()];
+    let mut stepping = 0.0f64;
+    for t in 0..spec.steps {
+        if t % spec.control_every == 0 {
+            for a in actions.iter_mut() {
+                *a = rng.random_range(0.6..1.6);
+            }
+            world.set_actions(&actions);
+        }
+        let start = Instant::now();
+        world.step();
+        stepping += start.elapsed().as_secs_f64();
+    }
+    let genome: Vec<f64> = (0..param_count(spec.inputs()))
+        .map(|_| rng.random_range(-1.0..1.0))
+        .collect();
+    let mut brain = Brain::decode(&genome, spec.inputs()).expect("genome is in the box");
+    let start = Instant::now();
+    let fitness = episode::run(body, terrain, &spec, &mut brain, None);
+    let episode_s = start.elapsed().as_secs_f64();
+    std::hint::black_box(fitness);
+    StepFigures {
+        step_us: stepping * 1e6 / spec.steps as f64,
+        episode_ms: episode_s * 1e3,
+    }
+}
+
+/// Measures the three configurations; `random_bodies` is how many random bodies the last
+/// figure averages (100 in `lamarck bench`).
+pub fn figures(random_bodies: usize) -> WorldFigures {
+    let mut rng = seed::rng(SEED);
+    let filled = Body::parse(FILLED_BODY).expect("FILLED_BODY is valid");
+    let rugged = Terrain::Rugged(RuggedProfile::random(&mut rng));
+    // One untimed episode first, so page faults and cold caches land outside the figures.
+    let _ = time_body(&filled, &Terrain::Flat, &mut rng);
+    let flat_filled = time_body(&filled, &Terrain::Flat, &mut rng);
+    let rugged_filled = time_body(&filled, &rugged, &mut rng);
+    let mut sum = StepFigures {
+        step_us: 0.0,
+        episode_ms: 0.0,
+    };
+    for _ in 0..random_bodies {
+        let body = Body::random(&mut rng);
+        let f = time_body(&body, &rugged, &mut rng);
+        sum.step_us += f.step_us;
+        sum.episode_ms += f.episode_ms;
+    }
+    let n = random_bodies.max(1) as f64;
+    WorldFigures {
+        flat_filled,
+        rugged_filled,
+        rugged_random: StepFigures {
+            step_us: sum.step_us / n,
+            episode_ms: sum.episode_ms / n,
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Prints the figures; run with
+    /// `cargo test --release --lib bench::world -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn print_figures() {
+        let f = figures(100);
+        println!("{}", serde_json::to_string_pretty(&f).unwrap());
+        assert!(f.rugged_filled.step_us > 0.0);
+    }
+
+    #[test]
+    fn figures_are_positive_for_a_small_run() {
+        let f = figures(1);
+        for s in [&f.flat_filled, &f.rugged_filled, &f.rugged_random] {
+            assert!(s.step_us > 0.0 && s.episode_ms > 0.0, "{f:?}");
+        }
+    }
+}
