@@ -302,6 +302,11 @@ impl Agent {
         }
     }
 
+    /// Stores a transition without learning from it (benchmarks fill the buffer this way).
+    pub fn remember(&mut self, s: &[f32], a: &[f32], r: f32, s2: &[f32]) {
+        self.replay.push(s, a, r, s2);
+    }
+
     /// Stores a transition, then runs the configured critic and actor steps.
     pub fn observe(&mut self, s: &[f32], a: &[f32], r: f32, s2: &[f32]) {
         self.replay.push(s, a, r, s2);

@@ -130,17 +130,22 @@ impl Actor {
         let mut gb1 = [0.0f32; HIDDEN];
         let mut gw2 = [0.0f32; HIDDEN];
         let mut gb2 = 0.0f32;
+        let wout: &[f32; HIDDEN] = wout.try_into().expect("10 output weights");
         for (((h, dh), &a), &da) in w.h[..rows * HIDDEN]
             .chunks_exact(HIDDEN)
             .zip(w.dh[..rows * HIDDEN].chunks_exact_mut(HIDDEN))
             .zip(&w.a[..rows])
             .zip(&da[..rows])
         {
+            let h: &[f32; HIDDEN] = h.try_into().expect("row");
+            let dh: &mut [f32; HIDDEN] = dh.try_into().expect("row");
             let dz = da * a * (1.0 - a);
             gb2 += dz;
             for k in 0..HIDDEN {
                 gw2[k] += dz * h[k];
-                dh[k] = if h[k] > 0.0 { dz * wout[k] } else { 0.0 };
+                // Bit mask instead of a branch, so the row vectorises.
+                let mask = 0u32.wrapping_sub((h[k] > 0.0) as u32);
+                dh[k] = f32::from_bits((dz * wout[k]).to_bits() & mask);
                 gb1[k] += dh[k];
             }
         }

@@ -147,25 +147,44 @@ impl Critic {
         let dh1 = &mut w.dh1[..b * HIDDEN1];
         let mut grad = grad;
         // Output layer and ReLU mask of layer 2, fused in one pass over H2.
-        if let Some(g) = grad.as_deref_mut() {
-            g[w3..].fill(0.0);
-            g[b2..w3].fill(0.0);
-        }
-        for ((&dq, h), d) in w.dq[..b]
-            .iter()
-            .zip(h2.chunks_exact(HIDDEN2))
-            .zip(dh2.chunks_exact_mut(HIDDEN2))
-        {
-            for k in 0..HIDDEN2 {
-                d[k] = if h[k] > 0.0 { dq * w3v[k] } else { 0.0 };
-            }
-            if let Some(g) = grad.as_deref_mut() {
-                let (gb2, gw3) = g[b2..b3].split_at_mut(HIDDEN2);
-                for k in 0..HIDDEN2 {
-                    gw3[k] += dq * h[k];
-                    gb2[k] += d[k];
+        let w3a: &[f32; HIDDEN2] = w3v.try_into().expect("w3 has 64 weights");
+        match grad.as_deref_mut() {
+            Some(g) => {
+                let (gb2, rest) = g[b2..].split_at_mut(HIDDEN2);
+                let (gw3, gb3) = rest.split_at_mut(HIDDEN2);
+                let gb2: &mut [f32; HIDDEN2] = gb2.try_into().expect("64 biases");
+                let gw3: &mut [f32; HIDDEN2] = gw3.try_into().expect("64 weights");
+                gb2.fill(0.0);
+                gw3.fill(0.0);
+                let mut sum_dq = 0.0;
+                for ((&dq, h), d) in w.dq[..b]
+                    .iter()
+                    .zip(h2.chunks_exact(HIDDEN2))
+                    .zip(dh2.chunks_exact_mut(HIDDEN2))
+                {
+                    let h: &[f32; HIDDEN2] = h.try_into().expect("row");
+                    let d: &mut [f32; HIDDEN2] = d.try_into().expect("row");
+                    for k in 0..HIDDEN2 {
+                        d[k] = keep_if_active(dq * w3a[k], h[k]);
+                        gw3[k] += dq * h[k];
+                        gb2[k] += d[k];
+                    }
+                    sum_dq += dq;
                 }
-                g[b3] += dq;
+                gb3[0] = sum_dq;
+            }
+            None => {
+                for ((&dq, h), d) in w.dq[..b]
+                    .iter()
+                    .zip(h2.chunks_exact(HIDDEN2))
+                    .zip(dh2.chunks_exact_mut(HIDDEN2))
+                {
+                    let h: &[f32; HIDDEN2] = h.try_into().expect("row");
+                    let d: &mut [f32; HIDDEN2] = d.try_into().expect("row");
+                    for k in 0..HIDDEN2 {
+                        d[k] = keep_if_active(dq * w3a[k], h[k]);
+                    }
+                }
             }
         }
         if let Some(g) = grad.as_deref_mut() {
@@ -188,13 +207,13 @@ impl Critic {
         );
         match grad {
             Some(g) => {
-                let gb1 = &mut g[b1..w2];
+                let gb1: &mut [f32; HIDDEN1] = (&mut g[b1..w2]).try_into().expect("128 biases");
                 gb1.fill(0.0);
                 for (d, h) in dh1.chunks_exact_mut(HIDDEN1).zip(h1.chunks_exact(HIDDEN1)) {
+                    let h: &[f32; HIDDEN1] = h.try_into().expect("row");
+                    let d: &mut [f32; HIDDEN1] = d.try_into().expect("row");
                     for k in 0..HIDDEN1 {
-                        if h[k] <= 0.0 {
-                            d[k] = 0.0;
-                        }
+                        d[k] = keep_if_active(d[k], h[k]);
                         gb1[k] += d[k];
                     }
                 }
@@ -216,10 +235,10 @@ impl Critic {
             }
             None => {
                 for (d, h) in dh1.chunks_exact_mut(HIDDEN1).zip(h1.chunks_exact(HIDDEN1)) {
+                    let h: &[f32; HIDDEN1] = h.try_into().expect("row");
+                    let d: &mut [f32; HIDDEN1] = d.try_into().expect("row");
                     for k in 0..HIDDEN1 {
-                        if h[k] <= 0.0 {
-                            d[k] = 0.0;
-                        }
+                        d[k] = keep_if_active(d[k], h[k]);
                     }
                 }
             }
@@ -262,6 +281,14 @@ impl Critic {
         self.backward(p, s, a, b, w, Some(grad));
         loss / b as f32
     }
+}
+
+/// `d` where the ReLU output `h` is positive, else 0, as a bit mask rather than a branch so
+/// the masking loops vectorise.
+#[inline(always)]
+fn keep_if_active(d: f32, h: f32) -> f32 {
+    let mask = 0u32.wrapping_sub((h > 0.0) as u32);
+    f32::from_bits(d.to_bits() & mask)
 }
 
 /// `x ← max(x + bias, 0)` row by row: the fused bias and ReLU pass.
