@@ -100,14 +100,11 @@ impl Default for DdpgConfig {
 }
 
 impl DdpgConfig {
-    /// Checks every field's range; the error names the field, its value and what is valid.
-    pub fn check(&self) -> Result<(), DdpgError> {
-        let bad = |field: &'static str, value: String, valid: &'static str| {
-            Err(DdpgError::Config {
-                field,
-                value,
-                valid,
-            })
+    /// Checks every field's range. The error is `(field, message)` with the message in the
+    /// scenario validator's form, e.g. `("batch", "is 0, must be at least 1")`.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        let bad = |field: &'static str, value: String, valid: &str| {
+            Err((field, format!("is {value}, must be {valid}")))
         };
         if self.episodes < 2 {
             return bad(
@@ -145,14 +142,12 @@ impl DdpgConfig {
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum DdpgError {
     /// A configuration field is out of range.
-    #[error("ddpg {field} = {value} is invalid: expected {valid}")]
+    #[error("ddpg.{field} {message}")]
     Config {
         /// The field name.
         field: &'static str,
-        /// Its value.
-        value: String,
-        /// What is valid.
-        valid: &'static str,
+        /// What is wrong and what is valid.
+        message: String,
     },
     /// The starting genome does not fit the brain.
     #[error("ddpg start genome: {0}")]
@@ -446,14 +441,33 @@ pub struct DdpgLearner {
 impl DdpgLearner {
     /// A learner for a robot with `n_act` actuated voxels and `inputs` inputs each, starting
     /// from `start`, with every random stream derived from `rng_seed`.
+    ///
+    /// # Panics
+    /// On the inputs [`DdpgLearner::try_new`] rejects: a validated scenario and a valid body
+    /// never produce them, so the robot actor uses this form.
     pub fn new(
         config: DdpgConfig,
         n_act: usize,
         inputs: usize,
         start: Seed,
         rng_seed: u64,
+    ) -> DdpgLearner {
+        DdpgLearner::try_new(config, n_act, inputs, start, rng_seed)
+            .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// [`DdpgLearner::new`], with an error naming a bad setting, a robot without actuators,
+    /// an input count other than 30 or 31, or a start genome outside the box.
+    pub fn try_new(
+        config: DdpgConfig,
+        n_act: usize,
+        inputs: usize,
+        start: Seed,
+        rng_seed: u64,
     ) -> Result<DdpgLearner, DdpgError> {
-        config.check()?;
+        config
+            .validate()
+            .map_err(|(field, message)| DdpgError::Config { field, message })?;
         if n_act == 0 {
             return Err(DdpgError::NoActuators);
         }
@@ -485,7 +499,7 @@ impl DdpgLearner {
         stored: &[Trial],
         life: &Lifetime,
     ) -> Result<DdpgLearner, DdpgError> {
-        let mut l = DdpgLearner::new(config, n_act, inputs, start, rng_seed)?;
+        let mut l = DdpgLearner::try_new(config, n_act, inputs, start, rng_seed)?;
         let told: Vec<&Trial> = stored.iter().take_while(|t| t.fitness.is_some()).collect();
         if told.len() > l.episodes {
             return Err(DdpgError::TooManyTrials {
@@ -767,7 +781,7 @@ mod tests {
             kind: TrialKind::Initial,
             source: None,
         };
-        let e = DdpgLearner::new(
+        let e = DdpgLearner::try_new(
             DdpgConfig {
                 batch: 0,
                 ..DdpgConfig::default()
@@ -778,8 +792,11 @@ mod tests {
             1,
         )
         .unwrap_err();
-        assert!(e.to_string().contains("batch = 0"), "{e}");
-        let e = DdpgLearner::new(
+        assert_eq!(
+            e.to_string(),
+            "ddpg.batch is 0, must be at least 1 transition"
+        );
+        let e = DdpgLearner::try_new(
             DdpgConfig {
                 gamma: 1.5,
                 ..DdpgConfig::default()
@@ -790,10 +807,15 @@ mod tests {
             1,
         )
         .unwrap_err();
-        assert!(e.to_string().contains("gamma = 1.5"), "{e}");
-        let e = DdpgLearner::new(DdpgConfig::default(), 0, INPUTS, seed.clone(), 1).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("ddpg.gamma is 1.5, must be a number in [0, 1]"),
+            "{e}"
+        );
+        let e =
+            DdpgLearner::try_new(DdpgConfig::default(), 0, INPUTS, seed.clone(), 1).unwrap_err();
         assert_eq!(e, DdpgError::NoActuators);
-        let e = DdpgLearner::new(DdpgConfig::default(), 2, 31, seed, 1).unwrap_err();
+        let e = DdpgLearner::try_new(DdpgConfig::default(), 2, 31, seed, 1).unwrap_err();
         assert!(matches!(e, DdpgError::Genome(_)), "{e}");
     }
 
