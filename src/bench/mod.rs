@@ -15,7 +15,7 @@ pub const GROUPS: [&str; 5] = ["world", "bo", "ddpg", "lifetime", "generation"];
 /// Runs one benchmark group and returns its figures as JSON.
 pub fn group(name: &str) -> Result<serde_json::Value, String> {
     let v = match name {
-        "world" => serde_json::to_value(world::figures()),
+        "world" => serde_json::to_value(world::figures(100)),
         "bo" => serde_json::to_value(bo::figures()),
         "ddpg" => serde_json::to_value(ddpg::figures()),
         "lifetime" => serde_json::to_value(lifetime::figures()),
