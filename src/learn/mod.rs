@@ -7,8 +7,10 @@
 //! happen inside the episode, through the episode's per-control-step callback. For BO it is a
 //! plain episode of the trial's genome.
 
+pub mod acquisition;
 pub mod bo;
 pub mod ddpg;
+pub mod gp;
 
 use crate::body::Body;
 use crate::episode::{self, EpisodeSpec};
