@@ -15,11 +15,14 @@ pub const DIM: usize = 321;
 /// Told trials before the timed suggestion.
 pub const TOLD: usize = 50;
 
-/// Medians over the repetitions, in milliseconds.
+/// Medians over the repetitions, in milliseconds of wall-clock time (on a shared machine these
+/// include time the thread waited for a core; `suggest_cpu_ms` does not).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SuggestTiming {
     /// Whole suggestion: GP fit + candidate scoring + L-BFGS-B.
     pub suggest_ms: f64,
+    /// The same in CPU time of the measuring thread (64-bit Linux; `None` elsewhere).
+    pub suggest_cpu_ms: Option<f64>,
     /// GP fit (Gram matrix, Cholesky, `L⁻¹`).
     pub fit_ms: f64,
     /// Drawing and scoring the candidates.
@@ -42,6 +45,7 @@ pub fn suggest_timing(repetitions: usize) -> SuggestTiming {
     let mut scoring = Vec::new();
     let mut local = Vec::new();
     let mut evals = Vec::new();
+    let mut cpu = Vec::new();
     for rep in 0..repetitions as u64 {
         let mut rng = seed::rng(seed::derive(0, 0, rep, Purpose::Analysis));
         let points: Vec<Vec<f64>> = (0..TOLD)
@@ -51,6 +55,7 @@ pub fn suggest_timing(repetitions: usize) -> SuggestTiming {
             .iter()
             .map(|p| p.iter().take(20).map(|v| (3.0 * v).sin()).sum())
             .collect();
+        let c = thread_cpu_seconds();
         let t = Instant::now();
         let gp = Gp::fit(&points, &targets, config.length_scale, config.alpha)
             .expect("uniform points and finite targets always fit");
@@ -58,6 +63,9 @@ pub fn suggest_timing(repetitions: usize) -> SuggestTiming {
         let ucb = Ucb::new(&gp, config.kappa);
         let m = acquisition::maximise(&ucb, config.candidates, config.restarts, &mut rng);
         let all = t.elapsed().as_secs_f64();
+        if let (Some(a), Some(b)) = (c, thread_cpu_seconds()) {
+            cpu.push((b - a) * 1e3);
+        }
         total.push(all * 1e3);
         fit.push(fit_s * 1e3);
         scoring.push(m.profile.scoring.as_secs_f64() * 1e3);
@@ -66,6 +74,7 @@ pub fn suggest_timing(repetitions: usize) -> SuggestTiming {
     }
     SuggestTiming {
         suggest_ms: median(&mut total),
+        suggest_cpu_ms: (cpu.len() == repetitions).then(|| median(&mut cpu)),
         fit_ms: median(&mut fit),
         scoring_ms: median(&mut scoring),
         local_ms: median(&mut local),
@@ -77,6 +86,33 @@ pub fn suggest_timing(repetitions: usize) -> SuggestTiming {
 /// Median time of one suggestion in milliseconds (`bo.suggest_ms` of `lamarck bench`).
 pub fn suggest_ms() -> f64 {
     suggest_timing(7).suggest_ms
+}
+
+/// CPU time consumed by the calling thread, in seconds (`CLOCK_THREAD_CPUTIME_ID`).
+#[cfg(all(target_os = "linux", target_pointer_width = "64"))]
+fn thread_cpu_seconds() -> Option<f64> {
+    #[repr(C)]
+    struct Timespec {
+        tv_sec: i64,
+        tv_nsec: i64,
+    }
+    unsafe extern "C" {
+        fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
+    }
+    const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
+    let mut ts = Timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: glibc/musl's clock_gettime with a valid clock id and a valid out-pointer to a
+    // timespec (two 64-bit fields on 64-bit Linux).
+    let rc = unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    (rc == 0).then_some(ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
+}
+
+#[cfg(not(all(target_os = "linux", target_pointer_width = "64")))]
+fn thread_cpu_seconds() -> Option<f64> {
+    None
 }
 
 fn median(v: &mut [f64]) -> f64 {

@@ -7,7 +7,7 @@
 //! Candidates are ranked in f32 ([`Scorer32`]: two `sgemm`s per block, see its doc for why);
 //! the winning candidate is re-scored in f64, and L-BFGS-B runs in f64 on the exact posterior.
 
-use super::gp::{BatchScratch, Gp, Scorer32, multiversion};
+use super::gp::{Gp, Scorer32, multiversion};
 use lbfgsb_rs_pure::{IterationControl, LBFGSB};
 use rand::{Rng, RngExt};
 use std::time::{Duration, Instant};
@@ -66,23 +66,6 @@ impl<'a> Ucb<'a> {
             .collect();
         (p.mean + self.kappa * p.std, g)
     }
-
-    /// UCB of every row of `points` (row-major, `dim` columns) into `out`, batched.
-    pub fn value_batch(&self, points: &[f64], out: &mut [f64], scratch: &mut Scratch) {
-        scratch.std.resize(out.len(), 0.0);
-        self.gp
-            .predict_batch_with(points, out, &mut scratch.std, &mut scratch.gp);
-        for (u, s) in out.iter_mut().zip(&scratch.std) {
-            *u += self.kappa * s;
-        }
-    }
-}
-
-/// Reusable buffers for batched scoring.
-#[derive(Clone, Debug, Default)]
-pub struct Scratch {
-    gp: BatchScratch,
-    std: Vec<f64>,
 }
 
 /// Fills `out` with uniform draws in `[-1, 1)` (full f64 resolution): restart points and

@@ -8,10 +8,10 @@
 //!
 //! Everything here is f64. Single-point prediction ([`Gp::predict`], [`Gp::predict_grad`])
 //! computes distances from exact coordinate differences, so a test point equal to a training
-//! point has distance exactly 0 as in scikit-learn's `cdist`; the batched path
-//! ([`Gp::predict_batch`]) forms squared distances with a GEMM as `‖c‖² + ‖x‖² − 2 c·x`, which is
-//! what makes scoring 10 000 candidates cheap, at the price of cancellation error near training
-//! points (see its doc).
+//! point has distance exactly 0 as in scikit-learn's `cdist`; the batched paths
+//! ([`Gp::predict_batch`] in f64, [`Scorer32`] in f32 for candidate screening) form squared
+//! distances with a GEMM as `‖c‖² + ‖x‖² − 2 c·x`, which is what makes scoring 10 000 candidates
+//! cheap, at the price of cancellation error near training points (see their docs).
 
 use thiserror::Error;
 
@@ -329,8 +329,8 @@ impl Gp {
     /// Squared distances come from one GEMM (`‖c‖² + ‖x‖² − 2 C Xᵀ`, clamped at 0) and the
     /// variance from a second (`V = K_* L⁻ᵀ`, `σ² = 1 − Σ_k V_ik²`), so there is no per-pair
     /// loop over the dimension. The cancellation in the distance costs about `ε ‖x‖²` absolute in
-    /// `d²`, which matters only for the std of points within ~1e-6 of a training point; the
-    /// winner of a batch is re-scored with [`Gp::predict`] anyway.
+    /// `d²`, which matters only for the std of points within ~1e-6 of a training point. The
+    /// acquisition's candidate screening uses the f32 twin of this, [`Scorer32`].
     pub fn predict_batch(&self, points: &[f64], mean: &mut [f64], std: &mut [f64]) {
         let mut scratch = BatchScratch::default();
         self.predict_batch_with(points, mean, std, &mut scratch);
