@@ -12,5 +12,6 @@ pub mod brain;
 pub mod episode;
 pub mod learn;
 pub mod seed;
+pub mod store;
 pub mod terrain;
 pub mod world;

@@ -1,0 +1,337 @@
+//! The lineage store: one SQLite file holding every run, generation, robot and trial
+//! (genome, fitness, environment, seed), the source of truth for `resume`, `status`,
+//! `lineage`, `export` and `report`.
+//!
+//! Shape:
+//! - [`Store`] is an sqlx pool over one file with async methods taking and returning plain
+//!   owned rows ([`rows`]). It is `Clone` (the pool is shared), so readers can keep one while
+//!   the writer task owns another.
+//! - [`LineageStore`] is the single writer task (the actor of ARCHITECTURE.md); its
+//!   [`StoreHandle`] is what the supervisors and robot actors hold. Robots queued together
+//!   are committed in one transaction.
+//! - The schema lives in `migrations/` (embedded at compile time by `sqlx::migrate!`, so no
+//!   database is needed to build) and is documented with example queries in `docs/schema.md`.
+//!   Only the runtime-checked `sqlx::query` API is used, for the same reason.
+//!
+//! Encodings: genomes are BLOBs of little-endian f64 ([`genome`]); u64 seeds are stored as
+//! the i64 with the same bit pattern (`seed as i64`, read back with `as u64`), so seeds above
+//! `i64::MAX` appear negative in the `sqlite3` shell.
+//!
+//! Durability: WAL journal with `synchronous = NORMAL`: a committed robot survives the process
+//! being killed (what resume needs); the last commits may be lost on power failure, which
+//! resume also handles, as it re-runs whatever is absent.
+
+mod dump;
+mod error;
+pub mod genome;
+mod query;
+mod read;
+pub mod rows;
+mod write;
+mod writer;
+
+pub use error::StoreError;
+pub use query::write_generation_stats_csv;
+pub use rows::*;
+pub use write::RobotIds;
+pub use writer::{LineageStore, StoreHandle};
+
+use error::classify;
+use sqlx::Row;
+use sqlx::migrate::{MigrateError, Migrator};
+use sqlx::sqlite::{
+    SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous,
+};
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Duration;
+
+/// The schema migrations, embedded at compile time.
+static MIGRATOR: Migrator = sqlx::migrate!("./migrations");
+
+/// The first 16 bytes of every SQLite 3 database file.
+const SQLITE_HEADER: &[u8; 16] = b"SQLite format 3\0";
+
+/// How long a connection waits for another one's write lock before giving up. Long, because
+/// a `status` reader and the writer may overlap on a busy disk; failing is never better.
+const BUSY_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// Connections per pool: one writer at a time anyway (SQLite), a few readers in WAL mode.
+const MAX_CONNECTIONS: u32 = 4;
+
+/// A lineage database.
+#[derive(Clone, Debug)]
+pub struct Store {
+    pool: SqlitePool,
+    path: Arc<PathBuf>,
+}
+
+impl Store {
+    /// Opens the database at `path` for reading and writing, creating it if missing, and
+    /// brings its schema up to date (WAL journal, foreign keys on, busy timeout). Before
+    /// anything is written to an existing file, its header is checked (so a text file is
+    /// reported and left byte-for-byte unchanged) and then, over a read-only connection,
+    /// that it is a lamarck store, without migrations newer than this build's, and that it
+    /// passes `PRAGMA quick_check` (resume is about to build on it): a database failing any
+    /// of these is left unchanged too.
+    pub async fn open(path: impl AsRef<Path>) -> Result<Store, StoreError> {
+        let path = path.as_ref().to_path_buf();
+        let exists = check_file(&path)?;
+        if !exists {
+            let dir = match path.parent() {
+                Some(d) if d.as_os_str().is_empty() => Path::new("."),
+                Some(d) => d,
+                None => Path::new("."),
+            };
+            if !dir.is_dir() {
+                return Err(StoreError::NoDirectory {
+                    dir: dir.to_path_buf(),
+                    path,
+                });
+            }
+        }
+        if exists && std::fs::metadata(&path).is_ok_and(|m| m.len() > 0) {
+            // Inspect through a read-only connection first: a foreign, newer or corrupted
+            // database is reported without a single byte written to it (switching to WAL
+            // alone would rewrite the header).
+            let probe = Store::connect_read_only(path.clone()).await?;
+            let checked = probe.check_schema(SchemaUse::Upgrade).await;
+            let checked = match checked {
+                Ok(()) => probe.quick_check().await,
+                Err(e) => Err(e),
+            };
+            probe.close().await;
+            checked?;
+        }
+        let options = SqliteConnectOptions::new()
+            .filename(&path)
+            .create_if_missing(true)
+            .journal_mode(SqliteJournalMode::Wal)
+            .synchronous(SqliteSynchronous::Normal)
+            .foreign_keys(true)
+            .busy_timeout(BUSY_TIMEOUT);
+        let pool = connect(&path, options).await?;
+        let store = Store {
+            pool,
+            path: Arc::new(path),
+        };
+        MIGRATOR
+            .run(&store.pool)
+            .await
+            .map_err(|e| store.migrate_error(e))?;
+        Ok(store)
+    }
+
+    /// Opens an existing database for reading only (status, lineage, export, report). A
+    /// missing path is an error and creates nothing. The schema must be exactly this build's
+    /// (no unknown, modified or missing migrations). No integrity scan is made here (it reads
+    /// the whole file); SQLite still reports corruption it meets as [`StoreError::Corrupt`],
+    /// and [`Store::quick_check`] runs the scan on demand.
+    pub async fn open_read_only(path: impl AsRef<Path>) -> Result<Store, StoreError> {
+        let path = path.as_ref().to_path_buf();
+        if !check_file(&path)? {
+            return Err(StoreError::Missing { path });
+        }
+        let store = Store::connect_read_only(path).await?;
+        store.check_schema(SchemaUse::ReadAsIs).await?;
+        Ok(store)
+    }
+
+    async fn connect_read_only(path: PathBuf) -> Result<Store, StoreError> {
+        let options = SqliteConnectOptions::new()
+            .filename(&path)
+            .read_only(true)
+            .create_if_missing(false)
+            .busy_timeout(BUSY_TIMEOUT);
+        let pool = connect(&path, options).await?;
+        Ok(Store {
+            pool,
+            path: Arc::new(path),
+        })
+    }
+
+    /// The database path (for messages).
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Runs `PRAGMA quick_check` (a full scan of the file, without the slower index
+    /// cross-checks of `integrity_check`).
+    pub async fn quick_check(&self) -> Result<(), StoreError> {
+        let rows = sqlx::query("PRAGMA quick_check")
+            .fetch_all(&self.pool)
+            .await
+            .map_err(|e| self.err("running PRAGMA quick_check", e))?;
+        let lines: Vec<String> = rows
+            .iter()
+            .filter_map(|r| r.try_get::<String, _>(0).ok())
+            .collect();
+        if lines.len() == 1 && lines[0] == "ok" {
+            return Ok(());
+        }
+        let mut detail: Vec<&str> = lines.iter().take(3).map(String::as_str).collect();
+        if lines.len() > 3 {
+            detail.push("...");
+        }
+        Err(StoreError::Corrupt {
+            path: self.path.to_path_buf(),
+            detail: format!("PRAGMA quick_check: {}", detail.join("; ")),
+        })
+    }
+
+    /// Closes every connection (checkpointing the WAL into the main file). Clones of this
+    /// store, the writer task's included, cannot be used afterwards.
+    pub async fn close(&self) {
+        self.pool.close().await;
+    }
+
+    /// Wraps an sqlx error with this store's path and what was being done.
+    fn err(&self, what: impl Into<String>, e: sqlx::Error) -> StoreError {
+        classify(&self.path, what, e)
+    }
+
+    /// Compares the applied migrations with this build's, without writing anything. A
+    /// database with tables but no migrations table belongs to another program (adding
+    /// lamarck tables would modify someone else's file); one without any table is a new,
+    /// empty database, fine to migrate but not to read.
+    async fn check_schema(&self, usage: SchemaUse) -> Result<(), StoreError> {
+        let row = sqlx::query(
+            "SELECT count(*), coalesce(sum(name = '_sqlx_migrations'), 0) \
+             FROM sqlite_master WHERE type = 'table'",
+        )
+        .fetch_one(&self.pool)
+        .await
+        .map_err(|e| self.err("reading the schema", e))?;
+        let tables: i64 = row.get(0);
+        let has_migrations: i64 = row.get(1);
+        if has_migrations == 0 {
+            if tables == 0 && usage == SchemaUse::Upgrade {
+                return Ok(());
+            }
+            return Err(StoreError::NotLamarck {
+                path: self.path.to_path_buf(),
+            });
+        }
+        let applied =
+            sqlx::query("SELECT version, checksum FROM _sqlx_migrations ORDER BY version")
+                .fetch_all(&self.pool)
+                .await
+                .map_err(|e| self.err("reading _sqlx_migrations", e))?;
+        let known = latest_known();
+        for row in &applied {
+            let version: i64 = row.get(0);
+            let checksum: Vec<u8> = row.get(1);
+            match MIGRATOR.iter().find(|m| m.version == version) {
+                None => {
+                    return Err(StoreError::NewerSchema {
+                        path: self.path.to_path_buf(),
+                        version,
+                        known,
+                    });
+                }
+                Some(m) if *m.checksum != *checksum => {
+                    return Err(StoreError::ModifiedSchema {
+                        path: self.path.to_path_buf(),
+                        version,
+                    });
+                }
+                Some(_) => {}
+            }
+        }
+        if usage == SchemaUse::ReadAsIs
+            && let Some(m) = MIGRATOR
+                .iter()
+                .find(|m| !applied.iter().any(|r| r.get::<i64, _>(0) == m.version))
+        {
+            return Err(StoreError::OlderSchema {
+                path: self.path.to_path_buf(),
+                version: m.version,
+            });
+        }
+        Ok(())
+    }
+
+    fn migrate_error(&self, e: MigrateError) -> StoreError {
+        let path = self.path.to_path_buf();
+        match e {
+            MigrateError::VersionMissing(version) => StoreError::NewerSchema {
+                path,
+                version,
+                known: latest_known(),
+            },
+            MigrateError::VersionMismatch(version) => StoreError::ModifiedSchema { path, version },
+            MigrateError::Execute(e) => classify(&path, "applying schema migrations", e),
+            MigrateError::ExecuteMigration(e, v) => {
+                classify(&path, format!("applying schema migration {v}"), e)
+            }
+            other => StoreError::Migrate {
+                path,
+                source: other,
+            },
+        }
+    }
+}
+
+/// What an opened database's schema is checked for.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum SchemaUse {
+    /// About to be migrated: older is fine, an empty database too.
+    Upgrade,
+    /// Read as it is: it must be exactly this build's schema.
+    ReadAsIs,
+}
+
+/// The newest migration version of this build.
+fn latest_known() -> i64 {
+    MIGRATOR.iter().map(|m| m.version).max().unwrap_or(0)
+}
+
+/// Whether `path` exists; if it does, that it is a file whose first bytes are the SQLite
+/// header (or that it is empty, which SQLite treats as a new database). Reads only.
+fn check_file(path: &Path) -> Result<bool, StoreError> {
+    let meta = match std::fs::metadata(path) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(false),
+        Err(source) => {
+            return Err(StoreError::Io {
+                path: path.to_path_buf(),
+                source,
+            });
+        }
+    };
+    if meta.is_dir() {
+        return Err(StoreError::IsDirectory {
+            path: path.to_path_buf(),
+        });
+    }
+    if meta.len() == 0 {
+        return Ok(true);
+    }
+    let io = |source| StoreError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut head = Vec::with_capacity(16);
+    std::fs::File::open(path)
+        .map_err(io)?
+        .take(16)
+        .read_to_end(&mut head)
+        .map_err(io)?;
+    if head.as_slice() != SQLITE_HEADER {
+        return Err(StoreError::NotSqlite {
+            path: path.to_path_buf(),
+        });
+    }
+    Ok(true)
+}
+
+/// Opens the pool; its first connection runs the pragmas, so open-time failures surface here.
+async fn connect(path: &Path, options: SqliteConnectOptions) -> Result<SqlitePool, StoreError> {
+    SqlitePoolOptions::new()
+        .max_connections(MAX_CONNECTIONS)
+        .min_connections(0)
+        .connect_with(options)
+        .await
+        .map_err(|e| classify(path, "opening the database", e))
+}

@@ -1,0 +1,244 @@
+//! The plain owned rows that go into and come out of the store (serde-serialisable, like
+//! every message between actors).
+
+use crate::episode::Goal;
+use crate::learn::TrialKind;
+use serde::{Deserialize, Serialize};
+
+/// The state of a run, as stored in `runs.status`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RunState {
+    /// Created and not yet finished (or killed without a chance to say so).
+    Running,
+    /// All planned generations are stored.
+    Finished,
+    /// Stopped on purpose (Ctrl-C); `resume` continues it.
+    Interrupted,
+}
+
+impl RunState {
+    /// The name stored in the database.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RunState::Running => "running",
+            RunState::Finished => "finished",
+            RunState::Interrupted => "interrupted",
+        }
+    }
+
+    /// Parses a stored name.
+    pub fn parse(s: &str) -> Option<RunState> {
+        Some(match s {
+            "running" => RunState::Running,
+            "finished" => RunState::Finished,
+            "interrupted" => RunState::Interrupted,
+            _ => return None,
+        })
+    }
+}
+
+/// A run to create: one condition × repetition of a scenario.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NewRun {
+    /// The scenario's name.
+    pub scenario_name: String,
+    /// Hex digest of the scenario's canonical text; with `condition` and `repetition` it
+    /// identifies the run (unique), so a scenario cannot be started twice in one file.
+    pub scenario_hash: String,
+    /// The scenario's canonical text, so a database is self-describing.
+    pub scenario_text: String,
+    /// The condition's name, e.g. `bo-lamarckian-rugged-c10`.
+    pub condition: String,
+    /// The resolved condition as JSON.
+    pub condition_json: String,
+    /// 0-based repetition index.
+    pub repetition: u32,
+    /// The run's root seed (stored as the i64 with the same bits).
+    pub seed: u64,
+    /// Planned number of generations.
+    pub generations: u32,
+}
+
+/// A stored run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunRow {
+    /// Row id.
+    pub id: i64,
+    /// What was created.
+    pub run: NewRun,
+    /// Current state.
+    pub status: RunState,
+    /// Creation time (UTC, ISO 8601); never part of determinism comparisons.
+    pub created_at: String,
+}
+
+/// A generation's population statistics, filled in when the generation finishes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GenerationStats {
+    /// Mean fitness of the population.
+    pub mean: f64,
+    /// Best fitness of the population.
+    pub best: f64,
+    /// Mean before-learning fitness (`None` when no robot has one).
+    pub mean_before: Option<f64>,
+}
+
+/// One generation of a run: its environment, and its statistics once finished.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GenerationRow {
+    /// The run.
+    pub run_id: i64,
+    /// 0-based generation index.
+    pub generation: u32,
+    /// The generation's terrain as JSON (rugged profile steps, or flat).
+    pub environment_json: String,
+    /// The goal direction of this generation.
+    pub goal: Goal,
+    /// Whether robots get the direction-sensor input.
+    pub sensor: bool,
+    /// `None` until `finish_generation`.
+    pub stats: Option<GenerationStats>,
+}
+
+impl GenerationRow {
+    /// Whether the generation's statistics were stored, i.e. every robot of it is stored.
+    pub fn is_finished(&self) -> bool {
+        self.stats.is_some()
+    }
+}
+
+/// A robot to store (together with its trials, in one transaction).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NewRobot {
+    /// The run.
+    pub run_id: i64,
+    /// Its generation (the generation row must already exist).
+    pub generation: u32,
+    /// Its slot in the population, 0-based.
+    pub slot: u32,
+    /// The parent's row id; `None` exactly in generation 0.
+    pub parent_id: Option<i64>,
+    /// Body text form, e.g. `00300/01330/11111/01010/01010`.
+    pub body: String,
+    /// The robot's own genome: the random generation-0 genome or the Darwinian genotype.
+    /// `None` for Lamarckian offspring: what they start from is their inherited trials.
+    pub genome: Option<Vec<f64>>,
+    /// Fitness: the best trial's.
+    pub fitness: f64,
+    /// Before-learning fitness (SPEC §5).
+    pub before_fitness: Option<f64>,
+    /// The robot's derived seed, so resume can re-run it (stored as i64 bits).
+    pub seed: u64,
+}
+
+/// One trial to store with its robot.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NewTrial {
+    /// 0-based index within the lifetime.
+    pub idx: u32,
+    /// Where the genome came from.
+    pub kind: TrialKind,
+    /// The row id of the parent's trial this one copies (required for `Inherited`).
+    pub source_trial_id: Option<i64>,
+    /// The evaluated genome.
+    pub genome: Vec<f64>,
+    /// Its fitness (NaN is rejected: SQLite would store it as NULL).
+    pub fitness: f64,
+}
+
+/// A stored robot.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RobotRow {
+    /// Row id.
+    pub id: i64,
+    /// What was stored.
+    pub robot: NewRobot,
+}
+
+/// A stored trial.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrialRow {
+    /// Row id.
+    pub id: i64,
+    /// The robot it belongs to.
+    pub robot_id: i64,
+    /// What was stored.
+    pub trial: NewTrial,
+}
+
+/// A robot with its trials in index order: what resume reads back.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StoredRobot {
+    /// The robot.
+    pub robot: RobotRow,
+    /// Its trials, ordered by index.
+    pub trials: Vec<TrialRow>,
+}
+
+/// One line of `lamarck status`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunStatus {
+    /// The run's id.
+    pub run_id: i64,
+    /// Condition name.
+    pub condition: String,
+    /// Repetition index.
+    pub repetition: u32,
+    /// State.
+    pub status: RunState,
+    /// Generations whose statistics are stored.
+    pub generations_done: u32,
+    /// Planned generations.
+    pub generations_planned: u32,
+    /// Robots stored so far (progress within a generation).
+    pub robots: u64,
+    /// Best robot fitness so far.
+    pub best_fitness: Option<f64>,
+}
+
+/// One robot of an ancestry chain.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LineageStep {
+    /// The robot.
+    pub robot_id: i64,
+    /// Its run.
+    pub run_id: i64,
+    /// Its generation.
+    pub generation: u32,
+    /// Its slot.
+    pub slot: u32,
+    /// Its body.
+    pub body: String,
+    /// Its fitness.
+    pub fitness: f64,
+    /// Its before-learning fitness.
+    pub before_fitness: Option<f64>,
+    /// Trials that copy a parent's trial (`source_trial_id` set).
+    pub inherited_trials: u32,
+    /// Of those, how many scored higher on this robot than the copied trial did on the parent.
+    pub inherited_improved: u32,
+}
+
+/// Population statistics of one generation of one run, computed from the stored robots.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GenStats {
+    /// The run.
+    pub run_id: i64,
+    /// Its condition.
+    pub condition: String,
+    /// Its repetition.
+    pub repetition: u32,
+    /// The generation.
+    pub generation: u32,
+    /// Robots stored in it.
+    pub robots: u32,
+    /// Mean fitness (summed in slot order).
+    pub mean: f64,
+    /// Median fitness (mean of the two middle values for an even count).
+    pub median: f64,
+    /// Best fitness.
+    pub best: f64,
+    /// Mean before-learning fitness over the robots that have one.
+    pub mean_before: Option<f64>,
+}
