@@ -355,15 +355,18 @@ fn learn_cmd(robot: RobotArgs, learner: LearnerArg, trials: usize) -> Result<Exi
     };
     let learn_seed = seed::derive(robot.seed, 0, 0, seed::Purpose::Learning);
     let mut l: Box<dyn Learner> = match learner {
-        LearnerArg::Bo => Box::new(learn::bo::BoLearner::new(
-            learn::bo::BoConfig {
-                trials,
-                ..Default::default()
-            },
-            p,
-            vec![start],
-            learn_seed,
-        )),
+        LearnerArg::Bo => Box::new(
+            learn::bo::BoLearner::new(
+                learn::bo::BoConfig {
+                    trials,
+                    ..Default::default()
+                },
+                p,
+                vec![start],
+                learn_seed,
+            )
+            .map_err(config)?,
+        ),
         LearnerArg::Rl => Box::new(learn::ddpg::DdpgLearner::new(
             learn::ddpg::DdpgConfig {
                 episodes: trials,

@@ -333,9 +333,14 @@ impl Scenario {
                 format!("is {}, must be a number ≥ 0", ep.friction),
             ));
         }
-        self.bo
-            .validate()
-            .map_err(|(key, m)| err("bo", key, m))?;
+        if let Err(crate::learn::bo::BoError::Config {
+            field,
+            value,
+            valid,
+        }) = self.bo.validate()
+        {
+            return Err(err("bo", field, format!("is {value}, must be {valid}")));
+        }
         self.ddpg
             .validate()
             .map_err(|(key, m)| err("ddpg", key, m))?;

@@ -60,7 +60,6 @@ async fn one(threads: usize, scenario: &Scenario) -> GenerationRun {
     let t = Instant::now();
     run_tasks(
         Arc::new(scenario.clone()),
-        SCENARIO,
         scenario.tasks(),
         lineage.clone(),
         threads,

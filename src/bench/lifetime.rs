@@ -56,7 +56,8 @@ pub fn figures() -> LifetimeFigures {
     let physics_s = t.elapsed().as_secs_f64();
 
     let t = Instant::now();
-    let mut bo = BoLearner::new(BoConfig::default(), p, vec![start.clone()], 13);
+    let mut bo = BoLearner::new(BoConfig::default(), p, vec![start.clone()], 13)
+        .expect("default settings and an in-box genome");
     live(&mut bo, &life);
     let bo_s = t.elapsed().as_secs_f64();
 

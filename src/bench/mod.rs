@@ -16,7 +16,7 @@ pub const GROUPS: [&str; 5] = ["world", "bo", "ddpg", "lifetime", "generation"];
 pub fn group(name: &str) -> Result<serde_json::Value, String> {
     let v = match name {
         "world" => serde_json::to_value(world::figures(100)),
-        "bo" => serde_json::to_value(bo::figures()),
+        "bo" => serde_json::to_value(bo::suggest_timing(7)),
         "ddpg" => serde_json::to_value(ddpg::figures()),
         "lifetime" => serde_json::to_value(lifetime::figures()),
         "generation" => serde_json::to_value(generation::figures()),

@@ -1,10 +1,10 @@
 //! The evolution engine's view of the lineage store: it turns robots, trials and environments
 //! into store rows and back, and decides what a database may continue.
 //!
-//! Row ids are derived, not allocated: run id = task index + 1, robot id packs (run,
-//! generation, slot), trial id packs (robot, index). The same scenario and seed therefore give
-//! the same database, row for row, whatever the thread count, the interleaving of concurrent
-//! runs or the number of interruptions; and databases of different tasks merge without clashes.
+//! Run ids are task index + 1, and the store derives robot and trial ids from them
+//! ([`crate::store::ids`]). The same scenario and seed therefore give the same database, row for
+//! row, whatever the thread count, the interleaving of concurrent runs or the number of
+//! interruptions; and databases of different tasks merge without clashes.
 
 use super::robot::{RobotOrder, RobotReport};
 use super::supervisor::Environment;
@@ -12,26 +12,12 @@ use super::{EvolveError, Member, RunContext};
 use crate::body::Body;
 use crate::learn::Trial;
 use crate::scenario::{Scenario, Task, stable_hash};
+use crate::store::ids::{robot_id, trial_id, trial_index};
 use crate::store::{
     GenerationRow, GenerationStats, NewRobot, NewRun, NewTrial, RunState, Store, StoreHandle,
     StoredRobot,
 };
 use std::path::Path;
-
-/// Bits of the slot in a robot id, and of the generation.
-const SLOT_BITS: u32 = 14;
-/// Bits of the trial index in a trial id.
-const TRIAL_BITS: u32 = 14;
-
-/// The id of a robot.
-pub fn robot_id(run_id: i64, generation: usize, slot: usize) -> i64 {
-    (((run_id << SLOT_BITS) | generation as i64) << SLOT_BITS) | slot as i64
-}
-
-/// The id of a trial.
-pub fn trial_id(robot_id: i64, index: usize) -> i64 {
-    (robot_id << TRIAL_BITS) | index as i64
-}
 
 /// The canonical text of a scenario (what is stored and hashed): the parsed scenario written
 /// back as TOML, so comments and layout do not change a scenario's identity but every value,
@@ -106,7 +92,6 @@ impl Lineage {
     pub async fn open_run(
         &self,
         s: &Scenario,
-        _text: &str,
         task: &Task,
     ) -> Result<Option<i64>, EvolveError> {
         let id = task.index as i64 + 1;
@@ -140,7 +125,7 @@ impl Lineage {
             seed: task.seed,
             generations: s.evolution.generations as u32,
         };
-        self.writer().create_run(id, run).await?;
+        self.writer().create_run_with_id(id, run).await?;
         Ok(Some(id))
     }
 
@@ -244,7 +229,7 @@ impl Lineage {
         report: &RobotReport,
         parent: Option<&Member>,
     ) -> Result<Member, EvolveError> {
-        let id = robot_id(ctx.run_id, order.generation, order.slot);
+        let id = robot_id(ctx.run_id, order.generation as u32, order.slot as u32);
         let robot = NewRobot {
             run_id: ctx.run_id,
             generation: order.generation as u32,
@@ -256,26 +241,22 @@ impl Lineage {
             before_fitness: Some(report.before_fitness),
             seed: order.seed,
         };
-        let trials: Vec<(i64, NewTrial)> = report
+        let trials: Vec<NewTrial> = report
             .trials
             .iter()
-            .map(|t| {
-                (
-                    trial_id(id, t.index),
-                    NewTrial {
-                        idx: t.index as u32,
-                        kind: t.kind,
-                        source_trial_id: match (t.source, parent) {
-                            (Some(s), Some(p)) => Some(trial_id(p.id, s)),
-                            _ => None,
-                        },
-                        genome: t.genome.clone(),
-                        fitness: t.fitness.unwrap_or(f64::NEG_INFINITY),
-                    },
-                )
+            .map(|t| NewTrial {
+                idx: t.index as u32,
+                kind: t.kind,
+                source_trial_id: match (t.source, parent) {
+                    (Some(s), Some(p)) => Some(trial_id(p.id, s as u32)),
+                    _ => None,
+                },
+                genome: t.genome.clone(),
+                fitness: t.fitness.unwrap_or(f64::NEG_INFINITY),
             })
             .collect();
-        self.writer().insert_robot(id, robot, trials).await?;
+        let (stored, _) = self.writer().insert_robot(robot, trials).await?;
+        debug_assert_eq!(stored, id);
         Ok(Member {
             id,
             slot: order.slot,
@@ -394,7 +375,10 @@ impl Lineage {
     /// Per-generation statistics as CSV.
     pub async fn export_csv(&self) -> Result<String, EvolveError> {
         let stats = self.store.generation_stats(None).await?;
-        Ok(crate::store::stats_csv(&stats))
+        let mut out = Vec::new();
+        crate::store::write_generation_stats_csv(&mut out, &stats)
+            .expect("writing to memory cannot fail");
+        Ok(String::from_utf8(out).expect("the CSV is UTF-8"))
     }
 }
 
@@ -412,7 +396,7 @@ fn member_of(s: StoredRobot) -> Result<Member, EvolveError> {
             source: t
                 .trial
                 .source_trial_id
-                .map(|id| (id & ((1 << TRIAL_BITS) - 1)) as usize),
+                .map(|id| trial_index(id) as usize),
             genome: t.trial.genome.clone(),
             fitness: Some(t.trial.fitness),
         })
@@ -426,21 +410,4 @@ fn member_of(s: StoredRobot) -> Result<Member, EvolveError> {
         before_fitness: r.before_fitness.unwrap_or(f64::NAN),
         trials,
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn ids_are_distinct_and_decodable() {
-        let a = robot_id(3, 99, 16_383);
-        let b = robot_id(3, 100, 0);
-        assert!(a < b);
-        assert_eq!(trial_id(a, 49) >> TRIAL_BITS, a);
-        assert_eq!(trial_id(a, 49) & ((1 << TRIAL_BITS) - 1), 49);
-        // The largest run, generation, slot and trial still fit in an i64.
-        let big = robot_id((1 << 21) - 1, 16_383, 16_383);
-        assert!(trial_id(big, 16_383) > 0);
-    }
 }

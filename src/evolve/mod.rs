@@ -99,7 +99,6 @@ pub enum Outcome {
 /// Runs (or resumes) the given tasks of a scenario concurrently.
 pub async fn run_tasks(
     scenario: Arc<Scenario>,
-    scenario_text: &str,
     tasks: Vec<Task>,
     lineage: Lineage,
     threads: usize,
@@ -110,7 +109,7 @@ pub async fn run_tasks(
     let lifetimes = Arc::new(Semaphore::new(2 * pool.threads()));
     let mut contexts = Vec::new();
     for task in tasks {
-        let Some(run_id) = lineage.open_run(&scenario, scenario_text, &task).await? else {
+        let Some(run_id) = lineage.open_run(&scenario, &task).await? else {
             continue; // finished already
         };
         progress.robots_total.fetch_add(

@@ -68,12 +68,10 @@ pub fn learner_for(order: &RobotOrder, scenario: &Scenario) -> Box<dyn Learner> 
     let inputs = order.life.spec.inputs();
     let p = crate::brain::param_count(inputs);
     match order.learner {
-        LearnerKind::Bo => Box::new(BoLearner::new(
-            scenario.bo.clone(),
-            p,
-            order.seeds.clone(),
-            order.seed,
-        )),
+        LearnerKind::Bo => Box::new(
+            BoLearner::new(scenario.bo.clone(), p, order.seeds.clone(), order.seed)
+                .expect("a validated scenario and in-box seeds make a valid learner"),
+        ),
         LearnerKind::Rl => Box::new(DdpgLearner::new(
             scenario.ddpg.clone(),
             order.body.actuators().len(),

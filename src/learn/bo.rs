@@ -18,7 +18,7 @@ use thiserror::Error;
 
 /// BO settings; every field has the SPEC default, so a scenario may set any one alone.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct BoConfig {
     /// Trials per lifetime, seeds included.
     pub trials: usize,

@@ -24,6 +24,7 @@
 mod dump;
 mod error;
 pub mod genome;
+pub mod ids;
 mod query;
 mod read;
 pub mod rows;

@@ -2,6 +2,7 @@
 //! half a robot or half a batch.
 
 use super::genome;
+use super::ids::{robot_id, trial_id};
 use super::rows::{GenerationRow, GenerationStats, NewRobot, NewRun, NewTrial, RunState};
 use super::{Store, StoreError};
 use sqlx::sqlite::Sqlite;
@@ -11,8 +12,19 @@ use sqlx::{Row, Transaction};
 pub type RobotIds = (i64, Vec<i64>);
 
 impl Store {
-    /// Creates a run in state `running`; returns its id.
+    /// Creates a run in state `running`; returns its id (chosen by SQLite).
     pub async fn create_run(&self, run: &NewRun) -> Result<i64, StoreError> {
+        self.create_run_with_id(None, run).await
+    }
+
+    /// Creates a run with the given id (`None`: SQLite chooses). The engine passes task
+    /// index + 1, so run ids, and the robot and trial ids derived from them, are the same in
+    /// every database of the scenario and databases of different tasks merge without clashes.
+    pub async fn create_run_with_id(
+        &self,
+        id: Option<i64>,
+        run: &NewRun,
+    ) -> Result<i64, StoreError> {
         let what = || {
             format!(
                 "creating run {} repetition {}",
@@ -20,10 +32,11 @@ impl Store {
             )
         };
         let row = sqlx::query(
-            "INSERT INTO runs (scenario_name, scenario_hash, scenario_text, condition, \
+            "INSERT INTO runs (id, scenario_name, scenario_hash, scenario_text, condition, \
              condition_json, repetition, seed, status, generations) \
-             VALUES (?, ?, ?, ?, ?, ?, ?, 'running', ?) RETURNING id",
+             VALUES (?, ?, ?, ?, ?, ?, ?, ?, 'running', ?) RETURNING id",
         )
+        .bind(id)
         .bind(&run.scenario_name)
         .bind(&run.scenario_hash)
         .bind(&run.scenario_text)
@@ -156,9 +169,10 @@ impl Store {
     ) -> Result<RobotIds, StoreError> {
         self.check_robot(robot, trials)?;
         let row = sqlx::query(
-            "INSERT INTO robots (run_id, generation, slot, parent_id, body, genome, fitness, \
-             before_fitness, seed) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+            "INSERT INTO robots (id, run_id, generation, slot, parent_id, body, genome, fitness, \
+             before_fitness, seed) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
         )
+        .bind(robot_id(robot.run_id, robot.generation, robot.slot))
         .bind(robot.run_id)
         .bind(i64::from(robot.generation))
         .bind(i64::from(robot.slot))
@@ -175,9 +189,10 @@ impl Store {
         let mut trial_ids = Vec::with_capacity(trials.len());
         for t in trials {
             let row = sqlx::query(
-                "INSERT INTO trials (robot_id, idx, kind, source_trial_id, genome, fitness) \
-                 VALUES (?, ?, ?, ?, ?, ?) RETURNING id",
+                "INSERT INTO trials (id, robot_id, idx, kind, source_trial_id, genome, fitness) \
+                 VALUES (?, ?, ?, ?, ?, ?, ?) RETURNING id",
             )
+            .bind(trial_id(robot_id, t.idx))
             .bind(robot_id)
             .bind(i64::from(t.idx))
             .bind(t.kind.as_str())

@@ -23,7 +23,7 @@ type Reply<T> = oneshot::Sender<Result<T, StoreError>>;
 
 /// A request to the writer task.
 enum Command {
-    CreateRun(NewRun, Reply<i64>),
+    CreateRun(Option<i64>, NewRun, Reply<i64>),
     SetRunStatus(i64, RunState, Reply<()>),
     InsertGeneration(GenerationRow, Reply<()>),
     FinishGeneration(i64, u32, GenerationStats, Reply<()>),
@@ -105,8 +105,8 @@ impl LineageStore {
     async fn apply(&mut self, cmd: Command) {
         let s = &self.store;
         match cmd {
-            Command::CreateRun(run, reply) => {
-                let _ = reply.send(s.create_run(&run).await);
+            Command::CreateRun(id, run, reply) => {
+                let _ = reply.send(s.create_run_with_id(id, &run).await);
             }
             Command::SetRunStatus(id, state, reply) => {
                 let _ = reply.send(s.set_run_status(id, state).await);
@@ -176,7 +176,12 @@ impl StoreHandle {
 
     /// [`Store::create_run`] through the writer.
     pub async fn create_run(&self, run: NewRun) -> Result<i64, StoreError> {
-        self.call(|r| Command::CreateRun(run, r)).await
+        self.call(|r| Command::CreateRun(None, run, r)).await
+    }
+
+    /// [`Store::create_run_with_id`] through the writer.
+    pub async fn create_run_with_id(&self, id: i64, run: NewRun) -> Result<i64, StoreError> {
+        self.call(|r| Command::CreateRun(Some(id), run, r)).await
     }
 
     /// [`Store::set_run_status`] through the writer.

@@ -1,0 +1,43 @@
+//! Row ids derived from natural keys, never allocated: a robot's id packs (run, generation,
+//! slot), a trial's id packs (robot, index). The same run therefore gets the same ids in every
+//! database, whatever order concurrent runs commit in, and databases of different runs merge
+//! without renumbering. Limits: run ids below 2^21, generations, slots and trial indices below
+//! 2^14 (16 384) each; the scenario validator enforces them.
+
+/// Bits of the slot, and of the generation, in a robot id.
+pub const SLOT_BITS: u32 = 14;
+/// Bits of the trial index in a trial id.
+pub const TRIAL_BITS: u32 = 14;
+/// Largest generation, slot or trial index an id can hold.
+pub const MAX_INDEX: u32 = (1 << SLOT_BITS) - 1;
+
+/// The id of the robot in `slot` of `generation` of run `run_id`.
+pub fn robot_id(run_id: i64, generation: u32, slot: u32) -> i64 {
+    (((run_id << SLOT_BITS) | generation as i64) << SLOT_BITS) | slot as i64
+}
+
+/// The id of trial `idx` of robot `robot_id`.
+pub fn trial_id(robot_id: i64, idx: u32) -> i64 {
+    (robot_id << TRIAL_BITS) | idx as i64
+}
+
+/// The trial index inside a trial id.
+pub fn trial_index(trial_id: i64) -> u32 {
+    (trial_id & ((1 << TRIAL_BITS) - 1)) as u32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ids_are_ordered_distinct_and_decodable() {
+        let a = robot_id(3, 99, MAX_INDEX);
+        let b = robot_id(3, 100, 0);
+        assert!(a < b);
+        assert_eq!(trial_id(a, 49) >> TRIAL_BITS, a);
+        assert_eq!(trial_index(trial_id(a, 49)), 49);
+        let big = robot_id((1 << 21) - 1, MAX_INDEX, MAX_INDEX);
+        assert!(trial_id(big, MAX_INDEX) > 0, "the largest ids still fit in an i64");
+    }
+}
