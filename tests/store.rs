@@ -428,6 +428,23 @@ async fn a_read_only_directory_gets_a_clear_error() {
         "{msg}"
     );
     assert!(!target.exists());
+
+    // A write-protected database file: SQLite would open it read-only without a word, so
+    // open must find out. Only testable where permission bits bind (not as root).
+    let file = dir.path().join("protected.db");
+    Store::open(&file).await.unwrap().close().await;
+    std::fs::set_permissions(&file, std::fs::Permissions::from_mode(0o444)).unwrap();
+    if !can_write_into_file(&file) {
+        let err = Store::open(&file).await.unwrap_err();
+        assert!(matches!(err, StoreError::ReadOnly { .. }), "{err}");
+        assert!(err.to_string().contains("protected.db"), "{err}");
+        // Reading it is still fine.
+        Store::open_read_only(&file).await.unwrap();
+    }
+}
+
+fn can_write_into_file(file: &Path) -> bool {
+    std::fs::OpenOptions::new().append(true).open(file).is_ok()
 }
 
 #[tokio::test]
@@ -838,9 +855,10 @@ async fn a_failing_robot_in_a_batch_does_not_lose_the_others() {
     drop(handle);
 }
 
-/// Builds the same content, storing generation 1's robots in the given slot order.
-async fn same_content(path: &Path, order: &[u32], tweak: bool) -> Store {
-    let store = Store::open(path).await.unwrap();
+/// Builds the same content, storing generation 1's robots in the given slot order; with
+/// `reopen`, closes and reopens the file halfway through generation 1 (as resume does).
+async fn same_content(path: &Path, order: &[u32], tweak: bool, reopen: bool) -> Store {
+    let mut store = Store::open(path).await.unwrap();
     let run_id = store.create_run(&new_run("c", 0)).await.unwrap();
     store
         .insert_generation(&generation(run_id, 0))
@@ -854,7 +872,11 @@ async fn same_content(path: &Path, order: &[u32], tweak: bool) -> Store {
         .insert_generation(&generation(run_id, 1))
         .await
         .unwrap();
-    for &slot in order {
+    for (i, &slot) in order.iter().enumerate() {
+        if reopen && i == order.len() / 2 {
+            store.close().await;
+            store = Store::open(path).await.unwrap();
+        }
         let mut r = robot(run_id, 1, slot, Some(p), 3.0);
         if tweak && slot == 2 {
             r.fitness = f64::from_bits(3.0f64.to_bits() + 1); // one ulp
@@ -886,10 +908,13 @@ async fn same_content(path: &Path, order: &[u32], tweak: bool) -> Store {
 #[tokio::test]
 async fn equal_content_gives_equal_dumps_and_one_changed_value_does_not() {
     let dir = tempfile::tempdir().unwrap();
-    let a = same_content(&db(&dir, "a.db"), &[0, 1, 2, 3], false).await;
+    let a = same_content(&db(&dir, "a.db"), &[0, 1, 2, 3], false, false).await;
     // Different insertion order, so different row ids: the dump must not care.
-    let b = same_content(&db(&dir, "b.db"), &[3, 1, 0, 2], false).await;
-    let c = same_content(&db(&dir, "c.db"), &[0, 1, 2, 3], true).await;
+    let b = same_content(&db(&dir, "b.db"), &[3, 1, 0, 2], false, false).await;
+    let c = same_content(&db(&dir, "c.db"), &[0, 1, 2, 3], true, false).await;
+    // Written in two sessions: the same content.
+    let d = same_content(&db(&dir, "d.db"), &[1, 0, 3, 2], false, true).await;
+    assert_eq!(d.dump().await.unwrap(), a.dump().await.unwrap());
     let (da, db_, dc) = (
         a.dump().await.unwrap(),
         b.dump().await.unwrap(),

@@ -120,6 +120,15 @@ impl Store {
             .run(&store.pool)
             .await
             .map_err(|e| store.migrate_error(e))?;
+        // SQLite silently opens a write-protected file read-only; make one real page write
+        // (rolled back) so that shows up here, not at the first robot of a long run.
+        let what = "checking that the database is writable";
+        let mut tx = store.begin().await?;
+        sqlx::query("UPDATE _sqlx_migrations SET description = description")
+            .execute(&mut *tx)
+            .await
+            .map_err(|e| store.err(what, e))?;
+        tx.rollback().await.map_err(|e| store.err(what, e))?;
         Ok(store)
     }
 

@@ -141,7 +141,7 @@ impl Store {
 
     /// `BEGIN IMMEDIATE`: take the write lock up front, so waiting for another writer goes
     /// through the busy timeout instead of failing at the first write.
-    async fn begin(&self) -> Result<Transaction<'static, Sqlite>, StoreError> {
+    pub(super) async fn begin(&self) -> Result<Transaction<'static, Sqlite>, StoreError> {
         self.pool
             .begin_with("BEGIN IMMEDIATE")
             .await
