@@ -515,6 +515,29 @@ async fn a_corrupted_database_is_detected_and_left_as_it_is() {
             "{name} was modified by open"
         );
     }
+
+    // A wrong free-list page count in the header: every query still works, only the
+    // integrity scan notices, and its report is passed on.
+    let path = db(&dir, "freelist.db");
+    let mut bytes = closed_fixture(&path).await;
+    bytes[36..40].copy_from_slice(&7u32.to_be_bytes());
+    std::fs::write(&path, &bytes).unwrap();
+    let reader = Store::open_read_only(&path).await.unwrap();
+    assert_eq!(reader.runs().await.unwrap().len(), 1);
+    let err = reader.quick_check().await.unwrap_err();
+    assert!(matches!(err, StoreError::Corrupt { .. }), "{err}");
+    reader.close().await;
+    let err = Store::open(&path).await.unwrap_err();
+    let msg = err.to_string();
+    assert!(matches!(err, StoreError::Corrupt { .. }), "{msg}");
+    assert!(
+        msg.contains("quick_check") && msg.contains("freelist"),
+        "{msg}"
+    );
+    assert!(
+        std::fs::read(&path).unwrap() == bytes,
+        "freelist.db was modified by open"
+    );
 }
 
 #[tokio::test]
