@@ -22,7 +22,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 #[derive(Parser)]
-#[command(name = "lamarck", version, about = "Evolve voxel soft robots that learn, with Lamarckian or Darwinian inheritance")]
+#[command(
+    name = "lamarck",
+    version,
+    about = "Evolve voxel soft robots that learn, with Lamarckian or Darwinian inheritance"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -277,9 +281,12 @@ fn dispatch(cli: Cli) -> Result<ExitCode, Failure> {
 fn terrain_of(robot: &RobotArgs) -> Terrain {
     match robot.terrain {
         TerrainArg::Flat => Terrain::Flat,
-        TerrainArg::Rugged => Terrain::Rugged(RuggedProfile::random(&mut seed::rng(
-            seed::derive(robot.seed, 0, 0, seed::Purpose::Environment),
-        ))),
+        TerrainArg::Rugged => Terrain::Rugged(RuggedProfile::random(&mut seed::rng(seed::derive(
+            robot.seed,
+            0,
+            0,
+            seed::Purpose::Environment,
+        )))),
     }
 }
 
@@ -382,7 +389,11 @@ fn learn_cmd(robot: RobotArgs, learner: LearnerArg, trials: usize) -> Result<Exi
     while let Some(trial) = l.ask() {
         let f = l.evaluate(&trial, &life);
         l.tell(f);
-        println!("trial {:>3}  {:<9}  {f:>10.4}", trial.index, trial.kind.as_str());
+        println!(
+            "trial {:>3}  {:<9}  {f:>10.4}",
+            trial.index,
+            trial.kind.as_str()
+        );
     }
     let best = l.best().expect("at least one trial");
     println!(
@@ -396,7 +407,12 @@ fn learn_cmd(robot: RobotArgs, learner: LearnerArg, trials: usize) -> Result<Exi
 
 fn bench(json: bool, only: Vec<String>) -> Result<ExitCode, Failure> {
     let groups = if only.is_empty() {
-        vec!["world".to_string(), "bo".into(), "ddpg".into(), "lifetime".into()]
+        vec![
+            "world".to_string(),
+            "bo".into(),
+            "ddpg".into(),
+            "lifetime".into(),
+        ]
     } else {
         only
     };
@@ -464,10 +480,7 @@ fn run_scenario(
     let rt = runtime()?;
     rt.block_on(async move {
         let lineage = Lineage::open(db).await.map_err(config)?;
-        lineage
-            .check_scenario(&scenario)
-            .await
-            .map_err(config)?;
+        lineage.check_scenario(&scenario).await.map_err(config)?;
         drive(lineage, scenario, tasks, db, threads).await
     })
 }
@@ -613,7 +626,10 @@ fn lineage_cmd(db: &Path, robot: i64) -> Result<ExitCode, Failure> {
         let lineage = Lineage::open_read_only(db).await.map_err(config)?;
         let lines = lineage.lineage_lines(robot).await?;
         if lines.is_empty() {
-            return Err(config(anyhow!("{}: there is no robot with id {robot}", db.display())));
+            return Err(config(anyhow!(
+                "{}: there is no robot with id {robot}",
+                db.display()
+            )));
         }
         for line in lines {
             println!("{line}");

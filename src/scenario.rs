@@ -406,9 +406,7 @@ impl Scenario {
     /// A run's seed: from the master seed, the condition's name and the repetition, so a run's
     /// results do not change when conditions are added to or reordered in the file.
     pub fn run_seed(&self, c: &Condition, repetition: usize) -> u64 {
-        crate::seed::mix(
-            crate::seed::mix(self.seed ^ stable_hash(&c.name())) ^ repetition as u64,
-        )
+        crate::seed::mix(crate::seed::mix(self.seed ^ stable_hash(&c.name())) ^ repetition as u64)
     }
 
     /// The seed of the environment sequence of a repetition: shared by every condition with
@@ -431,7 +429,6 @@ impl Scenario {
             sensor: c.sensor(),
             world: WorldParams {
                 friction: self.episode.friction as f32,
-                ..WorldParams::default()
             },
         }
     }
@@ -460,7 +457,10 @@ fn line_of(text: &str, table: &str, key: &str) -> usize {
     for (i, raw) in text.lines().enumerate() {
         let line = raw.trim();
         if line.starts_with('[') {
-            current = line.trim_matches(|c| c == '[' || c == ']').trim().to_string();
+            current = line
+                .trim_matches(|c| c == '[' || c == ']')
+                .trim()
+                .to_string();
             if current == table && table_line.is_none() {
                 table_line = Some(i + 1);
             }
@@ -531,19 +531,27 @@ environment = "bidirectional-sensor"
         assert!(e.contains("neg.toml") && e.contains("line 7"), "{e}");
         let bad = GOOD.replace("population = 6", "population = 0");
         let e = Scenario::parse(&bad, "zero.toml").unwrap_err().to_string();
-        assert!(e.contains("zero.toml:7") && e.contains("evolution.population"), "{e}");
+        assert!(
+            e.contains("zero.toml:7") && e.contains("evolution.population"),
+            "{e}"
+        );
     }
 
     #[test]
     fn out_of_range_change_is_rejected() {
         let bad = GOOD.replace("change = 0.1", "change = 1.5");
         let e = Scenario::parse(&bad, "c.toml").unwrap_err().to_string();
-        assert!(e.contains("c.toml:14") && e.contains("condition.change"), "{e}");
+        assert!(
+            e.contains("c.toml:14") && e.contains("condition.change"),
+            "{e}"
+        );
     }
 
     #[test]
     fn a_scenario_without_conditions_is_rejected() {
-        let e = Scenario::parse("name = \"x\"\n", "e.toml").unwrap_err().to_string();
+        let e = Scenario::parse("name = \"x\"\n", "e.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("[[condition]]"), "{e}");
     }
 

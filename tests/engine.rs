@@ -43,7 +43,14 @@ fn dump(db: &Path) -> String {
 
 fn tiny_db(dir: &Path, name: &str, threads: &str) -> PathBuf {
     let db = dir.join(name);
-    run_ok(&["run", TINY, "--db", db.to_str().unwrap(), "--threads", threads]);
+    run_ok(&[
+        "run",
+        TINY,
+        "--db",
+        db.to_str().unwrap(),
+        "--threads",
+        threads,
+    ]);
     db
 }
 
@@ -69,7 +76,11 @@ fn a_tiny_scenario_stores_what_it_ran() {
                 assert_eq!(robots.len(), pop, "run {} generation {g}", run.id);
                 for r in &robots {
                     assert_eq!(r.trials.len(), budget, "robot {}", r.robot.id);
-                    let best = r.trials.iter().map(|t| t.trial.fitness).fold(f64::MIN, f64::max);
+                    let best = r
+                        .trials
+                        .iter()
+                        .map(|t| t.trial.fitness)
+                        .fold(f64::MIN, f64::max);
                     assert_eq!(r.robot.robot.fitness, best);
                     if g == 0 {
                         assert!(r.robot.robot.parent_id.is_none());
@@ -86,11 +97,16 @@ fn a_tiny_scenario_stores_what_it_ran() {
                         // each linked to its source trial.
                         let mut by_fitness: Vec<_> = parent.trials.iter().collect();
                         by_fitness.sort_by(|a, b| {
-                            b.trial.fitness.total_cmp(&a.trial.fitness).then(a.trial.idx.cmp(&b.trial.idx))
+                            b.trial
+                                .fitness
+                                .total_cmp(&a.trial.fitness)
+                                .then(a.trial.idx.cmp(&b.trial.idx))
                         });
                         let mut expected: Vec<&lamarck::store::TrialRow> = Vec::new();
                         for t in by_fitness {
-                            if expected.len() < 8 && !expected.iter().any(|e| e.trial.genome == t.trial.genome) {
+                            if expected.len() < 8
+                                && !expected.iter().any(|e| e.trial.genome == t.trial.genome)
+                            {
                                 expected.push(t);
                             }
                         }
@@ -105,12 +121,20 @@ fn a_tiny_scenario_stores_what_it_ran() {
                     if !lamarckian {
                         // The genome is the parent's plus exactly the seeded mutation.
                         let pg = parent.robot.robot.genome.as_ref().unwrap();
-                        let mut rng = seed::rng(seed::derive(task.seed, g as u64, r.robot.robot.slot as u64, Purpose::Genome));
+                        let mut rng = seed::rng(seed::derive(
+                            task.seed,
+                            g as u64,
+                            r.robot.robot.slot as u64,
+                            Purpose::Genome,
+                        ));
                         let expected = mutate_genome(pg, scenario.evolution.genome_sigma, &mut rng);
                         let own = r.robot.robot.genome.as_ref().unwrap();
                         assert_eq!(own, &expected);
                         assert_ne!(own, pg);
-                        assert_eq!(&r.trials[0].trial.genome, own, "Darwinian trial 0 is the genome");
+                        assert_eq!(
+                            &r.trials[0].trial.genome, own,
+                            "Darwinian trial 0 is the genome"
+                        );
                         darwinian_checked += 1;
                     }
                 }
@@ -165,7 +189,10 @@ fn sigkill_at_random_points_then_resume_gives_the_uninterrupted_database() {
             break;
         }
     }
-    assert!(kills >= 1, "the run was never killed: make the waits shorter");
+    assert!(
+        kills >= 1,
+        "the run was never killed: make the waits shorter"
+    );
     if needs_resume(&db) {
         run_ok(&["resume", "--db", dbs, "--threads", "2"]);
     }
@@ -176,16 +203,24 @@ fn needs_resume(db: &Path) -> bool {
     if !db.exists() {
         return true;
     }
-    let out = lamarck().args(["status", "--db", db.to_str().unwrap()]).output().unwrap();
+    let out = lamarck()
+        .args(["status", "--db", db.to_str().unwrap()])
+        .output()
+        .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
-    !out.status.success() || text.lines().skip(1).count() < 4 || text.lines().skip(1).any(|l| !l.contains("finished"))
+    !out.status.success()
+        || text.lines().skip(1).count() < 4
+        || text.lines().skip(1).any(|l| !l.contains("finished"))
 }
 
 fn expect_code(args: &[&str], code: i32, needle: &str) -> String {
     let out = lamarck().args(args).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr).to_string();
     assert_eq!(out.status.code(), Some(code), "lamarck {args:?}: {err}");
-    assert!(err.contains(needle), "lamarck {args:?}: expected '{needle}' in: {err}");
+    assert!(
+        err.contains(needle),
+        "lamarck {args:?}: expected '{needle}' in: {err}"
+    );
     err
 }
 
@@ -198,19 +233,40 @@ fn bad_inputs_get_clear_errors_and_alter_nothing() {
         std::fs::write(p(n), text).unwrap();
         p(n).to_str().unwrap().to_string()
     };
-    let malformed = write("malformed.toml", "name = \"x\"\n[evolution\npopulation = 3\n");
+    let malformed = write(
+        "malformed.toml",
+        "name = \"x\"\n[evolution\npopulation = 3\n",
+    );
     expect_code(&["check", &malformed], 2, "malformed.toml");
-    let unknown = write("unknown.toml", &tiny.replace("population = 4", "populaton = 4"));
-    expect_code(&["run", &unknown, "--db", p("u.db").to_str().unwrap()], 2, "populaton");
+    let unknown = write(
+        "unknown.toml",
+        &tiny.replace("population = 4", "populaton = 4"),
+    );
+    expect_code(
+        &["run", &unknown, "--db", p("u.db").to_str().unwrap()],
+        2,
+        "populaton",
+    );
     assert!(!p("u.db").exists(), "a bad scenario creates no database");
-    let negative = write("negative.toml", &tiny.replace("population = 4", "population = -4"));
+    let negative = write(
+        "negative.toml",
+        &tiny.replace("population = 4", "population = -4"),
+    );
     expect_code(&["check", &negative], 2, "line");
-    expect_code(&["run", p("missing.toml").to_str().unwrap()], 2, "missing.toml");
+    expect_code(
+        &["run", p("missing.toml").to_str().unwrap()],
+        2,
+        "missing.toml",
+    );
 
     let text_db = write("notes.db", "these are my notes, not a database\n");
     let before = std::fs::read(&text_db).unwrap();
     expect_code(&["run", TINY, "--db", &text_db], 2, "notes.db");
-    assert_eq!(std::fs::read(&text_db).unwrap(), before, "the file is untouched");
+    assert_eq!(
+        std::fs::read(&text_db).unwrap(),
+        before,
+        "the file is untouched"
+    );
 
     let ro = p("ro");
     std::fs::create_dir(&ro).unwrap();
@@ -229,8 +285,15 @@ fn bad_inputs_get_clear_errors_and_alter_nothing() {
     // A database of another scenario is refused and left as it was.
     let db = tiny_db(dir.path(), "tiny.db", "2");
     let before = dump(&db);
-    let other = write("other.toml", &tiny.replace("name = \"tiny\"", "name = \"other\""));
-    expect_code(&["run", &other, "--db", db.to_str().unwrap()], 2, "another scenario");
+    let other = write(
+        "other.toml",
+        &tiny.replace("name = \"tiny\"", "name = \"other\""),
+    );
+    expect_code(
+        &["run", &other, "--db", db.to_str().unwrap()],
+        2,
+        "another scenario",
+    );
     expect_code(&["resume", "--db", db.to_str().unwrap()], 2, "finished");
     assert!(dump(&db) == before, "refusals altered the database");
     // Running a finished scenario again changes nothing either.
@@ -241,6 +304,9 @@ fn bad_inputs_get_clear_errors_and_alter_nothing() {
 fn is_root() -> bool {
     // Without libc: root's uid shows in /proc/self/status as "Uid: 0 ...".
     std::fs::read_to_string("/proc/self/status")
-        .map(|s| s.lines().any(|l| l.starts_with("Uid:") && l.split_whitespace().nth(2) == Some("0")))
+        .map(|s| {
+            s.lines()
+                .any(|l| l.starts_with("Uid:") && l.split_whitespace().nth(2) == Some("0"))
+        })
         .unwrap_or(false)
 }

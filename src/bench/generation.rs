@@ -50,10 +50,8 @@ change = 0.1
 "#;
 
 async fn one(threads: usize, scenario: &Scenario) -> GenerationRun {
-    let dir = std::env::temp_dir().join(format!(
-        "lamarck-bench-{}-{threads}.db",
-        std::process::id()
-    ));
+    let dir =
+        std::env::temp_dir().join(format!("lamarck-bench-{}-{threads}.db", std::process::id()));
     let _ = std::fs::remove_file(&dir);
     let lineage = Lineage::open(&dir).await.expect("a temporary database");
     let progress = Arc::new(Progress::default());

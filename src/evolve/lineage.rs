@@ -89,11 +89,7 @@ impl Lineage {
     }
 
     /// The run row of a task: created if missing; `None` when it is finished already.
-    pub async fn open_run(
-        &self,
-        s: &Scenario,
-        task: &Task,
-    ) -> Result<Option<i64>, EvolveError> {
+    pub async fn open_run(&self, s: &Scenario, task: &Task) -> Result<Option<i64>, EvolveError> {
         let id = task.index as i64 + 1;
         if let Some(row) = self.store.run(id).await? {
             if row.run.scenario_hash != scenario_hash(s)
@@ -110,9 +106,7 @@ impl Lineage {
             if row.status == RunState::Finished {
                 return Ok(None);
             }
-            self.writer()
-                .set_run_status(id, RunState::Running)
-                .await?;
+            self.writer().set_run_status(id, RunState::Running).await?;
             return Ok(Some(id));
         }
         let run = NewRun {
@@ -138,8 +132,11 @@ impl Lineage {
                 "database {path} holds no runs; start one with `lamarck run SCENARIO --db {path}`"
             )));
         };
-        let scenario = Scenario::parse(&first.run.scenario_text, &format!("{path} (stored scenario)"))
-            .map_err(|e| EvolveError::Mismatch(e.to_string()))?;
+        let scenario = Scenario::parse(
+            &first.run.scenario_text,
+            &format!("{path} (stored scenario)"),
+        )
+        .map_err(|e| EvolveError::Mismatch(e.to_string()))?;
         let tasks = scenario.tasks();
         let mut out = Vec::new();
         for r in &runs {
@@ -183,7 +180,11 @@ impl Lineage {
     }
 
     /// The stored robots of a generation, in slot order.
-    pub async fn members(&self, run_id: i64, generation: usize) -> Result<Vec<Member>, EvolveError> {
+    pub async fn members(
+        &self,
+        run_id: i64,
+        generation: usize,
+    ) -> Result<Vec<Member>, EvolveError> {
         let rows = self.store.robots(run_id, generation as u32).await?;
         rows.into_iter().map(member_of).collect()
     }
@@ -393,10 +394,7 @@ fn member_of(s: StoredRobot) -> Result<Member, EvolveError> {
         .map(|t| Trial {
             index: t.trial.idx as usize,
             kind: t.trial.kind,
-            source: t
-                .trial
-                .source_trial_id
-                .map(|id| trial_index(id) as usize),
+            source: t.trial.source_trial_id.map(|id| trial_index(id) as usize),
             genome: t.trial.genome.clone(),
             fitness: Some(t.trial.fitness),
         })

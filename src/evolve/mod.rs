@@ -139,7 +139,11 @@ pub async fn run_tasks(
     while let Some(joined) = set.join_next().await {
         let (ctx, r) = joined.map_err(|e| EvolveError::Actor(e.to_string()))?;
         match r {
-            Ok(true) => lineage.set_status(ctx.run_id, crate::store::RunState::Finished).await?,
+            Ok(true) => {
+                lineage
+                    .set_status(ctx.run_id, crate::store::RunState::Finished)
+                    .await?
+            }
             Ok(false) => {
                 outcome = Outcome::Interrupted;
                 lineage

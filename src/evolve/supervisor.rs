@@ -145,8 +145,7 @@ pub async fn supervise(ctx: Arc<RunContext>, progress: Arc<Progress>) -> Result<
     progress
         .robots_skipped
         .fetch_add((done * population) as u64, Ordering::Relaxed);
-    for generation in done..generations {
-        let env = &envs[generation];
+    for (generation, env) in envs.iter().enumerate().skip(done) {
         ctx.lineage
             .begin_generation(run_id, generation, env, ctx.task.condition.sensor())
             .await?;

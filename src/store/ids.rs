@@ -38,6 +38,9 @@ mod tests {
         assert_eq!(trial_id(a, 49) >> TRIAL_BITS, a);
         assert_eq!(trial_index(trial_id(a, 49)), 49);
         let big = robot_id((1 << 21) - 1, MAX_INDEX, MAX_INDEX);
-        assert!(trial_id(big, MAX_INDEX) > 0, "the largest ids still fit in an i64");
+        assert!(
+            trial_id(big, MAX_INDEX) > 0,
+            "the largest ids still fit in an i64"
+        );
     }
 }
