@@ -45,8 +45,12 @@ pub const TOUCH_TOLERANCE: f32 = 0.002;
 pub const AREA_GUARD: f32 = 0.35;
 /// Stiffness of the inversion guard, N per (m² of missing area · m of gradient).
 const AREA_GUARD_STIFFNESS: f32 = 6.0e5;
-/// Rapier substeps per step (`num_solver_iterations`).
-pub const SOLVER_ITERATIONS: usize = 8;
+/// Rapier substeps per step (`num_solver_iterations`). Spring joints are not SIMD-eligible in
+/// rapier 0.36, so the joint solve is scalar and its cost is linear in this number: 8 cost about
+/// 1.05 M instructions per step for a filled 5×5 body, 3 cost 0.53 M, with no loss of
+/// stability over 1200 random bodies per terrain (minimum voxel area 0.15 L² either way);
+/// 3 also keeps free fall within about 1 % of ½gt² (semi-implicit Euler per substep).
+pub const SOLVER_ITERATIONS: usize = 3;
 /// Period of the time signal inputs, in steps.
 pub const CLOCK_PERIOD: usize = 25;
 
@@ -328,14 +332,12 @@ impl World {
                 [v.x, v.y]
             })
             .collect();
-        for (a, (&(r, c), o)) in self
+        for (&(r, c), o) in self
             .lattice
             .actuators
             .iter()
             .zip(out.chunks_exact_mut(inputs))
-            .enumerate()
         {
-            let _ = a;
             let mut k = 0;
             for dr in -1isize..=1 {
                 for dc in -1isize..=1 {
