@@ -114,6 +114,8 @@ pub struct World {
     step: usize,
     /// Scratch positions, one per corner, refreshed each step.
     pos: Vec<[f32; 2]>,
+    /// Whether the inversion guard applied forces in the last step (so they must be reset).
+    guarded: bool,
 }
 
 impl World {
@@ -239,6 +241,7 @@ impl World {
             actions,
             step: 0,
             pos,
+            guarded: false,
         }
     }
 
@@ -287,8 +290,11 @@ impl World {
     /// along its area gradient (one-sided, so it never acts on a healthy voxel).
     fn apply_area_guard(&mut self) {
         let threshold = AREA_GUARD * VOXEL * VOXEL;
-        for &h in &self.corners {
-            self.physics.bodies[h].reset_forces(false);
+        if self.guarded {
+            for &h in &self.corners {
+                self.physics.bodies[h].reset_forces(false);
+            }
+            self.guarded = false;
         }
         for &(_, _, c) in &self.lattice.voxels {
             let p = c.map(|i| self.pos[i]);
@@ -296,6 +302,7 @@ impl World {
             if area >= threshold {
                 continue;
             }
+            self.guarded = true;
             let k = AREA_GUARD_STIFFNESS * (threshold - area);
             // Counter-clockwise order (y up): bottom-left, bottom-right, top-right, top-left.
             let ccw = [c[3], c[2], c[1], c[0]];
