@@ -19,6 +19,15 @@
 //! - Inversion guard: after each step's forces are reset, any voxel whose area falls below
 //!   [`AREA_GUARD`]·L² gets a one-sided force along the area gradient of its corners, pushing the
 //!   area back up. Rapier's springs alone let an occasional voxel fold under heavy load.
+//! - Contacts are stiffer than rapier's defaults (120 Hz, damping ratio 5, small allowed error
+//!   and prediction distance): with the defaults balls sank 5-7 mm. CCD stays on: without it
+//!   fast corners went 2-3 cm into the ground before their contact was found.
+//!
+//! Where the time goes (callgrind, filled 5×5 body on rugged ground, 0.44 M instructions per
+//! step): almost all inside rapier, mostly building and solving the 110 scalar spring-joint
+//! constraints per substep (spring joints have a motor on a free linear axis, which rapier
+//! 0.36 does not batch into SIMD lanes), then CCD (~6 %). Resetting user forces every step
+//! cost 17 % by itself, so forces are reset only after the guard has acted.
 
 pub mod ground;
 pub mod lattice;
