@@ -19,6 +19,15 @@
 //! - Inversion guard: after each step's forces are reset, any voxel whose area falls below
 //!   [`AREA_GUARD`]·L² gets a one-sided force along the area gradient of its corners, pushing the
 //!   area back up. Rapier's springs alone let an occasional voxel fold under heavy load.
+//! - Contacts are stiffer than rapier's defaults (120 Hz, damping ratio 5, small allowed error
+//!   and prediction distance): with the defaults balls sank 5-7 mm. CCD stays on: without it
+//!   fast corners went 2-3 cm into the ground before their contact was found.
+//!
+//! Where the time goes (callgrind, filled 5×5 body on rugged ground, 0.44 M instructions per
+//! step): almost all inside rapier, mostly building and solving the 110 scalar spring-joint
+//! constraints per substep (spring joints have a motor on a free linear axis, which rapier
+//! 0.36 does not batch into SIMD lanes), then CCD (~6 %). Resetting user forces every step
+//! cost 17 % by itself, so forces are reset only after the guard has acted.
 
 pub mod ground;
 pub mod lattice;
@@ -45,8 +54,12 @@ pub const TOUCH_TOLERANCE: f32 = 0.002;
 pub const AREA_GUARD: f32 = 0.35;
 /// Stiffness of the inversion guard, N per (m² of missing area · m of gradient).
 const AREA_GUARD_STIFFNESS: f32 = 6.0e5;
-/// Rapier substeps per step (`num_solver_iterations`).
-pub const SOLVER_ITERATIONS: usize = 8;
+/// Rapier substeps per step (`num_solver_iterations`). Spring joints are not SIMD-eligible in
+/// rapier 0.36, so the joint solve is scalar and its cost is linear in this number: 8 cost about
+/// 1.05 M instructions per step for a filled 5×5 body, 3 cost 0.53 M, with no loss of
+/// stability over 1200 random bodies per terrain (minimum voxel area 0.15 L² either way);
+/// 3 also keeps free fall within about 1 % of ½gt² (semi-implicit Euler per substep).
+pub const SOLVER_ITERATIONS: usize = 3;
 /// Period of the time signal inputs, in steps.
 pub const CLOCK_PERIOD: usize = 25;
 
@@ -110,6 +123,8 @@ pub struct World {
     step: usize,
     /// Scratch positions, one per corner, refreshed each step.
     pos: Vec<[f32; 2]>,
+    /// Whether the inversion guard applied forces in the last step (so they must be reset).
+    guarded: bool,
 }
 
 impl World {
@@ -235,6 +250,7 @@ impl World {
             actions,
             step: 0,
             pos,
+            guarded: false,
         }
     }
 
@@ -283,8 +299,11 @@ impl World {
     /// along its area gradient (one-sided, so it never acts on a healthy voxel).
     fn apply_area_guard(&mut self) {
         let threshold = AREA_GUARD * VOXEL * VOXEL;
-        for &h in &self.corners {
-            self.physics.bodies[h].reset_forces(false);
+        if self.guarded {
+            for &h in &self.corners {
+                self.physics.bodies[h].reset_forces(false);
+            }
+            self.guarded = false;
         }
         for &(_, _, c) in &self.lattice.voxels {
             let p = c.map(|i| self.pos[i]);
@@ -292,6 +311,7 @@ impl World {
             if area >= threshold {
                 continue;
             }
+            self.guarded = true;
             let k = AREA_GUARD_STIFFNESS * (threshold - area);
             // Counter-clockwise order (y up): bottom-left, bottom-right, top-right, top-left.
             let ccw = [c[3], c[2], c[1], c[0]];
@@ -328,14 +348,12 @@ impl World {
                 [v.x, v.y]
             })
             .collect();
-        for (a, (&(r, c), o)) in self
+        for (&(r, c), o) in self
             .lattice
             .actuators
             .iter()
             .zip(out.chunks_exact_mut(inputs))
-            .enumerate()
         {
-            let _ = a;
             let mut k = 0;
             for dr in -1isize..=1 {
                 for dc in -1isize..=1 {
