@@ -31,6 +31,15 @@ pub fn scenario_hash(s: &Scenario) -> String {
     format!("{:016x}", stable_hash(&canonical_text(s)))
 }
 
+/// Whether a stored scenario text describes `s`: both are brought to this version's canonical
+/// form first, so a database written before a new field (with its default) was added still
+/// matches the same scenario file.
+fn same_scenario(stored_text: &str, s: &Scenario) -> bool {
+    Scenario::parse(stored_text, "stored scenario")
+        .map(|stored| canonical_text(&stored) == canonical_text(s))
+        .unwrap_or(false)
+}
+
 /// Reading and writing the lineage of runs.
 #[derive(Clone)]
 pub struct Lineage {
@@ -73,7 +82,7 @@ impl Lineage {
             .runs()
             .await?
             .into_iter()
-            .find(|r| r.run.scenario_hash != hash)
+            .find(|r| r.run.scenario_hash != hash && !same_scenario(&r.run.scenario_text, s))
         {
             return Err(EvolveError::Mismatch(format!(
                 "database {} holds runs of another scenario ('{}', hash {}; this one is '{}', hash {hash}); \
@@ -92,7 +101,8 @@ impl Lineage {
     pub async fn open_run(&self, s: &Scenario, task: &Task) -> Result<Option<i64>, EvolveError> {
         let id = task.index as i64 + 1;
         if let Some(row) = self.store.run(id).await? {
-            if row.run.scenario_hash != scenario_hash(s)
+            if !(row.run.scenario_hash == scenario_hash(s)
+                || same_scenario(&row.run.scenario_text, s))
                 || row.run.condition != task.condition.name()
                 || row.run.repetition as usize != task.repetition
             {
