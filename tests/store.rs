@@ -932,7 +932,8 @@ async fn same_content(path: &Path, order: &[u32], tweak: bool, reopen: bool) -> 
 async fn equal_content_gives_equal_dumps_and_one_changed_value_does_not() {
     let dir = tempfile::tempdir().unwrap();
     let a = same_content(&db(&dir, "a.db"), &[0, 1, 2, 3], false, false).await;
-    // Different insertion order, so different row ids: the dump must not care.
+    // Different insertion order: robot and trial ids are derived from (run, generation,
+    // slot, index), so neither the content nor the ids may change.
     let b = same_content(&db(&dir, "b.db"), &[3, 1, 0, 2], false, false).await;
     let c = same_content(&db(&dir, "c.db"), &[0, 1, 2, 3], true, false).await;
     // Written in two sessions: the same content.

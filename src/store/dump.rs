@@ -1,12 +1,12 @@
 //! A canonical text dump of a database's content, for comparing two databases (determinism
 //! and resume tests).
 //!
-//! Rows are keyed by what they mean, not by their row ids: a run by (scenario hash,
-//! condition, repetition), a robot by (run, generation, slot), a trial by (robot, index).
-//! Row ids depend on the order robots finished and were committed, which varies with thread
-//! scheduling and with resuming, while the content must not; so ids are replaced by these
-//! keys everywhere (parents and inherited-trial sources included), and `created_at` is left
-//! out. Floats are printed exactly (`{:?}` round-trips), genomes as hex of their BLOB.
+//! Rows are keyed and ordered by what they mean: a run by (scenario hash, condition,
+//! repetition), a robot by (run, generation, slot), a trial by (robot, index); links (parents,
+//! inherited-trial sources) are shown by those keys too. Each line ends with the row's id: the
+//! engine derives ids from the same keys ([`super::ids`]), so two databases of one scenario
+//! must agree on them as well, while databases written with SQLite-chosen run ids (the store's
+//! own tests) differ only in that last field. `created_at` is left out. Floats are printed exactly (`{:?}` round-trips), genomes as hex of their BLOB.
 //! The dump holds the whole database in memory: it is meant for tests and small databases.
 
 use super::Store;
@@ -49,7 +49,7 @@ impl Store {
             writeln!(
                 out,
                 "run r{k} scenario_name={:?} scenario_hash={:?} condition={:?} repetition={} \
-                 seed={} status={} generations={} condition_json={:?} scenario_text={:?}",
+                 seed={} status={} generations={} condition_json={:?} scenario_text={:?} id={}",
                 r.get::<String, _>("scenario_name"),
                 r.get::<String, _>("scenario_hash"),
                 r.get::<String, _>("condition"),
@@ -59,6 +59,7 @@ impl Store {
                 r.get::<i64, _>("generations"),
                 r.get::<String, _>("condition_json"),
                 r.get::<String, _>("scenario_text"),
+                r.get::<i64, _>("id"),
             )
             .ok();
         }
@@ -125,7 +126,7 @@ impl Store {
             .map(|r| {
                 let id: i64 = r.get("id");
                 let line = format!(
-                    "robot {} parent={} body={} fitness={:?} before={:?} seed={} genome={}",
+                    "robot {} parent={} body={} fitness={:?} before={:?} seed={} genome={} id={id}",
                     label(id),
                     r.get::<Option<i64>, _>("parent_id")
                         .map(label)
@@ -173,7 +174,7 @@ impl Store {
             .map(|r| {
                 let id: i64 = r.get("id");
                 let line = format!(
-                    "trial {} kind={} source={} fitness={:?} genome={}",
+                    "trial {} kind={} source={} fitness={:?} genome={} id={id}",
                     trial_label(id),
                     r.get::<String, _>("kind"),
                     r.get::<Option<i64>, _>("source_trial_id")
