@@ -49,7 +49,6 @@ fn short() -> DdpgConfig {
 }
 
 #[test]
-#[ignore = "needs the world: src/world.rs is todo!() until the world branch lands on main"]
 fn a_lifetime_learns_episodes_then_reruns_the_best_start() {
     let life = life(100);
     let start = random_seed(1);
@@ -80,7 +79,6 @@ fn a_lifetime_learns_episodes_then_reruns_the_best_start() {
 }
 
 #[test]
-#[ignore = "needs the world: src/world.rs is todo!() until the world branch lands on main"]
 fn with_a_zero_learning_rate_a_learning_episode_is_the_plain_episode() {
     // The controller acts with exactly the brain's arithmetic, and with lr = 0 the updates
     // (which still run, on real transitions) leave the actor where it is.
@@ -101,7 +99,6 @@ fn with_a_zero_learning_rate_a_learning_episode_is_the_plain_episode() {
 }
 
 #[test]
-#[ignore = "needs the world: src/world.rs is todo!() until the world branch lands on main"]
 fn inherited_seeds_keep_their_kind_and_source() {
     let life = life(50);
     let mut start = random_seed(3);
@@ -121,7 +118,6 @@ fn inherited_seeds_keep_their_kind_and_source() {
 }
 
 #[test]
-#[ignore = "needs the world: src/world.rs is todo!() until the world branch lands on main"]
 fn the_same_seed_gives_identical_trials() {
     let life = life(100);
     let start = random_seed(4);
@@ -139,7 +135,6 @@ fn the_same_seed_gives_identical_trials() {
 }
 
 #[test]
-#[ignore = "needs the world: src/world.rs is todo!() until the world branch lands on main"]
 fn restore_rebuilds_an_interrupted_lifetime_by_re_simulation() {
     let life = life(100);
     let start = random_seed(5);
@@ -177,7 +172,6 @@ fn restore_rebuilds_an_interrupted_lifetime_by_re_simulation() {
 const LEARNING_STEPS: usize = 250;
 
 #[test]
-#[ignore = "needs the world: src/world.rs is todo!() until the world branch lands on main"]
 fn learning_beats_the_first_episode_on_most_seeds() {
     let life = life(LEARNING_STEPS);
     let seeds: Vec<u64> = (0..10).collect();

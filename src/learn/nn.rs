@@ -217,16 +217,59 @@ impl Adam {
         let bc2 = 1.0 - (b2 as f64).powi(self.t);
         let step = (self.lr as f64 / bc1) as f32;
         let inv_sqrt_bc2 = (1.0 / bc2.sqrt()) as f32;
-        let eps = self.eps;
+        let kernel = AdamKernel {
+            b1,
+            b2,
+            step,
+            inv_sqrt_bc2,
+            eps: self.eps,
+        };
+        kernel.run(params, grad, &mut self.m, &mut self.v);
+    }
+}
+
+/// One Adam pass's constants. The pass is compiled twice, for the baseline target and for
+/// AVX-512, and picked at run time: with small critics it costs as much as the matrix
+/// products, and its `sqrt` and division are what the wider vectors speed up. Every operation
+/// is an elementwise IEEE `+ − × ÷ √` (no fused multiply-add), so both versions give the
+/// same bits.
+struct AdamKernel {
+    b1: f32,
+    b2: f32,
+    step: f32,
+    inv_sqrt_bc2: f32,
+    eps: f32,
+}
+
+impl AdamKernel {
+    fn run(&self, params: &mut [f32], grad: &[f32], m: &mut [f32], v: &mut [f32]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F, checked just above.
+            unsafe { self.run_avx512(params, grad, m, v) };
+            return;
+        }
+        self.run_any(params, grad, m, v);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn run_avx512(&self, params: &mut [f32], grad: &[f32], m: &mut [f32], v: &mut [f32]) {
+        self.run_any(params, grad, m, v);
+    }
+
+    #[inline(always)]
+    fn run_any(&self, params: &mut [f32], grad: &[f32], m: &mut [f32], v: &mut [f32]) {
+        let (b1, b2, step, inv, eps) = (self.b1, self.b2, self.step, self.inv_sqrt_bc2, self.eps);
         for (((p, &g), m), v) in params
             .iter_mut()
             .zip(grad)
-            .zip(self.m.iter_mut())
-            .zip(self.v.iter_mut())
+            .zip(m.iter_mut())
+            .zip(v.iter_mut())
         {
             *m = b1 * *m + (1.0 - b1) * g;
             *v = b2 * *v + (1.0 - b2) * g * g;
-            *p -= step * *m / (v.sqrt() * inv_sqrt_bc2 + eps);
+            *p -= step * *m / (v.sqrt() * inv + eps);
         }
     }
 }
@@ -292,6 +335,29 @@ mod tests {
         assert!((p[1] + 0.49).abs() < 1e-5, "{p:?}");
         assert!((p[2] + 0.01).abs() < 1e-6, "{p:?}");
         assert_eq!(adam.steps(), 1);
+    }
+
+    #[test]
+    fn adam_gives_the_same_bits_on_every_code_path() {
+        let n = 1000;
+        let grad: Vec<f32> = (0..n)
+            .map(|i| ((i * 37) % 101) as f32 * 0.013 - 0.6)
+            .collect();
+        let k = AdamKernel {
+            b1: 0.9,
+            b2: 0.999,
+            step: 1e-3,
+            inv_sqrt_bc2: 31.6,
+            eps: 1e-8,
+        };
+        let start: Vec<f32> = (0..n).map(|i| (i as f32).sin()).collect();
+        let (mut p1, mut m1, mut v1) = (start.clone(), vec![0.01f32; n], vec![0.02f32; n]);
+        let (mut p2, mut m2, mut v2) = (p1.clone(), m1.clone(), v1.clone());
+        k.run(&mut p1, &grad, &mut m1, &mut v1); // the dispatched (AVX-512 where available)
+        k.run_any(&mut p2, &grad, &mut m2, &mut v2); // the baseline
+        assert_eq!(p1, p2);
+        assert_eq!((m1, v1), (m2, v2));
+        assert_ne!(p1, start);
     }
 
     #[test]
