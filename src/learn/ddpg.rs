@@ -35,7 +35,14 @@
 //! machines, `matrixmultiply` picks its kernel by CPU features, which can change rounding).
 //! The critic, buffer and Adam state are not stored, so a lifetime cannot be resumed from its
 //! trials alone: [`DdpgLearner::restore`] rebuilds it by re-running the stored episodes and
-//! checks that every re-run genome and fitness equal the stored ones bit for bit.
+//! checks that every re-run genome and fitness equal the stored ones bit for bit. The robot
+//! actor does not need it: it stores a robot's trials only when the robot finishes and re-runs
+//! an unfinished robot from scratch, which gives the same trials for the same seed.
+//!
+//! # Speed
+//! Matrix products go through `matrixmultiply::sgemm` (its AVX-512 kernel on this machine);
+//! the other passes are fused per layer (bias + ReLU, ReLU mask + bias gradient) and the Adam
+//! pass is compiled for AVX-512 as well. All buffers are allocated once per robot.
 
 mod actor;
 mod critic;
