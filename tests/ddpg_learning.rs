@@ -209,9 +209,10 @@ fn learning_beats_the_first_episode_on_most_seeds() {
         );
     }
     // Without learning every episode repeats the first (see the lr = 0 test), so the best
-    // beats the first on 0 seeds; 9 of 10 were observed. A seed whose start is already near
-    // what 49 small Adam steps per transition can reach may stay put, so the test asks for a
-    // clear majority, 7 of 10.
+    // beats the first on 0 seeds; 10 of 10 are observed (9 of 10 with the first world
+    // version). A seed whose start is already near what lr = 1e-4 Adam steps reach in 49
+    // episodes may stay put, and the physics constants may still be tuned, so the test asks
+    // for a clear majority, 7 of 10.
     let improved = results.iter().filter(|r| r.1 > r.0).count();
     println!("best beats first on {improved} of 10 seeds");
     assert!(
@@ -219,7 +220,7 @@ fn learning_beats_the_first_episode_on_most_seeds() {
         "best beat the first episode on only {improved} of 10 seeds"
     );
     // Learning, not just variation: the late episodes walk farther than the first on average
-    // (observed: +0.29 voxel lengths per episode).
+    // (observed: +0.28 voxel lengths per episode, late episodes better on 8 of 10 seeds).
     let gain = results.iter().map(|r| r.2 - r.0).sum::<f64>() / results.len() as f64;
     println!("mean gain of episodes 40-49 over episode 1: {gain:.3}");
     assert!(
