@@ -90,7 +90,7 @@ pub fn suggest_ms() -> f64 {
 
 /// CPU time consumed by the calling thread, in seconds (`CLOCK_THREAD_CPUTIME_ID`).
 #[cfg(all(target_os = "linux", target_pointer_width = "64"))]
-fn thread_cpu_seconds() -> Option<f64> {
+pub(crate) fn thread_cpu_seconds() -> Option<f64> {
     #[repr(C)]
     struct Timespec {
         tv_sec: i64,
@@ -111,7 +111,7 @@ fn thread_cpu_seconds() -> Option<f64> {
 }
 
 #[cfg(not(all(target_os = "linux", target_pointer_width = "64")))]
-fn thread_cpu_seconds() -> Option<f64> {
+pub(crate) fn thread_cpu_seconds() -> Option<f64> {
     None
 }
 

@@ -5,6 +5,7 @@
 //! backward pass as two forward passes, and the target critic and the next actions as forward
 //! passes. A critic step is then 4 critic forwards + 1 actor forward.
 
+use crate::bench::bo::thread_cpu_seconds;
 use crate::brain::{HIDDEN, INPUTS, param_count};
 use crate::learn::ddpg::{Agent, DdpgConfig, HIDDEN1, HIDDEN2};
 use crate::seed;
@@ -17,15 +18,20 @@ pub const N_ACT: usize = 10;
 /// Batch size.
 pub const BATCH: usize = 64;
 
-/// Measured DDPG figures.
+/// Measured DDPG figures. Wall times include any time the thread waited for a core on a
+/// busy machine; the `_cpu_` figures (thread CPU time, Linux only) do not.
 #[derive(Clone, Debug, Serialize)]
 pub struct DdpgFigures {
-    /// Microseconds per critic step (median over blocks).
+    /// Microseconds per critic step (median over blocks, wall time).
     pub critic_update_us: f64,
-    /// Counted GFLOP/s of the critic step.
+    /// Counted GFLOP/s of the critic step, from the wall time.
     pub critic_update_gflops: f64,
-    /// Microseconds per actor step (median over blocks).
+    /// Microseconds per actor step (median over blocks, wall time).
     pub actor_update_us: f64,
+    /// Thread CPU microseconds per critic step (median over blocks).
+    pub critic_update_cpu_us: Option<f64>,
+    /// Thread CPU microseconds per actor step (median over blocks).
+    pub actor_update_cpu_us: Option<f64>,
 }
 
 /// FLOPs of one critic step as counted above.
@@ -57,31 +63,42 @@ pub fn measure(blocks: usize, steps: usize) -> DdpgFigures {
         let a: Vec<f32> = (0..N_ACT).map(|_| rng.random_range(0.0..1.0)).collect();
         agent.remember(&s, &a, rng.random_range(-1.0..1.0), &s2);
     }
-    let time = |f: &mut dyn FnMut()| {
+    // (wall, cpu) microseconds per step: medians over the timed blocks.
+    let time = |f: &mut dyn FnMut()| -> (f64, Option<f64>) {
         for _ in 0..steps {
             f();
         }
-        let mut per: Vec<f64> = (0..blocks.max(1))
-            .map(|_| {
-                let t = Instant::now();
-                for _ in 0..steps {
-                    f();
-                }
-                t.elapsed().as_secs_f64() * 1e6 / steps as f64
-            })
-            .collect();
-        per.sort_by(f64::total_cmp);
-        per[per.len() / 2]
+        let (mut wall, mut cpu) = (Vec::new(), Vec::new());
+        for _ in 0..blocks.max(1) {
+            let c = thread_cpu_seconds();
+            let t = Instant::now();
+            for _ in 0..steps {
+                f();
+            }
+            wall.push(t.elapsed().as_secs_f64() * 1e6 / steps as f64);
+            if let (Some(a), Some(b)) = (c, thread_cpu_seconds()) {
+                cpu.push((b - a) * 1e6 / steps as f64);
+            }
+        }
+        let cpu = (cpu.len() == wall.len()).then(|| median(&mut cpu));
+        (median(&mut wall), cpu)
     };
     let mut sink = 0.0f32;
-    let critic_us = time(&mut || sink += agent.critic_step());
-    let actor_us = time(&mut || sink += agent.actor_step());
+    let (critic_us, critic_cpu) = time(&mut || sink += agent.critic_step());
+    let (actor_us, actor_cpu) = time(&mut || sink += agent.actor_step());
     std::hint::black_box(sink);
     DdpgFigures {
         critic_update_us: critic_us,
         critic_update_gflops: critic_update_flops() / (critic_us * 1e3),
         actor_update_us: actor_us,
+        critic_update_cpu_us: critic_cpu,
+        actor_update_cpu_us: actor_cpu,
     }
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
 }
 
 #[cfg(test)]
