@@ -14,6 +14,8 @@ pub mod evolve;
 pub mod learn;
 pub mod scenario;
 pub mod seed;
+pub mod significance;
+pub mod stats;
 pub mod store;
 pub mod terrain;
 pub mod world;

@@ -170,6 +170,18 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Compare conditions at the final generations: Mann-Whitney U over runs, per environment.
+    Compare {
+        /// Run databases (several: one per environment or per task).
+        #[arg(long, required = true, num_args = 1..)]
+        db: Vec<PathBuf>,
+        /// How many final generations each run's value averages.
+        #[arg(long, default_value_t = 3)]
+        last: usize,
+        /// Compare before-learning fitness instead of fitness.
+        #[arg(long)]
+        before: bool,
+    },
     /// Print the numbered task list (condition × repetition) and the job-array size.
     Tasks {
         /// Scenario files.
@@ -247,6 +259,16 @@ fn dispatch(cli: Cli) -> Result<ExitCode, Failure> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Tasks { scenarios } => tasks_cmd(scenarios),
+        Command::Compare { db, last, before } => runtime()?.block_on(async {
+            let runs = lamarck::significance::collect(&db, last, before)
+                .await
+                .map_err(config)?;
+            print!(
+                "{}",
+                lamarck::significance::table(&lamarck::significance::compare(&runs))
+            );
+            Ok(ExitCode::SUCCESS)
+        }),
         Command::Run {
             scenario,
             db,

@@ -1,0 +1,179 @@
+//! `lamarck compare`: are two conditions different at the final generations?
+//!
+//! Per run, the statistic is the population's mean fitness averaged over the last `last`
+//! finished generations (averaging a few generations steadies the alternating fitness of the
+//! bidirectional environments without mixing in the early, still-evolving ones). Runs are
+//! grouped by condition name across all the databases given, and every pair of conditions of
+//! one environment is compared with a two-sided Mann-Whitney U test over the runs
+//! ([`crate::stats::mann_whitney`]).
+
+use crate::scenario::Condition;
+use crate::stats::{MannWhitney, mann_whitney};
+use crate::store::{Store, StoreError};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// One condition's per-run values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConditionRuns {
+    /// The condition's name.
+    pub condition: String,
+    /// The environment's name (how conditions are grouped).
+    pub environment: String,
+    /// One value per finished run: mean of the population mean fitness over the last
+    /// generations.
+    pub values: Vec<f64>,
+}
+
+/// One pairwise comparison.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Comparison {
+    /// The environment.
+    pub environment: String,
+    /// First condition and its median.
+    pub a: (String, f64),
+    /// Second condition and its median.
+    pub b: (String, f64),
+    /// The test of a against b.
+    pub test: MannWhitney,
+    /// Runs in each.
+    pub n: (usize, usize),
+}
+
+/// Reads every finished run of the databases: the mean of its last `last` generations' mean
+/// fitness (`before = true`: mean before-learning fitness instead).
+pub async fn collect(
+    dbs: &[PathBuf],
+    last: usize,
+    before: bool,
+) -> Result<Vec<ConditionRuns>, StoreError> {
+    let mut by: BTreeMap<String, ConditionRuns> = BTreeMap::new();
+    for path in dbs {
+        let store = Store::open_read_only(path).await?;
+        for run in store.runs().await? {
+            let condition: Option<Condition> = serde_json::from_str(&run.run.condition_json).ok();
+            let environment = condition
+                .map(|c| c.environment_name())
+                .unwrap_or_else(|| "unknown".into());
+            let mut means = Vec::new();
+            for g in 0..run.run.generations {
+                match store.generation(run.id, g).await? {
+                    Some(row) => match row.stats {
+                        Some(s) if before => means.extend(s.mean_before),
+                        Some(s) => means.push(s.mean),
+                        None => break,
+                    },
+                    None => break,
+                }
+            }
+            if means.len() < run.run.generations as usize || means.is_empty() {
+                continue; // unfinished runs are left out
+            }
+            let tail = &means[means.len().saturating_sub(last.max(1))..];
+            let value = tail.iter().sum::<f64>() / tail.len() as f64;
+            by.entry(run.run.condition.clone())
+                .or_insert_with(|| ConditionRuns {
+                    condition: run.run.condition.clone(),
+                    environment,
+                    values: Vec::new(),
+                })
+                .values
+                .push(value);
+        }
+        store.close().await;
+    }
+    Ok(by.into_values().collect())
+}
+
+/// The median (mean of the middle two for an even count).
+pub fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        (s[n / 2 - 1] + s[n / 2]) / 2.0
+    }
+}
+
+/// Every pair of conditions within each environment.
+pub fn compare(runs: &[ConditionRuns]) -> Vec<Comparison> {
+    let mut out = Vec::new();
+    for (i, a) in runs.iter().enumerate() {
+        for b in &runs[i + 1..] {
+            if a.environment != b.environment {
+                continue;
+            }
+            if let Some(test) = mann_whitney(&a.values, &b.values) {
+                out.push(Comparison {
+                    environment: a.environment.clone(),
+                    a: (a.condition.clone(), median(&a.values)),
+                    b: (b.condition.clone(), median(&b.values)),
+                    test,
+                    n: (a.values.len(), b.values.len()),
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The comparisons as a text table.
+pub fn table(comparisons: &[Comparison]) -> String {
+    let mut s = format!(
+        "{:<22} {:<36} {:>9} {:<36} {:>9} {:>5} {:>6} {:>8}\n",
+        "environment", "a", "median a", "b", "median b", "n", "U", "p"
+    );
+    for c in comparisons {
+        s.push_str(&format!(
+            "{:<22} {:<36} {:>9.3} {:<36} {:>9.3} {:>2}/{:<2} {:>6.1} {:>8.4}{}\n",
+            c.environment,
+            c.a.0,
+            c.a.1,
+            c.b.0,
+            c.b.1,
+            c.n.0,
+            c.n.1,
+            c.test.u,
+            c.test.p,
+            if c.test.exact { "" } else { " (approx.)" }
+        ));
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pairs_are_formed_within_environments_only() {
+        let runs = vec![
+            ConditionRuns {
+                condition: "bo-darwinian-rugged-c10".into(),
+                environment: "rugged-c10".into(),
+                values: vec![1.0, 2.0, 3.0, 4.0, 5.0],
+            },
+            ConditionRuns {
+                condition: "bo-lamarckian-rugged-c10".into(),
+                environment: "rugged-c10".into(),
+                values: vec![6.0, 7.0, 8.0, 9.0, 10.0],
+            },
+            ConditionRuns {
+                condition: "bo-lamarckian-bidirectional".into(),
+                environment: "bidirectional".into(),
+                values: vec![0.0; 5],
+            },
+        ];
+        let c = compare(&runs);
+        assert_eq!(c.len(), 1);
+        assert_eq!(c[0].a.1, 3.0);
+        assert_eq!(c[0].b.1, 8.0);
+        assert!((c[0].test.p - 2.0 / 252.0).abs() < 1e-12);
+        assert!(table(&c).contains("rugged-c10"));
+        assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), 2.5);
+    }
+}
