@@ -170,6 +170,14 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Merge run databases of one scenario (e.g. a job array's run-I.db files) into OUT.
+    Merge {
+        /// Output database; created if missing, else the new runs are added in one transaction.
+        out: PathBuf,
+        /// Input databases (only read).
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+    },
     /// Print the numbered task list (condition × repetition) and the job-array size.
     Tasks {
         /// Scenario files.
@@ -275,6 +283,16 @@ fn dispatch(cli: Cli) -> Result<ExitCode, Failure> {
         Command::Status { db } => status(&db),
         Command::Lineage { db, robot } => lineage_cmd(&db, robot),
         Command::Export { db, format, out } => export(&db, format, out),
+        Command::Merge { out, inputs } => {
+            let report = runtime()?
+                .block_on(lamarck::store::merge::merge(&out, &inputs))
+                .map_err(|e| match e.is_refusal() {
+                    true => config(e),
+                    false => Failure::Runtime(e.into()),
+                })?;
+            print!("{report}");
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 

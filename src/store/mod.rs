@@ -25,6 +25,7 @@ mod dump;
 mod error;
 pub mod genome;
 pub mod ids;
+pub mod merge;
 mod query;
 mod read;
 pub mod rows;
