@@ -1,18 +1,28 @@
 #!/usr/bin/env bash
-# One lamarck run per array task. Submit with the array size `lamarck tasks` prints, e.g.
+# One lamarck run per array task. One scenario file per array job; submit with the array size
+# `lamarck tasks` prints, e.g. for a paper scenario (80 tasks):
 #
-#   sbatch --array=0-479 scripts/slurm/lamarck-array.sbatch scenarios/paper/*.toml   # one file
+#   lamarck tasks scenarios/paper/rugged-c10.toml | tail -n 1     # "... sbatch --array=0-79 ..."
+#   sbatch --array=0-79 scripts/slurm/lamarck-array.sbatch scenarios/paper/rugged-c10.toml
 #
-# Environment (or edit the defaults below):
-#   LAMARCK      path to the lamarck binary            (default: lamarck on PATH)
-#   RESULTS      shared directory for the run databases (default: $SLURM_SUBMIT_DIR/results)
-#   LOCAL        node-local scratch                     (default: $TMPDIR or /tmp)
+# Environment (exported to the job by sbatch; or edit the defaults below):
+#   LAMARCK      path to the lamarck binary                 (default: lamarck on PATH)
+#   RESULTS      shared directory for the run databases     (default: $SLURM_SUBMIT_DIR/results)
+#   LOCAL        node-local scratch                         (default: $TMPDIR, else /tmp)
+#   SNAPSHOT_MINUTES  also copy a consistent snapshot back every N minutes (needs sqlite3 on the
+#                node; default 0 = only at the end), so a node crash loses at most N minutes
 #
-# The database lives on node-local disk while the task runs and is copied back to $RESULTS when
-# the task ends and when SLURM pre-empts it: --signal=B:TERM@120 makes SLURM send SIGTERM to this
-# script 120 s before the time limit; the script forwards it to lamarck, which stops between
-# trials and leaves a resumable database, and then copies it back. SQLite is never opened on the
-# network filesystem. Submitting the same task again resumes it (or reports it finished).
+# The database lives on node-local disk while the task runs (task I writes run-I.db there) and
+# is copied back to $RESULTS/run-I.db when the task ends, whatever the reason, and when SLURM
+# pre-empts it: --signal=B:TERM@120 makes SLURM send SIGTERM to this script 120 s before the
+# time limit; the script forwards it to lamarck, which stops between trials, stores what it
+# finished and exits 130, and then the script copies the database back. SQLite is never opened
+# on the network filesystem: only finished, closed files (or sqlite3 .backup snapshots) travel.
+#
+# Submitting the same task again resumes it from $RESULTS/run-I.db, or reports it finished
+# (exit 0), so after pre-emptions or time-outs simply resubmit the same --array range.
+# Exit codes: lamarck's (0 done, 130 interrupted and resumable, 1 runtime error, 2 bad
+# scenario or database), or 3 when the copy back failed (the local copy is kept; see the log).
 #
 #SBATCH --job-name=lamarck
 #SBATCH --cpus-per-task=2
@@ -23,51 +33,86 @@
 set -euo pipefail
 
 scenario=${1:?usage: sbatch --array=0-N lamarck-array.sbatch SCENARIO.toml}
-task=${SLURM_ARRAY_TASK_ID:?not an array task}
+task=${SLURM_ARRAY_TASK_ID:?not an array task: submit with sbatch --array=0-N}
 lamarck=${LAMARCK:-lamarck}
 results=${RESULTS:-${SLURM_SUBMIT_DIR:-$PWD}/results}
 local_dir=${LOCAL:-${TMPDIR:-/tmp}}/lamarck-${SLURM_JOB_ID:-$$}-$task
+snapshot_minutes=${SNAPSHOT_MINUTES:-0}
 mkdir -p "$results" "$local_dir"
 db_name=run-$task.db
 local_db=$local_dir/$db_name
+shared_db=$results/$db_name
+echo "lamarck task $task on $(hostname): $scenario, database $local_db, results $shared_db"
 
-# Copy back atomically: a half-copied file on shared storage must never replace a good one.
-# lamarck has exited by the time this runs; after a clean exit it has folded its write-ahead
-# log into the main file, after a hard kill the log (-wal) still holds committed robots, so it
-# travels with the database.
+# Replaces the shared copy atomically: a half-copied file on shared storage must never replace
+# a good one, and a main file must never sit beside another copy's -wal (SQLite would apply the
+# stale log to it). lamarck has exited when this runs: after a clean exit (0, 130, 1) it has
+# folded its write-ahead log into the main file; after a hard kill the -wal still holds
+# committed robots, so it travels with the database.
 copy_back() {
-    if [ -f "$local_db" ]; then
-        rm -f "$results/$db_name-wal"
-        [ -f "$local_db-wal" ] && cp "$local_db-wal" "$results/.$db_name-wal.partial"
-        cp "$local_db" "$results/.$db_name.partial"
-        mv "$results/.$db_name.partial" "$results/$db_name"
-        [ -f "$results/.$db_name-wal.partial" ] && mv "$results/.$db_name-wal.partial" "$results/$db_name-wal"
+    [ -f "$local_db" ] || return 0
+    cp "$local_db" "$results/.$db_name.partial" || return 1
+    if [ -f "$local_db-wal" ]; then
+        cp "$local_db-wal" "$results/.$db_name-wal.partial" || return 1
     fi
-    return 0
+    rm -f "$shared_db-wal" "$shared_db-shm" || return 1
+    mv -f "$results/.$db_name.partial" "$shared_db" || return 1
+    if [ -f "$results/.$db_name-wal.partial" ]; then
+        mv -f "$results/.$db_name-wal.partial" "$shared_db-wal" || return 1
+    fi
 }
 
-# Start from the shared copy if an earlier attempt left one (pre-empted or failed task).
-if [ -f "$results/$db_name" ]; then
-    cp "$results/$db_name" "$local_db"
-    [ -f "$results/$db_name-wal" ] && cp "$results/$db_name-wal" "$local_db-wal"
+# A consistent copy of the live database (sqlite3's online backup reads a snapshot), renamed
+# into place so $RESULTS always holds a complete file.
+snapshot() {
+    sqlite3 "$local_db" ".backup '$results/.$db_name.snapshot'" 2>/dev/null || return 0
+    rm -f "$shared_db-wal" "$shared_db-shm"
+    mv -f "$results/.$db_name.snapshot" "$shared_db"
+}
+
+# Start from the shared copy if an earlier attempt left one (pre-empted, timed out, failed).
+if [ -f "$shared_db" ]; then
+    cp "$shared_db" "$local_db"
+    if [ -f "$shared_db-wal" ]; then cp "$shared_db-wal" "$local_db-wal"; fi
+    echo "lamarck task $task: continuing from $shared_db"
 fi
 
 child=
 on_term() {
     echo "lamarck task $task: SIGTERM (pre-emption or time limit), stopping the run"
-    [ -n "$child" ] && kill -TERM "$child" 2>/dev/null || true
+    if [ -n "$child" ]; then kill -TERM "$child" 2>/dev/null || true; fi
 }
-trap on_term TERM
+trap on_term TERM INT
 
 set +e
-"$lamarck" run "$scenario" --task-index "$task" --db "$local_db" --threads "${SLURM_CPUS_PER_TASK:-2}" &
+"$lamarck" run "$scenario" --task-index "$task" --db "$local_db" \
+    --threads "${SLURM_CPUS_PER_TASK:-2}" &
 child=$!
-wait "$child"; code=$?
-# wait returns early when a trapped signal arrives; wait again for lamarck to finish storing.
-while kill -0 "$child" 2>/dev/null; do wait "$child"; code=$?; done
-set -e
+snapshotter=
+if [ "$snapshot_minutes" -gt 0 ] && command -v sqlite3 >/dev/null; then
+    (trap - TERM INT; while sleep $((snapshot_minutes * 60)); do snapshot; done) &
+    snapshotter=$!
+fi
+wait "$child"
+code=$?
+# `wait` returns early (128 + signal) when a trapped signal arrives; wait again until lamarck
+# itself has exited (it is still storing), which gives its own exit code.
+while kill -0 "$child" 2>/dev/null; do
+    wait "$child"
+    code=$?
+done
+if [ -n "$snapshotter" ]; then
+    kill "$snapshotter" 2>/dev/null
+    wait "$snapshotter" 2>/dev/null
+fi
 copy_back
+copied=$?
+set -e
+if [ "$copied" != 0 ]; then
+    echo "lamarck task $task: copying $local_db back to $shared_db FAILED; the database is kept in $local_dir" >&2
+    exit 3
+fi
 rm -rf "$local_dir"
 echo "lamarck task $task exited with $code"
-# 130 = interrupted and resumable: requeue-able, not a failure of the experiment.
+# 130 = interrupted and resumable: resubmit the task to continue it.
 exit "$code"
