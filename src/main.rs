@@ -550,6 +550,16 @@ async fn drive(
     let summary = lineage.summary().await;
     lineage.close().await;
     match outcome? {
+        Outcome::Finished if progress.robots_total.load(Ordering::Relaxed) == 0 => {
+            println!(
+                "nothing to do: the {n_tasks} run(s) asked for are already finished in {}",
+                db.display()
+            );
+            for line in summary? {
+                println!("{line}");
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         Outcome::Finished => {
             let trials = progress.trials_done.load(Ordering::Relaxed);
             let secs = t0.elapsed().as_secs_f64();

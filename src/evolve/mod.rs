@@ -136,28 +136,31 @@ pub async fn run_tasks(
     }
     let mut outcome = Outcome::Finished;
     let mut first_error = None;
+    // Every run is joined and its status recorded even after a failure (a full disk, a
+    // panicked actor): the first error is returned, and each run is left resumable.
     while let Some(joined) = set.join_next().await {
-        let (ctx, r) = joined.map_err(|e| EvolveError::Actor(e.to_string()))?;
+        let (run_id, r) = match joined {
+            Ok((ctx, r)) => (Some(ctx.run_id), r),
+            Err(e) => (None, Err(EvolveError::Actor(e.to_string()))),
+        };
+        let status = match &r {
+            Ok(true) => crate::store::RunState::Finished,
+            _ => crate::store::RunState::Interrupted,
+        };
         match r {
-            Ok(true) => {
-                lineage
-                    .set_status(ctx.run_id, crate::store::RunState::Finished)
-                    .await?
-            }
-            Ok(false) => {
-                outcome = Outcome::Interrupted;
-                lineage
-                    .set_status(ctx.run_id, crate::store::RunState::Interrupted)
-                    .await?;
-            }
+            Ok(true) => {}
+            Ok(false) => outcome = Outcome::Interrupted,
             Err(e) => {
                 // Stop the other runs between trials; what they finished stays stored.
                 cancel.store(true, Ordering::Relaxed);
-                let _ = lineage
-                    .set_status(ctx.run_id, crate::store::RunState::Interrupted)
-                    .await;
                 first_error.get_or_insert(e);
             }
+        }
+        if let Some(id) = run_id
+            && let Err(e) = lineage.set_status(id, status).await
+        {
+            cancel.store(true, Ordering::Relaxed);
+            first_error.get_or_insert(e);
         }
     }
     lineage.flush().await?;

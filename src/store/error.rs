@@ -56,6 +56,19 @@ pub enum StoreError {
         /// What SQLite or the OS said.
         detail: String,
     },
+    /// The filesystem holding the database has no space left (SQLite's `SQLITE_FULL`). The
+    /// failed transaction was rolled back; everything committed before it is intact.
+    #[error(
+        "{path}: {what}: the disk is full (no space left on the filesystem holding the \
+         database); what was stored before is intact: free space, or move {path} (with its \
+         -wal file) to a bigger disk, and resume"
+    )]
+    DiskFull {
+        /// The database path.
+        path: PathBuf,
+        /// What was being done.
+        what: String,
+    },
     /// SQLite's integrity check failed, or SQLite reported corruption.
     #[error("{path}: the database is corrupted: {detail}")]
     Corrupt {
@@ -165,6 +178,7 @@ pub enum StoreError {
 /// SQLite primary result codes (the low byte of an extended code) that get their own variant.
 const SQLITE_READONLY: i64 = 8;
 const SQLITE_CORRUPT: i64 = 11;
+const SQLITE_FULL: i64 = 13;
 const SQLITE_CANTOPEN: i64 = 14;
 const SQLITE_CONSTRAINT: i64 = 19;
 const SQLITE_NOTADB: i64 = 26;
@@ -192,6 +206,7 @@ pub(crate) fn classify(path: &Path, what: impl Into<String>, err: sqlx::Error) -
                 };
             }
             SQLITE_CONSTRAINT => return StoreError::Constraint { path, what, detail },
+            SQLITE_FULL => return StoreError::DiskFull { path, what },
             _ => {}
         }
     }

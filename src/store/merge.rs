@@ -519,6 +519,9 @@ impl Compare {
 
     /// `None` when run `id` is identical in both, else what differs first.
     async fn run(&mut self, a: &Source, b: &Source, id: i64) -> Result<Option<String>, MergeError> {
+        if same_file(&a.path, &b.path) {
+            return Ok(None); // one file named twice (SQLite cannot attach it twice)
+        }
         attach(&mut self.conn, &a.path, "a")
             .await
             .map_err(MergeError::Input)?;

@@ -1,0 +1,399 @@
+//! `lamarck merge` through the binary: the databases of a job array's tasks merge into the
+//! database a single process would have written (content and row ids), merging is
+//! idempotent, and every refusal or failure names the files and runs and leaves OUT as it was.
+
+use lamarck::store::Store;
+use sqlx::Row;
+use sqlx::sqlite::{SqliteConnectOptions, SqlitePoolOptions};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const TINY: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/tiny.toml");
+
+fn lamarck() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_lamarck"))
+}
+
+fn run(args: &[&str]) -> Output {
+    lamarck().args(args).output().expect("lamarck runs")
+}
+
+fn text(out: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+fn run_ok(args: &[&str]) -> String {
+    let out = run(args);
+    assert!(
+        out.status.success(),
+        "lamarck {args:?} failed: {}",
+        text(&out)
+    );
+    text(&out)
+}
+
+/// Runs `args`, expects exit `code` and every needle in the output; returns the output.
+fn expect(args: &[&str], code: i32, needles: &[&str]) -> String {
+    let out = run(args);
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(code), "lamarck {args:?}: {t}");
+    for n in needles {
+        assert!(t.contains(n), "lamarck {args:?}: expected '{n}' in:\n{t}");
+    }
+    t
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn rt() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap()
+}
+
+fn dump(db: &Path) -> String {
+    rt().block_on(async {
+        let store = Store::open_read_only(db).await.unwrap();
+        let d = store.dump().await.unwrap();
+        store.close().await;
+        d
+    })
+}
+
+/// Every row id, table by table: they are derived, so they must survive a merge unchanged.
+fn ids(db: &Path) -> Vec<Vec<i64>> {
+    rt().block_on(async {
+        let pool = SqlitePoolOptions::new()
+            .max_connections(1)
+            .connect_with(SqliteConnectOptions::new().filename(db).read_only(true))
+            .await
+            .unwrap();
+        let mut out = Vec::new();
+        for q in [
+            "SELECT id FROM runs ORDER BY id",
+            "SELECT id FROM robots ORDER BY id",
+            "SELECT id FROM trials ORDER BY id",
+            "SELECT coalesce(parent_id, -1) FROM robots ORDER BY id",
+            "SELECT coalesce(source_trial_id, -1) FROM trials ORDER BY id",
+        ] {
+            let rows = sqlx::query(q).fetch_all(&pool).await.unwrap();
+            out.push(rows.iter().map(|r| r.get::<i64, _>(0)).collect());
+        }
+        pool.close().await;
+        out
+    })
+}
+
+/// Runs SQL on a database (to make altered copies).
+fn sql(db: &Path, statements: &[&str]) {
+    rt().block_on(async {
+        let pool = SqlitePoolOptions::new()
+            .max_connections(1)
+            .connect_with(SqliteConnectOptions::new().filename(db).foreign_keys(false))
+            .await
+            .unwrap();
+        for q in statements {
+            sqlx::query(sqlx::AssertSqlSafe(q.to_string()))
+                .execute(&pool)
+                .await
+                .unwrap();
+        }
+        pool.close().await;
+    })
+}
+
+/// Task `i` of `scenario` into `dir/run-i.db`, as a job-array task would write it.
+fn task_db(dir: &Path, scenario: &str, i: usize) -> PathBuf {
+    let db = dir.join(format!("run-{i}.db"));
+    run_ok(&[
+        "run",
+        scenario,
+        "--task-index",
+        &i.to_string(),
+        "--db",
+        s(&db),
+        "--threads",
+        "1",
+    ]);
+    db
+}
+
+fn whole_db(dir: &Path, scenario: &str) -> PathBuf {
+    let db = dir.join("whole.db");
+    run_ok(&["run", scenario, "--db", s(&db), "--threads", "2"]);
+    db
+}
+
+/// Names in `dir` starting with '.' (temporary merge files that must not be left behind).
+fn hidden_files(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect()
+}
+
+#[test]
+fn task_databases_merge_into_the_single_process_database() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let tasks: Vec<PathBuf> = (0..4).map(|i| task_db(d, TINY, i)).collect();
+    let whole = whole_db(d, TINY);
+    let out = d.join("all.db");
+    let mut args = vec!["merge", s(&out)];
+    args.extend(tasks.iter().map(|p| s(p)));
+    // The same input twice is an identical duplicate: copied once.
+    args.push(s(&tasks[0]));
+    let t = expect(
+        &args,
+        0,
+        &[
+            "merged 4 run(s), 48 robots",
+            "(new file)",
+            "skipped",
+            "run-0.db",
+        ],
+    );
+    assert!(!t.contains("UNFINISHED"), "{t}");
+    assert!(dump(&out) == dump(&whole), "merged content differs");
+    assert_eq!(ids(&out), ids(&whole), "row ids changed in the merge");
+    assert!(hidden_files(d).is_empty(), "left {:?}", hidden_files(d));
+
+    // status and export work on the result, and export what the single database exports.
+    let status = run_ok(&["status", "--db", s(&out)]);
+    assert_eq!(status.matches("finished").count(), 4, "{status}");
+    let csv = |db: &Path| run_ok(&["export", "--db", s(db)]);
+    assert_eq!(csv(&out), csv(&whole));
+
+    // Merging again is a no-op that does not even touch OUT.
+    let before = std::fs::read(&out).unwrap();
+    let again = expect(&args[..6], 0, &["nothing to merge", "not changed"]);
+    assert_eq!(again.matches("identically").count(), 4, "{again}");
+    assert_eq!(std::fs::read(&out).unwrap(), before);
+
+    // Adding to an existing OUT: two runs first, the other two later, same result.
+    let part = d.join("part.db");
+    run_ok(&["merge", s(&part), s(&tasks[2]), s(&tasks[0])]);
+    expect(
+        &["merge", s(&part), s(&tasks[1]), s(&tasks[3]), s(&tasks[0])],
+        0,
+        &["merged 2 run(s)"],
+    );
+    assert!(dump(&part) == dump(&whole));
+    assert_eq!(ids(&part), ids(&whole));
+}
+
+/// A scenario of 12 tasks that run in about a tenth of a second each.
+fn micro(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(TINY)
+        .unwrap()
+        .replace("name = \"tiny\"", "name = \"micro\"")
+        .replace("repetitions = 1", "repetitions = 3")
+        .replace("population = 4", "population = 2")
+        .replace("generations = 3", "generations = 2")
+        .replace("steps = 40", "steps = 20");
+    let p = dir.join("micro.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn more_inputs_than_sqlite_can_attach_merge_in_one_piece() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = micro(d);
+    let tasks: Vec<PathBuf> = (0..12).map(|i| task_db(d, s(&sc), i)).collect();
+    assert!(tasks.len() > lamarck::store::merge::CHUNK + 2);
+    let whole = whole_db(d, s(&sc));
+
+    // A new OUT, built in chunks under a temporary name.
+    let out = d.join("all.db");
+    let mut args = vec!["merge", s(&out)];
+    args.extend(tasks.iter().map(|p| s(p)));
+    expect(&args, 0, &["merged 12 run(s)"]);
+    assert!(dump(&out) == dump(&whole));
+    assert_eq!(ids(&out), ids(&whole));
+
+    // An existing OUT and more new inputs than one transaction can attach: staged.
+    let grown = d.join("grown.db");
+    run_ok(&["merge", s(&grown), s(&tasks[5])]);
+    let mut args = vec!["merge", s(&grown)];
+    args.extend(tasks.iter().map(|p| s(p)));
+    expect(&args, 0, &["merged 11 run(s)", "identically"]);
+    assert!(dump(&grown) == dump(&whole));
+    assert_eq!(ids(&grown), ids(&whole));
+    assert!(hidden_files(d).is_empty(), "left {:?}", hidden_files(d));
+}
+
+#[test]
+fn refusals_name_the_files_and_runs_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run0 = task_db(d, TINY, 0);
+    let run3 = task_db(d, TINY, 3);
+
+    // Another scenario (same tasks, another name): refused before OUT exists.
+    let other_dir = d.join("other");
+    std::fs::create_dir(&other_dir).unwrap();
+    let other_toml = other_dir.join("other.toml");
+    std::fs::write(
+        &other_toml,
+        std::fs::read_to_string(TINY)
+            .unwrap()
+            .replace("name = \"tiny\"", "name = \"other\""),
+    )
+    .unwrap();
+    let other = task_db(&other_dir, s(&other_toml), 1);
+    let out = d.join("out.db");
+    expect(
+        &["merge", s(&out), s(&run0), s(&other)],
+        2,
+        &[
+            "different scenarios",
+            "run-0.db",
+            "other/run-1.db",
+            "'other'",
+            "'tiny'",
+        ],
+    );
+    assert!(!out.exists(), "a refused merge created OUT");
+
+    // An unfinished copy of run 1 (as a killed task leaves it) conflicts with the finished one.
+    let cut = d.join("cut.db");
+    std::fs::copy(&run0, &cut).unwrap();
+    sql(
+        &cut,
+        &[
+            "DELETE FROM trials WHERE robot_id IN (SELECT id FROM robots WHERE generation = 2)",
+            "DELETE FROM robots WHERE generation = 2",
+            "UPDATE generations SET mean_fitness = NULL, best_fitness = NULL, \
+             mean_before_fitness = NULL WHERE generation = 2",
+            "UPDATE runs SET status = 'interrupted'",
+        ],
+    );
+    expect(
+        &["merge", s(&out), s(&run0), s(&cut)],
+        2,
+        &[
+            "run 1 (bo-lamarckian-rugged-c10 repetition 0)",
+            "run-0.db (finished, 3/3 generations, 12 robots)",
+            "cut.db (interrupted, 2/3 generations, 8 robots)",
+        ],
+    );
+    assert!(!out.exists());
+
+    // The same conflict against an existing OUT leaves OUT byte for byte as it was.
+    run_ok(&["merge", s(&out), s(&cut), s(&run3)]);
+    let before = std::fs::read(&out).unwrap();
+    expect(
+        &["merge", s(&out), s(&run0)],
+        2,
+        &[
+            "refusing",
+            "run 1",
+            "out.db (interrupted",
+            "run-0.db (finished",
+        ],
+    );
+    expect(
+        &["merge", s(&out), s(&out)],
+        2,
+        &["both the output and an input"],
+    );
+    expect(
+        &["merge", s(&out), s(&d.join("missing.db"))],
+        2,
+        &["missing.db", "no such database"],
+    );
+    assert_eq!(std::fs::read(&out).unwrap(), before);
+    assert!(hidden_files(d).is_empty(), "left {:?}", hidden_files(d));
+}
+
+#[test]
+fn an_unfinished_run_is_merged_and_reported_as_unfinished() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run1 = task_db(d, TINY, 1);
+    let cut = d.join("cut.db");
+    std::fs::copy(task_db(d, TINY, 2), &cut).unwrap();
+    sql(
+        &cut,
+        &[
+            "DELETE FROM trials WHERE robot_id IN (SELECT id FROM robots WHERE generation = 2)",
+            "DELETE FROM robots WHERE generation = 2",
+            "UPDATE generations SET mean_fitness = NULL WHERE generation = 2",
+            "UPDATE runs SET status = 'running'",
+        ],
+    );
+    let out = d.join("out.db");
+    expect(
+        &["merge", s(&out), s(&run1), s(&cut)],
+        0,
+        &[
+            "(UNFINISHED)",
+            "1 merged run(s) are unfinished (run 3)",
+            "--task-index",
+        ],
+    );
+    let status = run_ok(&["status", "--db", s(&out)]);
+    assert!(
+        status
+            .lines()
+            .any(|l| l.contains("rl-lamarckian") && l.contains("running") && l.contains("2/3")),
+        "{status}"
+    );
+}
+
+#[test]
+fn a_failure_while_writing_leaves_out_as_it_was() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let tasks: Vec<PathBuf> = (0..4).map(|i| task_db(d, TINY, i)).collect();
+    // Run 4's trials moved off their derived ids: found only once copying has begun (the
+    // trial count check), after runs 1 to 3 were already inserted in the transaction.
+    let bad = d.join("bad.db");
+    std::fs::copy(&tasks[3], &bad).unwrap();
+    sql(
+        &bad,
+        &["UPDATE trials SET id = id + (1 << 50) WHERE idx = 1"],
+    );
+    let out = d.join("out.db");
+    let args = |extra: &[&Path]| {
+        let mut v = vec![
+            "merge".to_string(),
+            s(&out).to_string(),
+            s(&tasks[0]).to_string(),
+        ];
+        v.extend(extra.iter().map(|p| s(p).to_string()));
+        v
+    };
+    let new = args(&[&tasks[1], &tasks[2], &bad]);
+    let new: Vec<&str> = new.iter().map(String::as_str).collect();
+    expect(
+        &new,
+        1,
+        &["bad.db", "run 4", "derived ids", "left as it was"],
+    );
+    assert!(!out.exists(), "a failed merge left a new OUT behind");
+
+    run_ok(&["merge", s(&out), s(&tasks[0])]);
+    let before = std::fs::read(&out).unwrap();
+    let before_dump = dump(&out);
+    let grow = args(&[&tasks[1], &tasks[2], &bad]);
+    let grow: Vec<&str> = grow.iter().map(String::as_str).collect();
+    expect(&grow, 1, &["bad.db", "run 4", "left as it was"]);
+    assert!(dump(&out) == before_dump, "OUT was half-merged");
+    let status = run_ok(&["status", "--db", s(&out)]);
+    assert_eq!(status.lines().count(), 2, "only run 1: {status}");
+    // The content is the same; SQLite may have rewritten the header's change counter only if
+    // it committed, which it must not have.
+    assert_eq!(std::fs::read(&out).unwrap(), before);
+    assert!(hidden_files(d).is_empty(), "left {:?}", hidden_files(d));
+}
