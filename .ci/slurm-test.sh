@@ -193,7 +193,7 @@ before=$(sha256sum "$work/all.db")
 say "pre-emption: SIGTERM to a running task"
 sed -e 's/^generations = 3/generations = 40/' tests/fixtures/tiny.toml >"$work/long.toml"
 results=$work/results-long
-job=$(submit --job-name=long --array=0 scripts/slurm/lamarck-array.sbatch "$work/long.toml")
+job=$(SNAPSHOT_EVERY=1 submit --job-name=long --array=0 scripts/slurm/lamarck-array.sbatch "$work/long.toml")
 out=$work/out/long-${job}_0.out
 for _ in $(seq 300); do
     [ -n "$(squeue -h -j "$job" -o %i 2>/dev/null)" ] || { echo "the task ended early:" >&2; cat "$out" >&2; exit 1; }
@@ -204,6 +204,15 @@ for _ in $(seq 300); do
         && break
     sleep 0.1
 done
+# SNAPSHOT_EVERY=1: a consistent snapshot reaches the shared directory while the task runs.
+for _ in $(seq 100); do
+    [ -f "$results/run-0.db" ] && break
+    sleep 0.1
+done
+[ -f "$results/run-0.db" ] || { echo "no snapshot reached $results while the task ran" >&2; cat "$out" >&2; exit 1; }
+[ -n "$(squeue -h -j "$job" -o %i)" ] || { echo "the task ended before it was pre-empted" >&2; cat "$out" >&2; exit 1; }
+sqlite3 "$results/run-0.db" "PRAGMA integrity_check" | grep -qx ok
+say "snapshot while running: $(sqlite3 "$results/run-0.db" "SELECT count(*) FROM robots") robots"
 scancel --batch --signal=TERM "$job"
 wait_job "$job" 60
 grep -q "exited with 130" "$out" || { echo "the pre-empted task did not exit 130:" >&2; cat "$out" >&2; exit 1; }

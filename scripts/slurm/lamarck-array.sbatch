@@ -9,8 +9,9 @@
 #   LAMARCK      path to the lamarck binary                 (default: lamarck on PATH)
 #   RESULTS      shared directory for the run databases     (default: $SLURM_SUBMIT_DIR/results)
 #   LOCAL        node-local scratch                         (default: $TMPDIR, else /tmp)
-#   SNAPSHOT_MINUTES  also copy a consistent snapshot back every N minutes (needs sqlite3 on the
-#                node; default 0 = only at the end), so a node crash loses at most N minutes
+#   SNAPSHOT_EVERY  also copy a consistent snapshot back every this many seconds, so a node
+#                crash loses at most that much (needs sqlite3 on the node; default 0: only at
+#                the end). E.g. SNAPSHOT_EVERY=1800 for long tasks.
 #
 # The database lives on node-local disk while the task runs (task I writes run-I.db there) and
 # is copied back to $RESULTS/run-I.db when the task ends, whatever the reason, and when SLURM
@@ -37,7 +38,7 @@ task=${SLURM_ARRAY_TASK_ID:?not an array task: submit with sbatch --array=0-N}
 lamarck=${LAMARCK:-lamarck}
 results=${RESULTS:-${SLURM_SUBMIT_DIR:-$PWD}/results}
 local_dir=${LOCAL:-${TMPDIR:-/tmp}}/lamarck-${SLURM_JOB_ID:-$$}-$task
-snapshot_minutes=${SNAPSHOT_MINUTES:-0}
+snapshot_every=${SNAPSHOT_EVERY:-0}
 mkdir -p "$results" "$local_dir"
 db_name=run-$task.db
 local_db=$local_dir/$db_name
@@ -62,12 +63,16 @@ copy_back() {
     fi
 }
 
-# A consistent copy of the live database (sqlite3's online backup reads a snapshot), renamed
-# into place so $RESULTS always holds a complete file.
+# A consistent copy of the live database: sqlite3's online backup reads a snapshot of it into
+# a local file (SQLite never writes on the shared filesystem), which is then copied across and
+# renamed into place, so $RESULTS always holds a complete database.
 snapshot() {
-    sqlite3 "$local_db" ".backup '$results/.$db_name.snapshot'" 2>/dev/null || return 0
+    rm -f "$local_dir/snapshot.db"
+    sqlite3 -readonly "$local_db" ".backup '$local_dir/snapshot.db'" 2>/dev/null || return 0
+    cp "$local_dir/snapshot.db" "$results/.$db_name.snapshot" || return 0
     rm -f "$shared_db-wal" "$shared_db-shm"
     mv -f "$results/.$db_name.snapshot" "$shared_db"
+    echo "lamarck task $task: snapshot copied to $shared_db"
 }
 
 # Start from the shared copy if an earlier attempt left one (pre-empted, timed out, failed).
@@ -89,9 +94,16 @@ set +e
     --threads "${SLURM_CPUS_PER_TASK:-2}" &
 child=$!
 snapshotter=
-if [ "$snapshot_minutes" -gt 0 ] && command -v sqlite3 >/dev/null; then
-    (trap - TERM INT; while sleep $((snapshot_minutes * 60)); do snapshot; done) &
-    snapshotter=$!
+if [ "$snapshot_every" -gt 0 ]; then
+    if command -v sqlite3 >/dev/null; then
+        (
+            trap - TERM INT
+            while sleep "$snapshot_every"; do snapshot; done
+        ) &
+        snapshotter=$!
+    else
+        echo "lamarck task $task: SNAPSHOT_EVERY is set but sqlite3 is not on this node: no snapshots" >&2
+    fi
 fi
 wait "$child"
 code=$?
@@ -104,6 +116,7 @@ done
 if [ -n "$snapshotter" ]; then
     kill "$snapshotter" 2>/dev/null
     wait "$snapshotter" 2>/dev/null
+    rm -f "$results/.$db_name.snapshot"
 fi
 copy_back
 copied=$?
