@@ -339,6 +339,20 @@ fn a_full_disk_stops_the_run_clearly_and_it_resumes_to_the_same_result() {
         assert_eq!(ids(db), ids(&reference));
         assert_eq!(integrity(db), "ok");
     }
+
+    // A merge that runs out of space leaves nothing behind: OUT is built under a temporary
+    // name and only renamed into place when complete.
+    let tiny_disk = SmallDisk::mount(d.join("tiny"), "512k").expect("mounted once already");
+    let out = tiny_disk.dir.join("merged.db");
+    let m = run(&["merge", s(&out), s(&reference)]);
+    let t = text(&m);
+    assert_eq!(m.status.code(), Some(1), "{t}");
+    assert!(
+        t.contains("disk is full") && t.contains("left as it was"),
+        "{t}"
+    );
+    let left: Vec<_> = std::fs::read_dir(&tiny_disk.dir).unwrap().collect();
+    assert!(left.is_empty(), "a failed merge left {left:?}");
 }
 
 fn expect_damage_reported(args: &[&str], db: &Path) {

@@ -7,7 +7,8 @@
 #
 # Environment (exported to the job by sbatch; or edit the defaults below):
 #   LAMARCK      path to the lamarck binary                 (default: lamarck on PATH)
-#   RESULTS      shared directory for the run databases     (default: $SLURM_SUBMIT_DIR/results)
+#   RESULTS      shared directory for the run databases, one per scenario
+#                (default: $SLURM_SUBMIT_DIR/results/SCENARIO, SCENARIO = file name without .toml)
 #   LOCAL        node-local scratch                         (default: $TMPDIR, else /tmp)
 #   SNAPSHOT_EVERY  also copy a consistent snapshot back every this many seconds, so a node
 #                crash loses at most that much (needs sqlite3 on the node; default 0: only at
@@ -36,7 +37,8 @@ set -euo pipefail
 scenario=${1:?usage: sbatch --array=0-N lamarck-array.sbatch SCENARIO.toml}
 task=${SLURM_ARRAY_TASK_ID:?not an array task: submit with sbatch --array=0-N}
 lamarck=${LAMARCK:-lamarck}
-results=${RESULTS:-${SLURM_SUBMIT_DIR:-$PWD}/results}
+# One directory per scenario: task I of every scenario writes run-I.db.
+results=${RESULTS:-${SLURM_SUBMIT_DIR:-$PWD}/results/$(basename "$scenario" .toml)}
 local_dir=${LOCAL:-${TMPDIR:-/tmp}}/lamarck-${SLURM_JOB_ID:-$$}-$task
 snapshot_every=${SNAPSHOT_EVERY:-0}
 mkdir -p "$results" "$local_dir"

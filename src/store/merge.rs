@@ -63,13 +63,29 @@ pub enum MergeError {
     #[error("{0}")]
     Input(StoreError),
     /// Writing OUT failed (disk full, I/O); OUT is as it was before the merge.
-    #[error("{source}; {out} was left as it was before the merge")]
+    #[error(
+        "merging into {out} failed: {}; {out} was left as it was before the merge",
+        write_cause(.cause)
+    )]
     Write {
         /// The output database.
         out: PathBuf,
-        /// What failed.
-        source: StoreError,
+        /// What failed (possibly in a temporary file beside OUT).
+        cause: StoreError,
     },
+}
+
+/// A write failure in merge terms: a full disk is about OUT's filesystem, not about the
+/// temporary file the store error names, and the remedy is to merge again, not to resume.
+fn write_cause(e: &StoreError) -> String {
+    match e {
+        StoreError::DiskFull { what, .. } => format!(
+            "{what}: the disk is full (the filesystem holding OUT needs room for the new runs, \
+             twice when more than {CHUNK} inputs are added to an existing OUT); free space and \
+             merge again"
+        ),
+        other => other.to_string(),
+    }
 }
 
 impl MergeError {
@@ -383,9 +399,9 @@ pub async fn merge(out: &Path, inputs: &[PathBuf]) -> Result<MergeReport, MergeE
     }
 
     // Writing.
-    let write = |source| MergeError::Write {
+    let write = |cause| MergeError::Write {
         out: out.to_path_buf(),
-        source,
+        cause,
     };
     let trials = if out_exists {
         if plan.len() <= CHUNK {
