@@ -182,6 +182,14 @@ enum Command {
         #[arg(long)]
         before: bool,
     },
+    /// Merge run databases of one scenario (e.g. a job array's run-I.db files) into OUT.
+    Merge {
+        /// Output database; created if missing, else the new runs are added in one transaction.
+        out: PathBuf,
+        /// Input databases (only read).
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+    },
     /// Print the numbered task list (condition × repetition) and the job-array size.
     Tasks {
         /// Scenario files.
@@ -297,6 +305,16 @@ fn dispatch(cli: Cli) -> Result<ExitCode, Failure> {
         Command::Status { db } => status(&db),
         Command::Lineage { db, robot } => lineage_cmd(&db, robot),
         Command::Export { db, format, out } => export(&db, format, out),
+        Command::Merge { out, inputs } => {
+            let report = runtime()?
+                .block_on(lamarck::store::merge::merge(&out, &inputs))
+                .map_err(|e| match e.is_refusal() {
+                    true => config(e),
+                    false => Failure::Runtime(e.into()),
+                })?;
+            print!("{report}");
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 
@@ -554,6 +572,16 @@ async fn drive(
     let summary = lineage.summary().await;
     lineage.close().await;
     match outcome? {
+        Outcome::Finished if progress.robots_total.load(Ordering::Relaxed) == 0 => {
+            println!(
+                "nothing to do: the {n_tasks} run(s) asked for are already finished in {}",
+                db.display()
+            );
+            for line in summary? {
+                println!("{line}");
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         Outcome::Finished => {
             let trials = progress.trials_done.load(Ordering::Relaxed);
             let secs = t0.elapsed().as_secs_f64();
