@@ -12,6 +12,7 @@ pub mod brain;
 pub mod episode;
 pub mod evolve;
 pub mod learn;
+pub mod report;
 pub mod scenario;
 pub mod seed;
 pub mod store;

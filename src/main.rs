@@ -176,6 +176,79 @@ enum Command {
         #[arg(required = true)]
         scenarios: Vec<PathBuf>,
     },
+    /// Draw the study's figures and CSV: per environment, mean population fitness over
+    /// generations per condition (median and 25-75 % band across runs, smoothed), and the
+    /// before-learning fitness of the Lamarckian conditions.
+    Report {
+        /// Lineage databases (`--db a.db b.db` or `--db a.db --db b.db`); runs are grouped by
+        /// condition across all of them, e.g. one database per job-array task.
+        #[arg(long = "db", required = true, num_args = 1..)]
+        dbs: Vec<PathBuf>,
+        /// Output folder (created if missing).
+        #[arg(long, default_value = "report")]
+        out: PathBuf,
+        /// Smoothing window on rugged terrain, in generations.
+        #[arg(long, default_value_t = 4)]
+        window_rugged: usize,
+        /// Smoothing window on bidirectional ground, in generations.
+        #[arg(long, default_value_t = 2)]
+        window_bidirectional: usize,
+    },
+    /// Fixed-robot analysis: evolved bodies × random genomes, each evaluated with the goal at
+    /// +x and at -x, without and with the direction sensor.
+    FixedRobots {
+        /// SQLite database the bodies come from.
+        #[arg(long)]
+        db: PathBuf,
+        /// Distinct bodies: the best robots of each run's last finished generation.
+        #[arg(long, default_value_t = 10)]
+        bodies: usize,
+        /// Random genomes per body.
+        #[arg(long, default_value_t = 10)]
+        genomes: usize,
+        /// Seed of the random genomes.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Take bodies only from runs of this condition, e.g. rl-lamarckian-bidirectional-sensor.
+        #[arg(long)]
+        condition: Option<String>,
+        /// Output folder (created if missing).
+        #[arg(long, default_value = "fixed-robots")]
+        out: PathBuf,
+        /// Compute threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Re-simulate a stored trial (checking it reproduces its stored fitness) and render it.
+    Replay {
+        /// SQLite database file.
+        #[arg(long)]
+        db: PathBuf,
+        /// Robot id (robots.id).
+        #[arg(long)]
+        robot: i64,
+        /// Trial index to replay.
+        #[arg(long, conflicts_with = "best")]
+        trial: Option<u32>,
+        /// Replay the robot's best trial (the default).
+        #[arg(long)]
+        best: bool,
+        /// Animation file: .gif, or .svg (animated SVG).
+        #[arg(long, required_unless_present = "frames", conflicts_with = "frames")]
+        out: Option<PathBuf>,
+        /// Write one PNG per frame into this folder instead.
+        #[arg(long)]
+        frames: Option<PathBuf>,
+        /// One frame every this many simulation steps (default: the control interval, 5).
+        #[arg(long)]
+        every: Option<usize>,
+        /// Image width in pixels.
+        #[arg(long, default_value_t = 720)]
+        width: u32,
+        /// Image height in pixels.
+        #[arg(long, default_value_t = 405)]
+        height: u32,
+    },
 }
 
 /// A failure with its exit code.
@@ -275,6 +348,86 @@ fn dispatch(cli: Cli) -> Result<ExitCode, Failure> {
         Command::Status { db } => status(&db),
         Command::Lineage { db, robot } => lineage_cmd(&db, robot),
         Command::Export { db, format, out } => export(&db, format, out),
+        Command::Report {
+            dbs,
+            out,
+            window_rugged,
+            window_bidirectional,
+        } => {
+            let cfg = lamarck::report::ReportConfig {
+                window_rugged,
+                window_bidirectional,
+                ..lamarck::report::ReportConfig::new(dbs, out)
+            };
+            let summary = runtime()?
+                .block_on(lamarck::report::report(&cfg))
+                .map_err(report_failure)?;
+            print!("{summary}");
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::FixedRobots {
+            db,
+            bodies,
+            genomes,
+            seed,
+            condition,
+            out,
+            threads,
+        } => {
+            let cfg = lamarck::report::FixedConfig {
+                db,
+                bodies,
+                genomes,
+                seed,
+                condition,
+                out,
+                threads: threads_or_default(threads)?,
+            };
+            let summary = runtime()?
+                .block_on(lamarck::report::fixed_robots(&cfg))
+                .map_err(report_failure)?;
+            print!("{summary}");
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Replay {
+            db,
+            robot,
+            trial,
+            best: _,
+            out,
+            frames,
+            every,
+            width,
+            height,
+        } => {
+            use lamarck::report::{ReplayConfig, ReplayOutput, TrialChoice};
+            let output = match (out, frames) {
+                (_, Some(dir)) => ReplayOutput::Frames(dir),
+                (Some(path), None) => ReplayOutput::from_path(&path).map_err(report_failure)?,
+                (None, None) => unreachable!("clap requires --out or --frames"),
+            };
+            let cfg = ReplayConfig {
+                db,
+                robot,
+                trial: trial.map_or(TrialChoice::Best, TrialChoice::Index),
+                output,
+                every,
+                size: (width, height),
+            };
+            let summary = runtime()?
+                .block_on(lamarck::report::replay(&cfg))
+                .map_err(report_failure)?;
+            print!("{summary}");
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+fn report_failure(e: lamarck::report::ReportError) -> Failure {
+    if e.is_usage() {
+        Failure::Config(e.into())
+    } else {
+        Failure::Runtime(e.into())
     }
 }
 

@@ -1,0 +1,139 @@
+//! What the study reports (SPEC §7), made from lamarck's own databases, and a way to watch a
+//! stored robot move.
+//!
+//! - [`study`]: `lamarck report`: per environment, the mean population fitness over
+//!   generations of every condition (median and interquartile band across repetitions,
+//!   smoothed), the same for the before-learning fitness of the Lamarckian conditions, and a
+//!   CSV of every plotted number.
+//! - [`fixed`]: `lamarck fixed-robots`: evolved bodies × random genomes evaluated with the
+//!   goal at +x and at −x, with and without the direction sensor.
+//! - [`replay`]: `lamarck replay`: re-simulates one stored trial (exactly: it must reproduce
+//!   the stored fitness) and renders it with [`render`] as a GIF, PNG frames or an animated
+//!   SVG.
+//!
+//! Everything is drawn headless with `plotters` (SVG and bitmap backends) and a font compiled
+//! into the binary ([`FONT`], DejaVu Sans), so nothing needs a display, a GPU or system font
+//! libraries. The statistics are in [`stats`], the chart drawing in [`chart`].
+
+pub mod chart;
+pub mod fixed;
+pub mod render;
+pub mod replay;
+pub mod stats;
+pub mod study;
+
+use crate::store::StoreError;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use thiserror::Error;
+
+pub use fixed::{FixedConfig, FixedSummary, fixed_robots};
+pub use replay::{ReplayConfig, ReplayOutput, ReplaySummary, TrialChoice, replay};
+pub use study::{ReportConfig, ReportSummary, report};
+
+/// DejaVu Sans (Bitstream Vera licence, see `assets/fonts/DejaVuSans-LICENSE.txt`), compiled
+/// in so text renders the same on every machine without fontconfig or freetype.
+pub static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+/// The font family name the charts and frames ask plotters for.
+pub const FONT_FAMILY: &str = "sans-serif";
+
+/// Registers [`FONT`] with plotters' `ab_glyph` text renderer (once per process).
+pub fn register_font() -> Result<(), ReportError> {
+    static DONE: OnceLock<bool> = OnceLock::new();
+    let ok = *DONE.get_or_init(|| {
+        plotters::style::register_font(FONT_FAMILY, plotters::style::FontStyle::Normal, FONT)
+            .is_ok()
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(ReportError::Draw {
+            path: PathBuf::new(),
+            message: "the embedded DejaVu Sans font could not be parsed".into(),
+        })
+    }
+}
+
+/// Why a report, analysis or replay failed.
+#[derive(Debug, Error)]
+pub enum ReportError {
+    /// A database could not be opened (missing, not a lamarck store, another schema).
+    #[error(transparent)]
+    Open(StoreError),
+    /// A database read failed.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    /// Bad input: an option value, or a database that holds nothing to report.
+    #[error("{0}")]
+    Usage(String),
+    /// The stored data cannot be used as asked (a malformed row, a run of an unknown scenario).
+    #[error("{0}")]
+    Data(String),
+    /// A re-simulation did not reproduce the stored fitness bit for bit.
+    #[error(
+        "{what}: the re-simulation gave fitness {replayed:?}, but {stored:?} is stored; \
+         the database was written by another build or on another CPU (see docs on determinism)"
+    )]
+    Mismatch {
+        /// What was replayed.
+        what: String,
+        /// The stored fitness.
+        stored: f64,
+        /// The re-simulated fitness.
+        replayed: f64,
+    },
+    /// A file or folder could not be written.
+    #[error("cannot write {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// Drawing or encoding an image failed.
+    #[error("drawing {path}: {message}")]
+    Draw {
+        /// The image file.
+        path: PathBuf,
+        /// What failed.
+        message: String,
+    },
+}
+
+impl ReportError {
+    /// Whether the error is the user's input (exit code 2) rather than a runtime failure.
+    pub fn is_usage(&self) -> bool {
+        matches!(self, ReportError::Open(_) | ReportError::Usage(_))
+    }
+
+    pub(crate) fn io(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
+        move |source| ReportError::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+}
+
+/// Creates the output folder (and its parents) if missing.
+pub(crate) fn ensure_dir(dir: &Path) -> Result<(), ReportError> {
+    std::fs::create_dir_all(dir).map_err(ReportError::io(dir))
+}
+
+/// Opens every database read-only, in order.
+pub(crate) async fn open_all(dbs: &[PathBuf]) -> Result<Vec<crate::store::Store>, ReportError> {
+    let mut out = Vec::with_capacity(dbs.len());
+    for db in dbs {
+        out.push(
+            crate::store::Store::open_read_only(db)
+                .await
+                .map_err(ReportError::Open)?,
+        );
+    }
+    Ok(out)
+}
+
+/// Formats a float for CSV: Rust's shortest round-trip form, so nothing is lost.
+pub(crate) fn csv_num(x: f64) -> String {
+    format!("{x}")
+}

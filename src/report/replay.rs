@@ -1,0 +1,533 @@
+//! `lamarck replay`: re-simulates one stored trial and renders it.
+//!
+//! No physics state is stored, so the trial is rebuilt from its rows: the body from
+//! `robots.body`, the terrain and goal from the generation row (`environment_json`, `goal`),
+//! the sensor and episode settings from the run's stored scenario and condition, the genome
+//! from the trial. The simulation is deterministic, so the replay must reproduce the stored
+//! fitness bit for bit; a difference is an error ([`ReportError::Mismatch`]), not a warning.
+//!
+//! - A BO trial (kind `initial`, `inherited`, `suggested`) is one plain episode of its genome.
+//! - An RL trial is one DDPG *learning* episode: the actor changes during it. The learner is
+//!   deterministic from the robot's stored seed (`robots.seed`), so the replay re-runs the
+//!   robot's lifetime up to that episode ([`DdpgLearner::restore`], which checks every earlier
+//!   episode's genome and fitness bit for bit), then runs the episode itself with learning,
+//!   exactly as during evolution, while recording it. Episode N therefore costs N learning
+//!   episodes first. The last RL trial is a plain episode of the best genome (no learning).
+//!
+//! The learning episode is driven through the public [`Agent`] API by [`LearningReplay`], a
+//! copy of the DDPG learner's per-control-step rule (close the transition with reward
+//! `10·Δprogress`, learn, act); the fitness check guards it against drifting from the
+//! learner's.
+
+use super::render::{Recorder, Scene, write_gif, write_png_frames, write_svg};
+use super::{ReportError, open_all};
+use crate::body::Body;
+use crate::brain::Brain;
+use crate::episode::{self, ControlStep, Controller};
+use crate::learn::ddpg::{Actor, Agent, DdpgLearner};
+use crate::learn::{Lifetime, Seed, Trial, TrialKind, best_of};
+use crate::scenario::{Condition, LearnerKind, Scenario};
+use crate::store::ids::{MAX_INDEX, SLOT_BITS, trial_index};
+use crate::store::{GenerationRow, RunRow, StoredRobot};
+use crate::terrain::Terrain;
+use crate::world::World;
+use std::path::{Path, PathBuf};
+
+/// Which trial of the robot to replay.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TrialChoice {
+    /// Trial with this index.
+    Index(u32),
+    /// The robot's best trial (the earliest among equals): the one its fitness is.
+    Best,
+}
+
+/// What to write.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ReplayOutput {
+    /// A looping GIF.
+    Gif(PathBuf),
+    /// An animated SVG (SMIL).
+    Svg(PathBuf),
+    /// One PNG per frame in this folder.
+    Frames(PathBuf),
+}
+
+impl ReplayOutput {
+    /// The output for `--out FILE`, by its extension (`.gif` or `.svg`).
+    pub fn from_path(path: &Path) -> Result<ReplayOutput, ReportError> {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
+            Some("gif") => Ok(ReplayOutput::Gif(path.to_path_buf())),
+            Some("svg") => Ok(ReplayOutput::Svg(path.to_path_buf())),
+            _ => Err(ReportError::Usage(format!(
+                "--out {}: the file must end in .gif or .svg (or use --frames DIR for PNG frames)",
+                path.display()
+            ))),
+        }
+    }
+}
+
+/// Options of `lamarck replay`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReplayConfig {
+    /// The database.
+    pub db: PathBuf,
+    /// `robots.id`.
+    pub robot: i64,
+    /// Which trial.
+    pub trial: TrialChoice,
+    /// What to write.
+    pub output: ReplayOutput,
+    /// One frame every this many simulation steps (`None`: the control interval, 5 by
+    /// default, i.e. 20 frames per simulated second).
+    pub every: Option<usize>,
+    /// Image size, pixels.
+    pub size: (u32, u32),
+}
+
+/// What `replay` did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReplaySummary {
+    /// Condition name.
+    pub condition: String,
+    /// The robot.
+    pub robot: i64,
+    /// The trial's index.
+    pub trial: u32,
+    /// The trial's kind.
+    pub kind: TrialKind,
+    /// Fitness in the database.
+    pub stored_fitness: f64,
+    /// Fitness of the re-simulation (equal to the stored one, or `replay` fails).
+    pub replayed_fitness: f64,
+    /// Frames rendered.
+    pub frames: usize,
+    /// Frame interval, simulation steps.
+    pub every: usize,
+    /// How the trial was re-simulated.
+    pub method: String,
+    /// Files written.
+    pub files: Vec<PathBuf>,
+}
+
+impl std::fmt::Display for ReplaySummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "{} robot {} trial {} ({})",
+            self.condition,
+            self.robot,
+            self.trial,
+            self.kind.as_str()
+        )?;
+        writeln!(f, "re-simulated: {}", self.method)?;
+        writeln!(
+            f,
+            "stored fitness {:?}, replayed fitness {:?}: identical",
+            self.stored_fitness, self.replayed_fitness
+        )?;
+        writeln!(
+            f,
+            "{} frames, one every {} simulation steps",
+            self.frames, self.every
+        )?;
+        match self.files.as_slice() {
+            [one] => writeln!(f, "wrote {}", one.display())?,
+            [first, .., last] => writeln!(
+                f,
+                "wrote {} files: {} ... {}",
+                self.files.len(),
+                first.display(),
+                last.display()
+            )?,
+            [] => {}
+        }
+        Ok(())
+    }
+}
+
+/// A stored trial with everything needed to re-simulate it.
+#[derive(Clone, Debug)]
+pub struct StoredTrial {
+    /// The run.
+    pub run: RunRow,
+    /// Its scenario, parsed from `runs.scenario_text`.
+    pub scenario: Scenario,
+    /// Its condition, from `runs.condition_json`.
+    pub condition: Condition,
+    /// The generation row (terrain, goal, sensor).
+    pub generation: GenerationRow,
+    /// The robot with all its trials.
+    pub robot: StoredRobot,
+    /// Index into `robot.trials` of the chosen trial.
+    pub index: usize,
+    /// Body, terrain and episode settings.
+    pub life: Lifetime,
+}
+
+impl StoredTrial {
+    /// The chosen trial.
+    pub fn trial(&self) -> &crate::store::TrialRow {
+        &self.robot.trials[self.index]
+    }
+}
+
+/// Splits a robot id into (run, generation, slot) (see [`crate::store::ids::robot_id`]).
+pub fn split_robot_id(id: i64) -> Option<(i64, u32, u32)> {
+    if id <= 0 {
+        return None;
+    }
+    let mask = MAX_INDEX as i64;
+    let slot = (id & mask) as u32;
+    let generation = ((id >> SLOT_BITS) & mask) as u32;
+    let run = id >> (2 * SLOT_BITS);
+    (run > 0).then_some((run, generation, slot))
+}
+
+/// Reads a robot's trial and rebuilds its lifetime from the store.
+pub async fn load_trial(
+    db: &Path,
+    robot_id: i64,
+    choice: TrialChoice,
+) -> Result<StoredTrial, ReportError> {
+    let store = open_all(&[db.to_path_buf()]).await?.remove(0);
+    let missing = |why: String| {
+        ReportError::Usage(format!(
+            "{}: there is no robot with id {robot_id} ({why}); `lamarck lineage` and \
+             `lamarck export` show robot ids",
+            db.display()
+        ))
+    };
+    let (run_id, g, slot) =
+        split_robot_id(robot_id).ok_or_else(|| missing("robot ids are positive".into()))?;
+    let run = store
+        .run(run_id)
+        .await?
+        .ok_or_else(|| missing(format!("the database has no run {run_id}")))?;
+    let generation = store
+        .generation(run_id, g)
+        .await?
+        .ok_or_else(|| missing(format!("run {run_id} has no generation {g}")))?;
+    let robot = store
+        .robots(run_id, g)
+        .await?
+        .into_iter()
+        .find(|r| r.robot.id == robot_id)
+        .ok_or_else(|| {
+            missing(format!(
+                "slot {slot} of generation {g} of run {run_id} is not stored"
+            ))
+        })?;
+    let origin = format!("{} run {run_id} (stored scenario)", db.display());
+    let scenario = Scenario::parse(&run.run.scenario_text, &origin)
+        .map_err(|e| ReportError::Data(e.to_string()))?;
+    let condition: Condition = serde_json::from_str(&run.run.condition_json)
+        .map_err(|e| ReportError::Data(format!("{origin}: unreadable condition_json ({e})")))?;
+    let body = Body::parse(&robot.robot.robot.body).map_err(|e| {
+        ReportError::Data(format!(
+            "{}: robot {robot_id} has a bad body: {e}",
+            db.display()
+        ))
+    })?;
+    let terrain: Terrain = serde_json::from_str(&generation.environment_json).map_err(|e| {
+        ReportError::Data(format!(
+            "{}: generation {g} of run {run_id} has an unreadable environment_json ({e})",
+            db.display()
+        ))
+    })?;
+    let spec = scenario.episode_spec(&condition, generation.goal);
+    if spec.sensor != generation.sensor {
+        return Err(ReportError::Data(format!(
+            "{}: generation {g} of run {run_id} says sensor = {}, but its condition {} says {}",
+            db.display(),
+            generation.sensor,
+            condition.name(),
+            spec.sensor
+        )));
+    }
+    let index = match choice {
+        TrialChoice::Index(n) => robot
+            .trials
+            .iter()
+            .position(|t| t.trial.idx == n)
+            .ok_or_else(|| {
+                ReportError::Usage(format!(
+                    "robot {robot_id} has trials 0 to {}, not {n}",
+                    robot.trials.len().saturating_sub(1)
+                ))
+            })?,
+        TrialChoice::Best => {
+            let trials = as_trials(&robot);
+            let best = best_of(&trials)
+                .ok_or_else(|| ReportError::Data(format!("robot {robot_id} has no trials")))?;
+            best.index
+        }
+    };
+    Ok(StoredTrial {
+        run,
+        scenario,
+        condition,
+        generation,
+        robot,
+        index,
+        life: Lifetime {
+            body,
+            terrain,
+            spec,
+        },
+    })
+}
+
+fn as_trials(robot: &StoredRobot) -> Vec<Trial> {
+    robot
+        .trials
+        .iter()
+        .map(|t| Trial {
+            index: t.trial.idx as usize,
+            kind: t.trial.kind,
+            source: t.trial.source_trial_id.map(|id| trial_index(id) as usize),
+            genome: t.trial.genome.clone(),
+            fitness: Some(t.trial.fitness),
+        })
+        .collect()
+}
+
+/// The DDPG learner's per-control-step rule, on a restored [`Agent`]: see the module doc.
+pub struct LearningReplay {
+    agent: Agent,
+    s: Vec<f32>,
+    a: Vec<f32>,
+    progress: f64,
+    open: bool,
+}
+
+impl LearningReplay {
+    /// Drives `agent` (restored to the start of the episode) for `n_act` actuators of
+    /// `inputs` inputs each.
+    pub fn new(agent: Agent, n_act: usize, inputs: usize) -> LearningReplay {
+        LearningReplay {
+            agent,
+            s: vec![0.0; n_act * inputs],
+            a: vec![0.0; n_act],
+            progress: 0.0,
+            open: false,
+        }
+    }
+}
+
+impl Controller for LearningReplay {
+    fn control(&mut self, step: &ControlStep<'_>, actions: &mut [f32]) {
+        if self.open {
+            let r = (10.0 * (step.progress - self.progress)) as f32;
+            self.agent.observe(&self.s, &self.a, r, step.obs);
+        }
+        if step.last {
+            self.open = false;
+            return;
+        }
+        self.agent.act(step.obs, &mut self.a);
+        for (u, &a) in actions.iter_mut().zip(&self.a) {
+            *u = Actor::action_of(a);
+        }
+        self.s.copy_from_slice(step.obs);
+        self.progress = step.progress;
+        self.open = true;
+    }
+}
+
+/// Re-simulates the trial, calling `observer` after building and after every step. Returns
+/// the fitness and a description of how it was re-simulated.
+pub fn resimulate(
+    t: &StoredTrial,
+    observer: &mut dyn FnMut(&World),
+) -> Result<(f64, String), ReportError> {
+    let trial = t.trial();
+    let genome = &trial.trial.genome;
+    let life = &t.life;
+    let inputs = life.spec.inputs();
+    let plain = |observer: &mut dyn FnMut(&World)| -> Result<f64, ReportError> {
+        let mut brain = Brain::decode(genome, inputs).map_err(|e| {
+            ReportError::Data(format!(
+                "trial {} of robot {}: {e}",
+                trial.trial.idx, trial.robot_id
+            ))
+        })?;
+        Ok(episode::run(
+            &life.body,
+            &life.terrain,
+            &life.spec,
+            &mut brain,
+            Some(observer),
+        ))
+    };
+    match t.condition.learner {
+        LearnerKind::Bo => Ok((plain(observer)?, "one episode of the trial's genome".into())),
+        LearnerKind::Rl => {
+            let idx = trial.trial.idx as usize;
+            let episodes = t.scenario.ddpg.episodes;
+            if idx + 1 == episodes {
+                return Ok((
+                    plain(observer)?,
+                    "the final RL episode: the best start-of-episode genome, without learning"
+                        .into(),
+                ));
+            }
+            let stored = as_trials(&t.robot);
+            let first = stored.first().ok_or_else(|| {
+                ReportError::Data(format!("robot {} has no trials", trial.robot_id))
+            })?;
+            let start = Seed {
+                genome: first.genome.clone(),
+                kind: first.kind,
+                source: first.source,
+            };
+            let n_act = life.body.actuators().len();
+            let learner = DdpgLearner::restore(
+                t.scenario.ddpg.clone(),
+                n_act,
+                inputs,
+                start,
+                t.robot.robot.robot.seed,
+                &stored[..idx],
+                life,
+            )
+            .map_err(|e| {
+                ReportError::Data(format!(
+                    "re-running the lifetime of robot {} up to episode {idx}: {e}",
+                    trial.robot_id
+                ))
+            })?;
+            let agent = learner.agent().clone();
+            if idx > 0 && agent.genome_f64() != *genome {
+                return Err(ReportError::Data(format!(
+                    "re-running robot {} up to episode {idx} gave another actor than trial {idx}'s stored genome",
+                    trial.robot_id
+                )));
+            }
+            let mut c = LearningReplay::new(agent, n_act, inputs);
+            let f = episode::run(
+                &life.body,
+                &life.terrain,
+                &life.spec,
+                &mut c,
+                Some(observer),
+            );
+            Ok((
+                f,
+                format!(
+                    "RL learning episode {idx}: the lifetime re-run from the robot's seed \
+                     ({idx} earlier episodes, each checked), then this episode with learning"
+                ),
+            ))
+        }
+    }
+}
+
+/// `lamarck replay`: re-simulates the trial, checks its fitness and renders it.
+pub async fn replay(cfg: &ReplayConfig) -> Result<ReplaySummary, ReportError> {
+    if cfg.every == Some(0) {
+        return Err(ReportError::Usage(
+            "--every must be at least 1 simulation step".into(),
+        ));
+    }
+    if cfg.size.0 < 320 || cfg.size.1 < 180 || cfg.size.0 > 4096 || cfg.size.1 > 4096 {
+        return Err(ReportError::Usage(format!(
+            "image size {}x{} must be between 320x180 and 4096x4096",
+            cfg.size.0, cfg.size.1
+        )));
+    }
+    let t = load_trial(&cfg.db, cfg.robot, cfg.trial).await?;
+    let every = cfg.every.unwrap_or(t.life.spec.control_every);
+    let mut rec = Recorder::new(every, t.life.spec.steps);
+    let (fitness, method) = resimulate(&t, &mut |w| rec.observe(w))?;
+    let trial = t.trial();
+    let stored = trial.trial.fitness;
+    let what = format!(
+        "robot {} trial {} ({})",
+        cfg.robot,
+        trial.trial.idx,
+        trial.trial.kind.as_str()
+    );
+    if fitness.to_bits() != stored.to_bits() {
+        return Err(ReportError::Mismatch {
+            what,
+            stored,
+            replayed: fitness,
+        });
+    }
+    let scene = Scene {
+        title: format!(
+            "{} · robot {} (run {}, generation {}) · trial {} ({})",
+            t.condition.name(),
+            cfg.robot,
+            t.run.id,
+            t.generation.generation,
+            trial.trial.idx,
+            trial.trial.kind.as_str()
+        ),
+        terrain: t.life.terrain.clone(),
+        goal: t.life.spec.goal,
+        steps: t.life.spec.steps,
+        frames: rec.frames,
+        size: cfg.size,
+    };
+    let files = match &cfg.output {
+        ReplayOutput::Gif(p) => {
+            write_gif(&scene, p)?;
+            vec![p.clone()]
+        }
+        ReplayOutput::Svg(p) => {
+            write_svg(&scene, p)?;
+            vec![p.clone()]
+        }
+        ReplayOutput::Frames(d) => write_png_frames(&scene, d)?,
+    };
+    Ok(ReplaySummary {
+        condition: t.condition.name(),
+        robot: cfg.robot,
+        trial: trial.trial.idx,
+        kind: trial.trial.kind,
+        stored_fitness: stored,
+        replayed_fitness: fitness,
+        frames: scene.frames.len(),
+        every,
+        method,
+        files,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::store::ids::robot_id;
+
+    #[test]
+    fn robot_ids_split_back_into_run_generation_and_slot() {
+        let id = robot_id(7, 99, 42);
+        assert_eq!(split_robot_id(id), Some((7, 99, 42)));
+        assert_eq!(split_robot_id(0), None);
+        assert_eq!(split_robot_id(5), None); // run 0 does not exist
+    }
+
+    #[test]
+    fn outputs_are_chosen_by_extension() {
+        assert_eq!(
+            ReplayOutput::from_path(Path::new("a/r.GIF")).unwrap(),
+            ReplayOutput::Gif("a/r.GIF".into())
+        );
+        assert!(matches!(
+            ReplayOutput::from_path(Path::new("r.svg")).unwrap(),
+            ReplayOutput::Svg(_)
+        ));
+        let e = ReplayOutput::from_path(Path::new("r.mp4")).unwrap_err();
+        assert!(
+            e.is_usage() && e.to_string().contains(".gif or .svg"),
+            "{e}"
+        );
+    }
+}

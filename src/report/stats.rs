@@ -1,0 +1,150 @@
+//! The numbers behind the study's curves (SPEC §7): percentiles across repetitions and the
+//! centred moving window that smooths them over generations.
+//!
+//! # Percentiles
+//! [`percentile`] interpolates linearly between order statistics (Hyndman & Fan type 7,
+//! numpy's and R's default): for `n` sorted values `x₀ ≤ … ≤ xₙ₋₁` and `p ∈ [0, 1]`, with
+//! `h = (n − 1)·p`, `k = ⌊h⌋`, the percentile is `x_k + (h − k)·(x_{k+1} − x_k)`. So the median
+//! of an even count is the mean of the two middle values, and one value is its own band.
+//!
+//! # Centred moving window
+//! [`smooth`] replaces each generation's value by a weighted mean over a window of `w`
+//! generations centred *on that generation*. An odd `w = 2m + 1` is the plain mean of
+//! generations `g − m … g + m`. An even `w = 2m` cannot be centred on a generation with `w`
+//! equal weights (it would sit half a generation off), so it is the classical centred
+//! "2×w" moving average: generations `g − m … g + m` with weight 1, except the two outermost,
+//! which get ½ (total weight `w`). For the paper's windows: `w = 4` weighs `g−2 … g+2` as
+//! ½, 1, 1, 1, ½ (÷ 4); `w = 2` weighs `g−1, g, g+1` as ½, 1, ½ (÷ 2), which also gives even
+//! and odd generations of the bidirectional environment (whose goal alternates) equal weight.
+//! At the ends, window positions outside the series are dropped and the weighted mean is
+//! taken over what remains (the weights are renormalised), so the smoothed series has the
+//! same length and the first and last points are not pulled towards zero. `w ≤ 1` leaves the
+//! series unchanged.
+
+/// The `p`-quantile (`p ∈ [0, 1]`) of `sorted` (ascending, non-empty, no NaN) by linear
+/// interpolation between order statistics (numpy's default; see the module doc).
+///
+/// # Panics
+/// If `sorted` is empty or `p` is outside `[0, 1]`: callers build both.
+pub fn percentile(sorted: &[f64], p: f64) -> f64 {
+    assert!(!sorted.is_empty(), "percentile of no values");
+    assert!(
+        (0.0..=1.0).contains(&p),
+        "percentile p = {p} outside [0, 1]"
+    );
+    let h = (sorted.len() - 1) as f64 * p;
+    let k = h.floor() as usize;
+    let frac = h - k as f64;
+    match sorted.get(k + 1) {
+        Some(&next) if frac > 0.0 => sorted[k] + frac * (next - sorted[k]),
+        _ => sorted[k],
+    }
+}
+
+/// Median and interquartile band of a set of values.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Band {
+    /// 50th percentile.
+    pub median: f64,
+    /// 25th percentile.
+    pub q25: f64,
+    /// 75th percentile.
+    pub q75: f64,
+}
+
+impl Band {
+    /// The band of `values` (any order, non-empty, no NaN).
+    pub fn of(values: &[f64]) -> Band {
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        Band {
+            median: percentile(&v, 0.5),
+            q25: percentile(&v, 0.25),
+            q75: percentile(&v, 0.75),
+        }
+    }
+}
+
+/// The weights of a centred window of `w` generations, from offset `−m` to `+m`.
+pub fn window_weights(w: usize) -> Vec<f64> {
+    if w <= 1 {
+        return vec![1.0];
+    }
+    let m = w / 2;
+    let mut out = vec![1.0; 2 * m + 1];
+    if w.is_multiple_of(2) {
+        out[0] = 0.5;
+        out[2 * m] = 0.5;
+    }
+    out
+}
+
+/// `series` smoothed with a centred moving window of `w` generations (see the module doc).
+pub fn smooth(series: &[f64], w: usize) -> Vec<f64> {
+    let weights = window_weights(w);
+    let m = (weights.len() / 2) as isize;
+    let n = series.len() as isize;
+    (0..n)
+        .map(|g| {
+            let (mut sum, mut total) = (0.0, 0.0);
+            for (j, wt) in weights.iter().enumerate() {
+                let i = g + j as isize - m;
+                if (0..n).contains(&i) {
+                    sum += wt * series[i as usize];
+                    total += wt;
+                }
+            }
+            sum / total
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_interpolate_like_numpy() {
+        // numpy.percentile([1, 2, 3, 10], [25, 50, 75]) = [1.75, 2.5, 4.75]
+        let v = [1.0, 2.0, 3.0, 10.0];
+        assert_eq!(percentile(&v, 0.25), 1.75);
+        assert_eq!(percentile(&v, 0.5), 2.5);
+        assert_eq!(percentile(&v, 0.75), 4.75);
+        assert_eq!(percentile(&v, 0.0), 1.0);
+        assert_eq!(percentile(&v, 1.0), 10.0);
+        // numpy.percentile([4, 1, 2], [25, 50, 75]) = [1.5, 2, 3]
+        let b = Band::of(&[4.0, 1.0, 2.0]);
+        assert_eq!((b.q25, b.median, b.q75), (1.5, 2.0, 3.0));
+        let one = Band::of(&[-0.5]);
+        assert_eq!((one.q25, one.median, one.q75), (-0.5, -0.5, -0.5));
+    }
+
+    #[test]
+    fn even_windows_are_centred_with_half_weights_at_the_edges() {
+        assert_eq!(window_weights(4), vec![0.5, 1.0, 1.0, 1.0, 0.5]);
+        assert_eq!(window_weights(2), vec![0.5, 1.0, 0.5]);
+        assert_eq!(window_weights(3), vec![1.0, 1.0, 1.0]);
+        assert_eq!(window_weights(1), vec![1.0]);
+        assert_eq!(window_weights(0), vec![1.0]);
+    }
+
+    #[test]
+    fn smoothing_keeps_a_line_in_the_interior_and_renormalises_at_the_ends() {
+        let line: Vec<f64> = (0..8).map(|g| g as f64).collect();
+        let s = smooth(&line, 4);
+        for (g, v) in s.iter().enumerate().take(6).skip(2) {
+            assert_eq!(*v, g as f64, "interior point {g}");
+        }
+        // g = 0 keeps offsets 0, +1, +2 with weights 1, 1, ½: (0 + 1 + 1) / 2.5.
+        assert_eq!(s[0], 0.8);
+        // g = 7 keeps offsets −2, −1, 0 with weights ½, 1, 1: (2.5 + 6 + 7) / 2.5.
+        assert_eq!(s[7], 6.2);
+        // An alternating series (bidirectional goal flips) averages out with w = 2.
+        let alt = [1.0, -1.0, 1.0, -1.0, 1.0];
+        let s = smooth(&alt, 2);
+        assert_eq!(&s[1..4], &[0.0, 0.0, 0.0]);
+        assert_eq!(s[0], (1.0 - 0.5) / 1.5);
+        assert_eq!(smooth(&alt, 1), alt.to_vec());
+        assert!(smooth(&[], 4).is_empty());
+    }
+}
