@@ -92,9 +92,9 @@ pub struct Chart {
 }
 
 /// Width of the legend column, pixels.
-const LEGEND_W: u32 = 250;
+const LEGEND_W: u32 = 330;
 /// Chart width, pixels.
-const WIDTH: u32 = 1000;
+const WIDTH: u32 = 1100;
 /// Height per panel, pixels.
 const PANEL_H: u32 = 380;
 
@@ -318,7 +318,7 @@ fn draw_legend<DB: DrawingBackend>(
     y += 10.0;
     let small = (FONT_FAMILY, 13).into_font().color(&RGBColor(60, 60, 60));
     for note in &chart.notes {
-        for line in wrap(note, 34) {
+        for line in wrap(note, 42) {
             area.draw(&Text::new(line, (left as i32, y as i32), small.clone()))
                 .map_err(e2s)?;
             y += 17.0;

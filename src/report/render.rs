@@ -450,9 +450,8 @@ pub fn write_svg(scene: &Scene, path: &Path) -> Result<(), ReportError> {
     let (w, h) = (scene.size.0 as f64, scene.size.1 as f64);
     let ys = scene.camera_ys();
     let n = scene.frames.len();
-    let total: f64 = (0..n)
-        .map(|i| frame_delay_cs(scene, i) as f64 / 100.0)
-        .sum();
+    let total_cs: u64 = (0..n).map(|i| u64::from(frame_delay_cs(scene, i))).sum();
+    let total = format!("{:.2}", total_cs as f64 / 100.0);
     let scale = w / VIEW_WIDTH;
     let l = VOXEL as f64;
     // World coordinates in pixels (y down), before the camera translation.
@@ -546,10 +545,10 @@ pub fn write_svg(scene: &Scene, path: &Path) -> Result<(), ReportError> {
             .replace('>', "&gt;")
     };
     let _ = writeln!(s, r#"<text x="10" y="22">{}</text>"#, esc(&scene.title));
-    let mut t = 0.0;
+    let mut t = 0u64;
     for i in 0..n {
-        let d = frame_delay_cs(scene, i) as f64 / 100.0;
-        let (a, b) = (t / total, (t + d) / total);
+        let d = u64::from(frame_delay_cs(scene, i));
+        let (a, b) = (t as f64 / total_cs as f64, (t + d) as f64 / total_cs as f64);
         let (values, key_times) = if n == 1 {
             ("visible".to_string(), "0".to_string())
         } else if i == 0 {

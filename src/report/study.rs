@@ -23,6 +23,9 @@
 //!   Darwinian dashed, Lamarckian solid) with its interquartile band.
 //! - `before-learning-ENV.svg|png`: the same for before-learning fitness, Lamarckian conditions
 //!   only (a Darwinian robot's before-learning fitness is its unlearned genome's).
+//! - `fitness-rugged-all.svg|png` and `fitness-bidirectional-all.svg|png` when a family has
+//!   several environments: one panel per environment, stacked (the paper's fig:rugged and
+//!   fig:bidirectional).
 //! - `before-learning-bidirectional-both.svg|png` when both bidirectional environments are
 //!   present: the paper's fig:before-learning (without sensor dotted, with sensor dash-dotted).
 //! - `report.csv`: every plotted number, one row per (environment, condition, series,
@@ -420,6 +423,45 @@ fn notes(kind: SeriesKind, window: usize) -> Vec<String> {
     ]
 }
 
+/// The panel of one environment's `kind` series (and its window), if it has any; legend
+/// labels carry the run counts when `counts`.
+fn env_panel(
+    series: &[(Condition, Series)],
+    env: &str,
+    example: &Condition,
+    kind: SeriesKind,
+    counts: bool,
+) -> Option<(Panel, usize)> {
+    let mine: Vec<&(Condition, Series)> = series
+        .iter()
+        .filter(|(_, s)| s.environment == env && s.kind == kind)
+        .collect();
+    let window = mine.first()?.1.window;
+    let lines = mine
+        .iter()
+        .map(|(c, s)| {
+            let label = if counts {
+                format!("{} ({} runs)", condition_label(c), s.runs)
+            } else {
+                condition_label(c)
+            };
+            line_of(
+                s,
+                label,
+                learner_colour(c.learner),
+                inheritance_dash(c.inheritance),
+            )
+        })
+        .collect();
+    Some((
+        Panel {
+            title: environment_title(example),
+            lines,
+        },
+        window,
+    ))
+}
+
 /// Writes the figures and CSV of `series` into `out`; returns the files.
 pub fn write_report(
     series: &[(Condition, Series)],
@@ -438,34 +480,40 @@ pub fn write_report(
             (SeriesKind::Fitness, "fitness", Y_FITNESS),
             (SeriesKind::BeforeLearning, "before-learning", Y_BEFORE),
         ] {
-            let mine: Vec<&(Condition, Series)> = series
-                .iter()
-                .filter(|(_, s)| s.environment == *env && s.kind == kind)
-                .collect();
-            let Some(first) = mine.first() else { continue };
-            let lines = mine
-                .iter()
-                .map(|(c, s)| {
-                    line_of(
-                        s,
-                        format!("{} ({} runs)", condition_label(c), s.runs),
-                        learner_colour(c.learner),
-                        inheritance_dash(c.inheritance),
-                    )
-                })
-                .collect();
+            let Some((panel, window)) = env_panel(series, env, example, kind, true) else {
+                continue;
+            };
             let chart = Chart {
-                notes: notes(kind, first.1.window),
+                notes: notes(kind, window),
                 x_label: X_LABEL.into(),
                 y_label: y_label.into(),
                 x_numbers: true,
-                panels: vec![Panel {
-                    title: environment_title(example),
-                    lines,
-                }],
+                panels: vec![panel],
             };
             files.extend(write_chart(&chart, &out.join(format!("{prefix}-{env}")))?);
         }
+    }
+    // The paper's fig:rugged and fig:bidirectional: one panel per environment of a family.
+    for (family, rugged) in [("rugged", true), ("bidirectional", false)] {
+        let panels: Vec<(Panel, usize)> = envs
+            .iter()
+            .filter(|(_, c)| (c.environment == EnvironmentKind::Rugged) == rugged)
+            .filter_map(|(env, c)| env_panel(series, env, c, SeriesKind::Fitness, false))
+            .collect();
+        if panels.len() < 2 {
+            continue;
+        }
+        let chart = Chart {
+            notes: notes(SeriesKind::Fitness, panels[0].1),
+            x_label: X_LABEL.into(),
+            y_label: Y_FITNESS.into(),
+            x_numbers: true,
+            panels: panels.into_iter().map(|p| p.0).collect(),
+        };
+        files.extend(write_chart(
+            &chart,
+            &out.join(format!("fitness-{family}-all")),
+        )?);
     }
     // The paper's fig:before-learning: both bidirectional settings in one panel.
     let both: Vec<&(Condition, Series)> = series
@@ -483,9 +531,9 @@ pub fn write_report(
                 line_of(
                     s,
                     format!(
-                        "{} {} sensor ({} runs)",
+                        "{}, {} sensor ({} runs)",
                         condition_label(c),
-                        if sensor { "with" } else { "without" },
+                        if sensor { "with" } else { "no" },
                         s.runs
                     ),
                     learner_colour(c.learner),
@@ -561,6 +609,26 @@ pub async fn report(cfg: &ReportConfig) -> Result<ReportSummary, ReportError> {
                 .collect::<Vec<_>>()
                 .join(", ")
         )));
+    }
+    let mut notes = notes;
+    let mut names: Vec<String> = curves.iter().map(|c| c.condition.name()).collect();
+    names.sort();
+    names.dedup();
+    for name in names {
+        let mut hashes: Vec<&str> = curves
+            .iter()
+            .filter(|c| c.condition.name() == name)
+            .map(|c| c.scenario_hash.as_str())
+            .collect();
+        hashes.sort();
+        hashes.dedup();
+        if hashes.len() > 1 {
+            notes.push(format!(
+                "{name} combines runs of {} different scenarios ({}); their settings may differ",
+                hashes.len(),
+                hashes.join(", ")
+            ));
+        }
     }
     let series = build_series(&curves, cfg);
     let files = write_report(&series, &cfg.out)?;
