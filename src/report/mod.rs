@@ -11,6 +11,13 @@
 //!   the stored fitness) and renders it with [`render`] as a GIF, PNG frames or an animated
 //!   SVG.
 //!
+//! ```text
+//! lamarck report --db task-0.db task-1.db ... --out figures/
+//! lamarck fixed-robots --db run.db --bodies 10 --genomes 10 --out fixed/
+//! lamarck replay --db run.db --robot 268468225 --best --out robot.gif   # or robot.svg
+//! lamarck replay --db run.db --robot 268468225 --trial 3 --frames frames/
+//! ```
+//!
 //! Everything is drawn headless with `plotters` (SVG and bitmap backends) and a font compiled
 //! into the binary ([`FONT`], DejaVu Sans), so nothing needs a display, a GPU or system font
 //! libraries. The statistics are in [`stats`], the chart drawing in [`chart`].

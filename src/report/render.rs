@@ -189,7 +189,8 @@ impl Scene {
 
     /// Distance travelled towards the goal at frame `i`, voxel lengths (the fitness so far).
     pub fn progress(&self, i: usize) -> f64 {
-        (self.frames[i].mean.0 - self.frames[0].mean.0) / VOXEL as f64 * self.goal.sign()
+        // `+ 0.0` turns the −0 of frame 0 towards −x into 0.
+        (self.frames[i].mean.0 - self.frames[0].mean.0) / VOXEL as f64 * self.goal.sign() + 0.0
     }
 
     fn time_label(&self, i: usize) -> String {
