@@ -146,6 +146,11 @@ fn task_databases_merge_into_the_single_process_database() {
     let d = dir.path();
     let tasks: Vec<PathBuf> = (0..4).map(|i| task_db(d, TINY, i)).collect();
     let whole = whole_db(d, TINY);
+    // Running a finished task again changes nothing and says so.
+    let before = dump(&tasks[0]);
+    let again = run_ok(&["run", TINY, "--task-index", "0", "--db", s(&tasks[0])]);
+    assert!(again.contains("nothing to do"), "{again}");
+    assert!(dump(&tasks[0]) == before);
     let out = d.join("all.db");
     let mut args = vec!["merge", s(&out)];
     args.extend(tasks.iter().map(|p| s(p)));
@@ -306,6 +311,11 @@ fn refusals_name_the_files_and_runs_and_write_nothing() {
         &["merge", s(&out), s(&out)],
         2,
         &["both the output and an input"],
+    );
+    expect(
+        &["merge", s(&d.join("no/such/dir/x.db")), s(&run0)],
+        2,
+        &["directory", "does not exist"],
     );
     expect(
         &["merge", s(&out), s(&d.join("missing.db"))],

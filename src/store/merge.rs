@@ -279,6 +279,17 @@ pub async fn merge(out: &Path, inputs: &[PathBuf]) -> Result<MergeReport, MergeE
         ));
     }
     let out_exists = std::fs::metadata(out).is_ok_and(|m| m.len() > 0);
+    let dir = match out.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(MergeError::Refused(format!(
+            "{}: cannot create the merged database: directory {} does not exist",
+            out.display(),
+            dir.display()
+        )));
+    }
     for input in inputs {
         if same_file(out, input) {
             return Err(MergeError::Refused(format!(
