@@ -182,6 +182,11 @@ expect "parents in the previous generation" \
     "SELECT count(*) FROM robots c JOIN robots p ON p.id = c.parent_id WHERE p.run_id = c.run_id AND p.generation = c.generation - 1" $((4 * 2 * 4))
 "$lamarck" export --db "$work/all.db" --out "$work/stats.csv"
 [ "$(wc -l <"$work/stats.csv")" = 13 ] || { echo "export: expected a header and 12 rows" >&2; exit 1; }
+# The array gives the statistics of one local process running the whole scenario.
+"$lamarck" run tests/fixtures/tiny.toml --db "$work/local-reference.db" >/dev/null
+"$lamarck" export --db "$work/local-reference.db" --out "$work/reference.csv"
+cmp -s "$work/stats.csv" "$work/reference.csv" || { echo "the array's statistics differ from a local run's" >&2; diff "$work/stats.csv" "$work/reference.csv" >&2; exit 1; }
+echo "  ok: statistics equal a local run's"
 # Merging again changes nothing.
 before=$(sha256sum "$work/all.db")
 "$lamarck" merge "$work/all.db" "$work"/results/run-*.db | tail -n 1

@@ -168,7 +168,11 @@ fn sigterm_and_sigkill_at_20_random_moments_then_resume_give_the_uninterrupted_d
     for moment in 0..20 {
         let sigkill = rng.random_bool(0.5);
         let wait = t_ref.mul_f64(rng.random_range(0.05..0.25)) + Duration::from_millis(30);
-        let has_runs = db.exists() && run(&["status", "--db", s(&db)]).status.success();
+        // `resume` needs a run row; a kill right after the schema was created leaves none.
+        let has_runs = db.exists() && {
+            let st = run(&["status", "--db", s(&db)]);
+            st.status.success() && String::from_utf8_lossy(&st.stdout).lines().count() > 1
+        };
         let args: Vec<&str> = if has_runs && moment % 2 == 1 {
             vec!["resume", "--db", s(&db), "--threads", "2"]
         } else {
