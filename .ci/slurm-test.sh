@@ -79,6 +79,9 @@ runuser -u munge -- munged --foreground --key-file="$work/munge/etc/munge.key" \
 pids+=($!)
 for _ in $(seq 50); do [ -S "$socket" ] && break; sleep 0.1; done
 [ -S "$socket" ] || { echo "munged did not start" >&2; exit 1; }
+# munged itself (runuser's child) is stopped by its own pid too, not only through runuser.
+for _ in $(seq 50); do [ -s "$work/munge/munged.pid" ] && break; sleep 0.1; done
+if [ -s "$work/munge/munged.pid" ]; then pids+=("$(cat "$work/munge/munged.pid")"); fi
 
 cpus=$(nproc)
 mem=$(awk '/MemTotal/ { print int($2 / 1024 / 2) }' /proc/meminfo)
@@ -232,4 +235,36 @@ wait_job "$job" 300
 grep -q "exited with 0" "$work/out/long2-${job}_0.out" || { cat "$work/out/long2-${job}_0.out" >&2; exit 1; }
 [ "$(sqlite3 "$results/run-0.db" "SELECT status FROM runs")" = finished ]
 [ "$(sqlite3 "$results/run-0.db" "SELECT count(*) FROM robots")" = $((40 * 4)) ]
+
+# A hard kill of lamarck alone (the OOM killer, a crash): the script still copies the database
+# back, with the -wal that holds the committed robots, and a stale partial log of an earlier
+# failed copy is not mixed in. Run without SLURM: the script only needs the task variables.
+say "hard kill of lamarck inside the script"
+sed -e 's/^generations = 3/generations = 12/' tests/fixtures/tiny.toml >"$work/kill.toml"
+kill_env=(env LAMARCK="$lamarck" RESULTS="$work/results-kill" LOCAL="$work/local"
+    SLURM_ARRAY_TASK_ID=1 SLURM_CPUS_PER_TASK=2 SLURM_JOB_ID=kill)
+"${kill_env[@]}" bash scripts/slurm/lamarck-array.sbatch "$work/kill.toml" >"$work/out/kill-1.out" 2>&1 &
+script=$!
+child=
+for _ in $(seq 100); do
+    child=$(pgrep -P "$script" || true)
+    [ -n "$child" ] && [ -f "$work/local/lamarck-kill-1/run-1.db-wal" ] && break
+    sleep 0.05
+done
+sleep 0.5
+kill -KILL "$child"
+set +e
+wait "$script"
+code=$?
+set -e
+[ "$code" = 137 ] || { echo "the script exited $code after lamarck was killed, want 137" >&2; cat "$work/out/kill-1.out" >&2; exit 1; }
+[ -f "$work/results-kill/run-1.db" ] || { echo "nothing was copied back after the kill" >&2; exit 1; }
+touch "$work/results-kill/.run-1.db-wal.partial"
+"${kill_env[@]}" bash scripts/slurm/lamarck-array.sbatch "$work/kill.toml" >"$work/out/kill-2.out" 2>&1
+"$lamarck" run "$work/kill.toml" --task-index 1 --db "$work/kill-reference.db" >/dev/null
+"$lamarck" export --db "$work/kill-reference.db" --out "$work/kill-reference.csv"
+"$lamarck" export --db "$work/results-kill/run-1.db" --out "$work/kill.csv"
+cmp -s "$work/kill.csv" "$work/kill-reference.csv" || { echo "the killed and resumed task differs from an uninterrupted one" >&2; exit 1; }
+sqlite3 "$work/results-kill/run-1.db" "PRAGMA integrity_check" | grep -qx ok
+echo "  ok: killed, copied back with its log, resumed: equal to an uninterrupted run"
 say "passed"

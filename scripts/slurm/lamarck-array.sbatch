@@ -54,6 +54,8 @@ echo "lamarck task $task on $(hostname): $scenario, database $local_db, results 
 # committed robots, so it travels with the database.
 copy_back() {
     [ -f "$local_db" ] || return 0
+    # A log left by an earlier failed copy must not be moved in beside this database.
+    rm -f "$results/.$db_name-wal.partial" || return 1
     cp "$local_db" "$results/.$db_name.partial" || return 1
     if [ -f "$local_db-wal" ]; then
         cp "$local_db-wal" "$results/.$db_name-wal.partial" || return 1
@@ -77,19 +79,27 @@ snapshot() {
     echo "lamarck task $task: snapshot copied to $shared_db"
 }
 
+child=
+stopping=
+on_term() {
+    echo "lamarck task $task: SIGTERM (pre-emption or time limit), stopping the run"
+    stopping=1
+    if [ -n "$child" ]; then kill -TERM "$child" 2>/dev/null || true; fi
+}
+trap on_term TERM INT
+
 # Start from the shared copy if an earlier attempt left one (pre-empted, timed out, failed).
 if [ -f "$shared_db" ]; then
     cp "$shared_db" "$local_db"
     if [ -f "$shared_db-wal" ]; then cp "$shared_db-wal" "$local_db-wal"; fi
     echo "lamarck task $task: continuing from $shared_db"
 fi
-
-child=
-on_term() {
-    echo "lamarck task $task: SIGTERM (pre-emption or time limit), stopping the run"
-    if [ -n "$child" ]; then kill -TERM "$child" 2>/dev/null || true; fi
-}
-trap on_term TERM INT
+if [ -n "$stopping" ]; then
+    # Signalled before lamarck started: nothing new to copy back.
+    rm -rf "$local_dir"
+    echo "lamarck task $task exited with 130"
+    exit 130
+fi
 
 set +e
 "$lamarck" run "$scenario" --task-index "$task" --db "$local_db" \
