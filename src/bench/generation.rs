@@ -17,6 +17,8 @@ pub struct GenerationRun {
     pub threads: usize,
     /// Wall time, seconds.
     pub wall_s: f64,
+    /// Time spent inside compute jobs (episodes, suggestions), summed over threads, seconds.
+    pub compute_s: f64,
     /// 1 - compute time / (wall time × threads): what is not learning or physics.
     pub overhead_share: f64,
 }
@@ -75,6 +77,7 @@ async fn one(threads: usize, scenario: &Scenario) -> GenerationRun {
     GenerationRun {
         threads,
         wall_s,
+        compute_s: compute,
         overhead_share: 1.0 - compute / (wall_s * threads as f64),
     }
 }

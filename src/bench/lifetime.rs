@@ -1,8 +1,10 @@
 //! One robot's whole lifetime (50 trials × 500 steps) for the filled 5×5 body on rugged
 //! ground, with BO and with DDPG, and the share of it spent in physics.
 //!
-//! The physics share is measured, not estimated: the same number of fixed-genome episodes of
-//! the same body is timed on its own, and learning is the rest of the lifetime's wall time.
+//! The physics share is measured on the lifetime's own episodes: for BO, each trial's episode
+//! is timed as it runs (what is left is the GP and the acquisition); for DDPG, whose learning
+//! runs inside its episodes, the genomes it tried are re-run afterwards as plain episodes, which
+//! is the physics (and brain) part of the same 50 episodes.
 
 use crate::body::Body;
 use crate::episode::EpisodeSpec;
@@ -26,8 +28,10 @@ pub struct LifetimeFigures {
     pub rl_s: f64,
     /// Share of the DDPG lifetime spent in physics, 0-1.
     pub rl_physics_share: f64,
-    /// Wall time of the lifetime's episodes alone (same count, fixed genome), seconds.
-    pub physics_s: f64,
+    /// Wall time of the BO lifetime's episodes, seconds.
+    pub bo_physics_s: f64,
+    /// Wall time of plain episodes of the DDPG lifetime's trial genomes, seconds.
+    pub rl_physics_s: f64,
 }
 
 /// Measures both lifetimes once.
@@ -47,18 +51,16 @@ pub fn figures() -> LifetimeFigures {
         kind: TrialKind::Initial,
         source: None,
     };
-    let trials = BoConfig::default().trials;
-
-    let t = Instant::now();
-    for _ in 0..trials {
-        std::hint::black_box(life.evaluate(&genome));
-    }
-    let physics_s = t.elapsed().as_secs_f64();
-
     let t = Instant::now();
     let mut bo = BoLearner::new(BoConfig::default(), p, vec![start.clone()], 13)
         .expect("default settings and an in-box genome");
-    live(&mut bo, &life);
+    let mut bo_physics_s = 0.0;
+    while let Some(trial) = bo.ask() {
+        let e = Instant::now();
+        let f = bo.evaluate(&trial, &life);
+        bo_physics_s += e.elapsed().as_secs_f64();
+        bo.tell(f);
+    }
     let bo_s = t.elapsed().as_secs_f64();
 
     let t = Instant::now();
@@ -69,14 +71,20 @@ pub fn figures() -> LifetimeFigures {
         start,
         14,
     );
-    live(&mut rl as &mut dyn Learner, &life);
+    let trials = live(&mut rl as &mut dyn Learner, &life);
     let rl_s = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    for trial in &trials {
+        std::hint::black_box(life.evaluate(&trial.genome));
+    }
+    let rl_physics_s = t.elapsed().as_secs_f64();
 
     LifetimeFigures {
         bo_s,
-        bo_physics_share: (physics_s / bo_s).min(1.0),
+        bo_physics_share: bo_physics_s / bo_s,
         rl_s,
-        rl_physics_share: (physics_s / rl_s).min(1.0),
-        physics_s,
+        rl_physics_share: (rl_physics_s / rl_s).min(1.0),
+        bo_physics_s,
+        rl_physics_s,
     }
 }
