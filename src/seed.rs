@@ -44,6 +44,16 @@ pub fn child(seed: u64, index: u64) -> u64 {
     mix(mix(seed) ^ index)
 }
 
+/// One standard normal draw (Box-Muller, one of the pair), for genome mutation and DDPG's
+/// exploration noise: `rand` no longer ships distributions, and one formula does not justify
+/// another crate.
+pub fn standard_normal<R: rand::Rng + ?Sized>(rng: &mut R) -> f64 {
+    use rand::RngExt;
+    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1], so ln is finite
+    let u2: f64 = rng.random::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
 /// The RNG of one stream.
 pub fn rng(seed: u64) -> ChaCha8Rng {
     ChaCha8Rng::seed_from_u64(seed)

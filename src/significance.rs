@@ -85,17 +85,12 @@ pub async fn collect(
     Ok(by.into_values().collect())
 }
 
-/// The median (mean of the middle two for an even count).
+/// The median (the mean of the middle two for an even count), as the report computes it.
 pub fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let n = s.len();
-    if n == 0 {
+    if v.is_empty() {
         f64::NAN
-    } else if n % 2 == 1 {
-        s[n / 2]
     } else {
-        (s[n / 2 - 1] + s[n / 2]) / 2.0
+        crate::report::stats::Band::of(v).median
     }
 }
 

@@ -10,19 +10,11 @@ pub fn random_genome<R: Rng + ?Sized>(p: usize, rng: &mut R) -> Vec<f64> {
     (0..p).map(|_| rng.random_range(-1.0..=1.0)).collect()
 }
 
-/// One standard normal draw (Box-Muller, one of the pair): written here because `rand`
-/// no longer ships distributions and one formula does not justify another crate.
-fn standard_normal<R: Rng + ?Sized>(rng: &mut R) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1], so ln is finite
-    let u2: f64 = rng.random::<f64>();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
-
 /// Darwinian genome mutation: Gaussian noise σ per gene, clipped to the box.
 pub fn mutate_genome<R: Rng + ?Sized>(genome: &[f64], sigma: f64, rng: &mut R) -> Vec<f64> {
     genome
         .iter()
-        .map(|&g| (g + sigma * standard_normal(rng)).clamp(-1.0, 1.0))
+        .map(|&g| (g + sigma * crate::seed::standard_normal(rng)).clamp(-1.0, 1.0))
         .collect()
 }
 

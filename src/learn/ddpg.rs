@@ -57,7 +57,6 @@ use crate::episode::{self, ControlStep, Controller};
 use crate::learn::nn::{Adam, clip_grad_norm};
 use crate::learn::{Learner, Lifetime, Seed, Trial, TrialKind, best_of};
 use crate::seed;
-use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -298,7 +297,7 @@ impl Agent {
         self.actor.act(&self.g, obs, a);
         if self.noise > 0.0 {
             for x in a.iter_mut() {
-                let n = gaussian(&mut self.noise_rng) * self.noise;
+                let n = seed::standard_normal(&mut self.noise_rng) * self.noise;
                 *x = (*x as f64 + n).clamp(0.0, 1.0) as f32;
             }
         }
@@ -392,20 +391,28 @@ impl Agent {
     }
 }
 
-/// A standard normal draw (Box–Muller), so noise needs no extra dependency.
-fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
-    let u2: f64 = rng.random::<f64>();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
-
 /// The episode controller that learns: it turns control steps into transitions.
-struct LearningController<'a> {
+pub struct LearningController<'a> {
     agent: &'a mut Agent,
     s: Vec<f32>,
     a: Vec<f32>,
     progress: f64,
     open: bool,
+}
+
+impl<'a> LearningController<'a> {
+    /// A controller that learns with `agent` during one episode (replays use it to re-run a
+    /// stored learning episode exactly as the learner ran it).
+    pub fn new(agent: &'a mut Agent) -> LearningController<'a> {
+        let (n, i) = (agent.n_act, agent.inputs);
+        LearningController {
+            agent,
+            s: vec![0.0; n * i],
+            a: vec![0.0; n],
+            progress: 0.0,
+            open: false,
+        }
+    }
 }
 
 impl Controller for LearningController<'_> {
@@ -600,14 +607,7 @@ impl Learner for DdpgLearner {
         let f = if self.is_final(trial.index) {
             life.evaluate(&trial.genome)
         } else {
-            let (n, i) = (self.agent.n_act, self.agent.inputs);
-            let mut c = LearningController {
-                agent: &mut self.agent,
-                s: vec![0.0; n * i],
-                a: vec![0.0; n],
-                progress: 0.0,
-                open: false,
-            };
+            let mut c = LearningController::new(&mut self.agent);
             episode::run(&life.body, &life.terrain, &life.spec, &mut c, None)
         };
         self.evaluated = Some(f);
@@ -633,7 +633,7 @@ impl Learner for DdpgLearner {
 mod tests {
     use super::*;
     use crate::brain::{INPUTS, param_count};
-    use rand::SeedableRng;
+    use rand::{RngExt, SeedableRng};
 
     fn agent(n_act: usize, config: &DdpgConfig, seed: u64) -> Agent {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);

@@ -14,17 +14,16 @@
 //!   exactly as during evolution, while recording it. Episode N therefore costs N learning
 //!   episodes first. The last RL trial is a plain episode of the best genome (no learning).
 //!
-//! The learning episode is driven through the public [`Agent`] API by [`LearningReplay`], a
-//! copy of the DDPG learner's per-control-step rule (close the transition with reward
-//! `10·Δprogress`, learn, act); the fitness check guards it against drifting from the
-//! learner's.
+//! The learning episode is driven by the learner's own [`LearningController`] on the restored
+//! [`Agent`], so the replay cannot drift from how the learner ran it; the fitness check
+//! confirms it.
 
 use super::render::{Recorder, Scene, write_gif, write_png_frames, write_svg};
 use super::{ReportError, open_all};
 use crate::body::Body;
 use crate::brain::Brain;
-use crate::episode::{self, ControlStep, Controller};
-use crate::learn::ddpg::{Actor, Agent, DdpgLearner};
+use crate::episode;
+use crate::learn::ddpg::{DdpgLearner, LearningController};
 use crate::learn::{Lifetime, Seed, Trial, TrialKind, best_of};
 use crate::scenario::{Condition, LearnerKind, Scenario};
 use crate::store::ids::{MAX_INDEX, SLOT_BITS, trial_index};
@@ -297,49 +296,6 @@ fn as_trials(robot: &StoredRobot) -> Vec<Trial> {
         .collect()
 }
 
-/// The DDPG learner's per-control-step rule, on a restored [`Agent`]: see the module doc.
-pub struct LearningReplay {
-    agent: Agent,
-    s: Vec<f32>,
-    a: Vec<f32>,
-    progress: f64,
-    open: bool,
-}
-
-impl LearningReplay {
-    /// Drives `agent` (restored to the start of the episode) for `n_act` actuators of
-    /// `inputs` inputs each.
-    pub fn new(agent: Agent, n_act: usize, inputs: usize) -> LearningReplay {
-        LearningReplay {
-            agent,
-            s: vec![0.0; n_act * inputs],
-            a: vec![0.0; n_act],
-            progress: 0.0,
-            open: false,
-        }
-    }
-}
-
-impl Controller for LearningReplay {
-    fn control(&mut self, step: &ControlStep<'_>, actions: &mut [f32]) {
-        if self.open {
-            let r = (10.0 * (step.progress - self.progress)) as f32;
-            self.agent.observe(&self.s, &self.a, r, step.obs);
-        }
-        if step.last {
-            self.open = false;
-            return;
-        }
-        self.agent.act(step.obs, &mut self.a);
-        for (u, &a) in actions.iter_mut().zip(&self.a) {
-            *u = Actor::action_of(a);
-        }
-        self.s.copy_from_slice(step.obs);
-        self.progress = step.progress;
-        self.open = true;
-    }
-}
-
 /// Re-simulates the trial, calling `observer` after building and after every step. Returns
 /// the fitness and a description of how it was re-simulated.
 pub fn resimulate(
@@ -402,14 +358,14 @@ pub fn resimulate(
                     trial.robot_id
                 ))
             })?;
-            let agent = learner.agent().clone();
+            let mut agent = learner.agent().clone();
             if idx > 0 && agent.genome_f64() != *genome {
                 return Err(ReportError::Data(format!(
                     "re-running robot {} up to episode {idx} gave another actor than trial {idx}'s stored genome",
                     trial.robot_id
                 )));
             }
-            let mut c = LearningReplay::new(agent, n_act, inputs);
+            let mut c = LearningController::new(&mut agent);
             let f = episode::run(
                 &life.body,
                 &life.terrain,
