@@ -3,61 +3,15 @@
 //! to exactly the database an uninterrupted run writes (canonical dump and row ids); damage is
 //! reported clearly and never panics.
 
-use lamarck::store::Store;
 use rand::RngExt;
 use sqlx::Row;
 use sqlx::sqlite::{SqliteConnectOptions, SqlitePoolOptions};
 use std::path::{Path, PathBuf};
-use std::process::{Command, ExitStatus, Output, Stdio};
+use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-const TINY: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/tiny.toml");
-
-fn lamarck() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_lamarck"))
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-fn text(out: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    )
-}
-
-fn run(args: &[&str]) -> Output {
-    lamarck().args(args).output().expect("lamarck runs")
-}
-
-fn run_ok(args: &[&str]) -> String {
-    let out = run(args);
-    assert!(
-        out.status.success(),
-        "lamarck {args:?} failed: {}",
-        text(&out)
-    );
-    text(&out)
-}
-
-fn rt() -> tokio::runtime::Runtime {
-    tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .unwrap()
-}
-
-fn dump(db: &Path) -> String {
-    rt().block_on(async {
-        let store = Store::open_read_only(db).await.unwrap();
-        let d = store.dump().await.unwrap();
-        store.close().await;
-        d
-    })
-}
+mod common;
+use common::*;
 
 /// Read-only queries, each giving one column of integers or texts joined by ','.
 fn query(db: &Path, qs: &[&str]) -> Vec<String> {
@@ -238,15 +192,6 @@ fn sigterm_and_sigkill_at_20_random_moments_then_resume_give_the_uninterrupted_d
     assert!(dump(&db) == want_dump, "the resumed database differs");
     assert_eq!(ids(&db), want_ids, "row ids differ");
     assert_eq!(integrity(&db), "ok");
-}
-
-fn is_root() -> bool {
-    std::fs::read_to_string("/proc/self/status")
-        .map(|s| {
-            s.lines()
-                .any(|l| l.starts_with("Uid:") && l.split_whitespace().nth(2) == Some("0"))
-        })
-        .unwrap_or(false)
 }
 
 /// A size-limited tmpfs, unmounted on drop.

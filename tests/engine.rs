@@ -7,14 +7,11 @@ use lamarck::scenario::Scenario;
 use lamarck::seed::{self, Purpose};
 use lamarck::store::Store;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Output, Stdio};
 use std::time::Duration;
 
-const TINY: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/tiny.toml");
-
-fn lamarck() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_lamarck"))
-}
+mod common;
+use common::{TINY, dump, is_root, lamarck, rt};
 
 fn run_ok(args: &[&str]) -> Output {
     let out = lamarck().args(args).output().expect("lamarck runs");
@@ -25,20 +22,6 @@ fn run_ok(args: &[&str]) -> Output {
         String::from_utf8_lossy(&out.stderr)
     );
     out
-}
-
-fn rt() -> tokio::runtime::Runtime {
-    tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .unwrap()
-}
-
-fn dump(db: &Path) -> String {
-    rt().block_on(async {
-        let s = Store::open_read_only(db).await.unwrap();
-        s.dump().await.unwrap()
-    })
 }
 
 fn tiny_db(dir: &Path, name: &str, threads: &str) -> PathBuf {
@@ -299,14 +282,4 @@ fn bad_inputs_get_clear_errors_and_alter_nothing() {
     // Running a finished scenario again changes nothing either.
     run_ok(&["run", TINY, "--db", db.to_str().unwrap()]);
     assert!(dump(&db) == before);
-}
-
-fn is_root() -> bool {
-    // Without libc: root's uid shows in /proc/self/status as "Uid: 0 ...".
-    std::fs::read_to_string("/proc/self/status")
-        .map(|s| {
-            s.lines()
-                .any(|l| l.starts_with("Uid:") && l.split_whitespace().nth(2) == Some("0"))
-        })
-        .unwrap_or(false)
 }

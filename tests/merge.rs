@@ -2,70 +2,12 @@
 //! database a single process would have written (content and row ids), merging is
 //! idempotent, and every refusal or failure names the files and runs and leaves OUT as it was.
 
-use lamarck::store::Store;
 use sqlx::Row;
 use sqlx::sqlite::{SqliteConnectOptions, SqlitePoolOptions};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-const TINY: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/tiny.toml");
-
-fn lamarck() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_lamarck"))
-}
-
-fn run(args: &[&str]) -> Output {
-    lamarck().args(args).output().expect("lamarck runs")
-}
-
-fn text(out: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    )
-}
-
-fn run_ok(args: &[&str]) -> String {
-    let out = run(args);
-    assert!(
-        out.status.success(),
-        "lamarck {args:?} failed: {}",
-        text(&out)
-    );
-    text(&out)
-}
-
-/// Runs `args`, expects exit `code` and every needle in the output; returns the output.
-fn expect(args: &[&str], code: i32, needles: &[&str]) -> String {
-    let out = run(args);
-    let t = text(&out);
-    assert_eq!(out.status.code(), Some(code), "lamarck {args:?}: {t}");
-    for n in needles {
-        assert!(t.contains(n), "lamarck {args:?}: expected '{n}' in:\n{t}");
-    }
-    t
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-fn rt() -> tokio::runtime::Runtime {
-    tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .unwrap()
-}
-
-fn dump(db: &Path) -> String {
-    rt().block_on(async {
-        let store = Store::open_read_only(db).await.unwrap();
-        let d = store.dump().await.unwrap();
-        store.close().await;
-        d
-    })
-}
+mod common;
+use common::*;
 
 /// Every row id, table by table: they are derived, so they must survive a merge unchanged.
 fn ids(db: &Path) -> Vec<Vec<i64>> {

@@ -10,12 +10,12 @@ use super::robot::{RobotOrder, RobotReport};
 use super::supervisor::Environment;
 use super::{EvolveError, Member, RunContext};
 use crate::body::Body;
-use crate::learn::Trial;
+
 use crate::scenario::{Scenario, Task, stable_hash};
-use crate::store::ids::{robot_id, trial_id, trial_index};
+use crate::store::ids::{robot_id, trial_id};
 use crate::store::{
     GenerationRow, GenerationStats, NewRobot, NewRun, NewTrial, RunState, Store, StoreHandle,
-    StoredRobot,
+    StoredRobot, TrialRow,
 };
 use std::path::Path;
 
@@ -398,17 +398,7 @@ fn member_of(s: StoredRobot) -> Result<Member, EvolveError> {
     let body = Body::parse(&r.body).map_err(|e| {
         EvolveError::Mismatch(format!("stored robot {} has a bad body: {e}", s.robot.id))
     })?;
-    let trials = s
-        .trials
-        .iter()
-        .map(|t| Trial {
-            index: t.trial.idx as usize,
-            kind: t.trial.kind,
-            source: t.trial.source_trial_id.map(|id| trial_index(id) as usize),
-            genome: t.trial.genome.clone(),
-            fitness: Some(t.trial.fitness),
-        })
-        .collect();
+    let trials = s.trials.iter().map(TrialRow::to_trial).collect();
     Ok(Member {
         id: s.robot.id,
         slot: r.slot as usize,

@@ -26,8 +26,8 @@ use crate::episode;
 use crate::learn::ddpg::{DdpgLearner, LearningController};
 use crate::learn::{Lifetime, Seed, Trial, TrialKind, best_of};
 use crate::scenario::{Condition, LearnerKind, Scenario};
-use crate::store::ids::{MAX_INDEX, SLOT_BITS, trial_index};
-use crate::store::{GenerationRow, RunRow, StoredRobot};
+use crate::store::ids::{MAX_INDEX, SLOT_BITS};
+use crate::store::{GenerationRow, RunRow, StoredRobot, TrialRow};
 use crate::terrain::Terrain;
 use crate::world::World;
 use std::path::{Path, PathBuf};
@@ -283,17 +283,7 @@ pub async fn load_trial(
 }
 
 fn as_trials(robot: &StoredRobot) -> Vec<Trial> {
-    robot
-        .trials
-        .iter()
-        .map(|t| Trial {
-            index: t.trial.idx as usize,
-            kind: t.trial.kind,
-            source: t.trial.source_trial_id.map(|id| trial_index(id) as usize),
-            genome: t.trial.genome.clone(),
-            fitness: Some(t.trial.fitness),
-        })
-        .collect()
+    robot.trials.iter().map(TrialRow::to_trial).collect()
 }
 
 /// Re-simulates the trial, calling `observer` after building and after every step. Returns

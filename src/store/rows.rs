@@ -167,6 +167,22 @@ pub struct TrialRow {
     pub trial: NewTrial,
 }
 
+impl TrialRow {
+    /// The learner's view of the stored trial: its source as the parent's trial index.
+    pub fn to_trial(&self) -> crate::learn::Trial {
+        crate::learn::Trial {
+            index: self.trial.idx as usize,
+            kind: self.trial.kind,
+            source: self
+                .trial
+                .source_trial_id
+                .map(|id| super::ids::trial_index(id) as usize),
+            genome: self.trial.genome.clone(),
+            fitness: Some(self.trial.fitness),
+        }
+    }
+}
+
 /// A robot with its trials in index order: what resume reads back.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StoredRobot {

@@ -1,0 +1,83 @@
+//! Helpers shared by the integration tests that drive the `lamarck` binary.
+#![allow(dead_code)] // each test crate uses its own subset
+
+use lamarck::store::Store;
+use std::path::Path;
+use std::process::{Command, Output};
+
+/// The smallest scenario that exercises every code path (4 tasks, about 2 s).
+pub const TINY: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/tiny.toml");
+
+/// The binary under test.
+pub fn lamarck() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_lamarck"))
+}
+
+/// A path as a command-line argument.
+pub fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// Standard output and standard error together.
+pub fn text(out: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+/// Runs lamarck to completion.
+pub fn run(args: &[&str]) -> Output {
+    lamarck().args(args).output().expect("lamarck runs")
+}
+
+/// Runs lamarck, which must succeed; returns its output.
+pub fn run_ok(args: &[&str]) -> String {
+    let out = run(args);
+    assert!(
+        out.status.success(),
+        "lamarck {args:?} failed: {}",
+        text(&out)
+    );
+    text(&out)
+}
+
+/// Runs `args`, expects exit `code` and every needle in the output; returns the output.
+pub fn expect(args: &[&str], code: i32, needles: &[&str]) -> String {
+    let out = run(args);
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(code), "lamarck {args:?}: {t}");
+    for n in needles {
+        assert!(t.contains(n), "lamarck {args:?}: expected '{n}' in:\n{t}");
+    }
+    t
+}
+
+/// A runtime for the store's async API.
+pub fn rt() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap()
+}
+
+/// The canonical dump of a database (every row, ids included, timestamps aside).
+pub fn dump(db: &Path) -> String {
+    rt().block_on(async {
+        let store = Store::open_read_only(db).await.unwrap();
+        let d = store.dump().await.unwrap();
+        store.close().await;
+        d
+    })
+}
+
+/// Whether the tests run as root (who ignores directory permissions).
+pub fn is_root() -> bool {
+    std::fs::read_to_string("/proc/self/status")
+        .map(|s| {
+            s.lines()
+                .any(|l| l.starts_with("Uid:") && l.split_whitespace().nth(2) == Some("0"))
+        })
+        .unwrap_or(false)
+}
