@@ -142,7 +142,11 @@ fn one_and_two_threads_give_identical_databases() {
 #[test]
 fn sigkill_at_random_points_then_resume_gives_the_uninterrupted_database() {
     let dir = tempfile::tempdir().unwrap();
+    let started = std::time::Instant::now();
     let reference = tiny_db(dir.path(), "reference.db", "2");
+    // Kill moments are fractions of the uninterrupted run's duration, so they fall inside the
+    // run however fast the machine is; later attempts resume, with less work left.
+    let run_ms = started.elapsed().as_millis() as u64;
     let db = dir.path().join("killed.db");
     let dbs = db.to_str().unwrap();
     let mut rng = seed::rng(42);
@@ -160,7 +164,7 @@ fn sigkill_at_random_points_then_resume_gives_the_uninterrupted_database() {
             .stderr(Stdio::null())
             .spawn()
             .unwrap();
-        let wait_ms = rand::RngExt::random_range(&mut rng, 300..1500u64);
+        let wait_ms = run_ms * rand::RngExt::random_range(&mut rng, 10..60u64) / 100;
         std::thread::sleep(Duration::from_millis(wait_ms));
         if child.try_wait().unwrap().is_none() {
             child.kill().unwrap(); // SIGKILL
