@@ -722,7 +722,7 @@ async fn drive(
     signals.abort();
     lineage.flush().await?;
     eprintln!();
-    let summary = lineage.summary().await;
+    let summary = lineage.status_lines().await;
     lineage.close().await;
     match outcome? {
         Outcome::Finished if progress.robots_total.load(Ordering::Relaxed) == 0 => {

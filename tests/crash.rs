@@ -5,7 +5,6 @@
 
 use rand::RngExt;
 use sqlx::Row;
-use sqlx::sqlite::{SqliteConnectOptions, SqlitePoolOptions};
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
@@ -16,11 +15,7 @@ use common::*;
 /// Read-only queries, each giving one column of integers or texts joined by ','.
 fn query(db: &Path, qs: &[&str]) -> Vec<String> {
     rt().block_on(async {
-        let pool = SqlitePoolOptions::new()
-            .max_connections(1)
-            .connect_with(SqliteConnectOptions::new().filename(db).read_only(true))
-            .await
-            .unwrap();
+        let pool = read_only_pool(db).await;
         let mut out = Vec::new();
         for q in qs {
             let rows = sqlx::query(sqlx::AssertSqlSafe(q.to_string()))

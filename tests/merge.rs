@@ -12,11 +12,7 @@ use common::*;
 /// Every row id, table by table: they are derived, so they must survive a merge unchanged.
 fn ids(db: &Path) -> Vec<Vec<i64>> {
     rt().block_on(async {
-        let pool = SqlitePoolOptions::new()
-            .max_connections(1)
-            .connect_with(SqliteConnectOptions::new().filename(db).read_only(true))
-            .await
-            .unwrap();
+        let pool = read_only_pool(db).await;
         let mut out = Vec::new();
         for q in [
             "SELECT id FROM runs ORDER BY id",

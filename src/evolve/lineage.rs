@@ -349,11 +349,6 @@ impl Lineage {
         Ok(out)
     }
 
-    /// The end-of-run summary: per run, the first and last generation's mean fitness.
-    pub async fn summary(&self) -> Result<Vec<String>, EvolveError> {
-        self.status_lines().await
-    }
-
     /// A robot's ancestry, the robot first; empty when there is no such robot.
     pub async fn lineage_lines(&self, robot: i64) -> Result<Vec<String>, EvolveError> {
         let steps = self.store.lineage(robot).await?;

@@ -72,6 +72,19 @@ pub fn dump(db: &Path) -> String {
     })
 }
 
+/// A one-connection read-only pool on a database, for queries the store's API does not offer.
+pub async fn read_only_pool(db: &Path) -> sqlx::SqlitePool {
+    sqlx::sqlite::SqlitePoolOptions::new()
+        .max_connections(1)
+        .connect_with(
+            sqlx::sqlite::SqliteConnectOptions::new()
+                .filename(db)
+                .read_only(true),
+        )
+        .await
+        .unwrap()
+}
+
 /// Whether the tests run as root (who ignores directory permissions).
 pub fn is_root() -> bool {
     std::fs::read_to_string("/proc/self/status")
