@@ -76,7 +76,7 @@ pub struct Panel {
     pub lines: Vec<ChartLine>,
 }
 
-/// A chart: panels stacked vertically sharing axis labels, and one legend.
+/// A chart: panels in a grid (row by row) sharing axis labels, and one legend.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Chart {
     /// Lines of explanation under the legend (what the lines and bands are, units).
@@ -87,21 +87,32 @@ pub struct Chart {
     pub y_label: String,
     /// Show numbers on the x axis (off for ranked pairs, as in the paper).
     pub x_numbers: bool,
-    /// The panels, top to bottom.
+    /// The panels, row by row.
     pub panels: Vec<Panel>,
+    /// Panels per row: 1 stacks them, 2 gives the paper's 2 × 2 grid of fig:rugged.
+    pub columns: usize,
+}
+
+impl Chart {
+    /// (rows, columns) of the panel grid; never zero.
+    fn grid(&self) -> (usize, usize) {
+        let columns = self.columns.clamp(1, self.panels.len().max(1));
+        (self.panels.len().max(1).div_ceil(columns), columns)
+    }
 }
 
 /// Width of the legend column, pixels.
 const LEGEND_W: u32 = 330;
-/// Chart width, pixels.
-const WIDTH: u32 = 1100;
+/// Width of one column of panels, pixels.
+const PANEL_W: u32 = 770;
 /// Height per panel, pixels.
 const PANEL_H: u32 = 380;
 
 /// Writes `stem.svg` and `stem.png`; returns both paths.
 pub fn write_chart(chart: &Chart, stem: &Path) -> Result<Vec<PathBuf>, ReportError> {
     register_font()?;
-    let size = (WIDTH, PANEL_H * chart.panels.len().max(1) as u32);
+    let (rows, columns) = chart.grid();
+    let size = (LEGEND_W + PANEL_W * columns as u32, PANEL_H * rows as u32);
     let svg = stem.with_extension("svg");
     let png = stem.with_extension("png");
     let err = |path: &Path| {
@@ -149,7 +160,7 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, chart: &Chart) -> Resu
     root.fill(&WHITE).map_err(e2s)?;
     let (w, _) = root.dim_in_pixel();
     let (plots, legend) = root.split_horizontally(w - LEGEND_W);
-    let areas = plots.split_evenly((chart.panels.len().max(1), 1));
+    let areas = plots.split_evenly(chart.grid());
     for (panel, area) in chart.panels.iter().zip(&areas) {
         let ((x0, x1), (y0, y1)) = ranges(panel);
         let mut cc = ChartBuilder::on(area)
@@ -364,5 +375,30 @@ mod tests {
         // Solid is one piece.
         let line = [(0.0, 0.0), (1.0, 1.0), (2.0, 0.0)];
         assert_eq!(dash_segments(&line, &[]), vec![line.to_vec()]);
+    }
+
+    #[test]
+    fn panels_fill_a_grid_row_by_row() {
+        let chart = |n: usize, columns: usize| Chart {
+            notes: vec![],
+            x_label: String::new(),
+            y_label: String::new(),
+            x_numbers: true,
+            panels: vec![
+                Panel {
+                    title: String::new(),
+                    lines: vec![],
+                };
+                n
+            ],
+            columns,
+        };
+        assert_eq!(chart(4, 2).grid(), (2, 2));
+        assert_eq!(chart(3, 2).grid(), (2, 2));
+        assert_eq!(chart(2, 1).grid(), (2, 1));
+        // More columns than panels, or none, still draws every panel.
+        assert_eq!(chart(2, 5).grid(), (1, 2));
+        assert_eq!(chart(3, 0).grid(), (3, 1));
+        assert_eq!(chart(0, 2).grid(), (1, 1));
     }
 }

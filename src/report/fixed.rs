@@ -348,6 +348,7 @@ pub fn fixed_chart(pairs: &[FixedPair]) -> Chart {
         y_label: "Fitness (voxel lengths)".into(),
         x_numbers: false,
         panels: vec![panel(false), panel(true)],
+        columns: 1,
     }
 }
 

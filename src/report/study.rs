@@ -489,6 +489,7 @@ pub fn write_report(
                 y_label: y_label.into(),
                 x_numbers: true,
                 panels: vec![panel],
+                columns: 1,
             };
             files.extend(write_chart(&chart, &out.join(format!("{prefix}-{env}")))?);
         }
@@ -508,6 +509,9 @@ pub fn write_report(
             x_label: X_LABEL.into(),
             y_label: Y_FITNESS.into(),
             x_numbers: true,
+            // Four rugged changes make the paper's 2 × 2 grid; two panels stack, as in
+            // fig:bidirectional.
+            columns: if panels.len() >= 4 { 2 } else { 1 },
             panels: panels.into_iter().map(|p| p.0).collect(),
         };
         files.extend(write_chart(
@@ -550,6 +554,7 @@ pub fn write_report(
                 title: "Bidirectional: inherited brains before learning".into(),
                 lines,
             }],
+            columns: 1,
         };
         files.extend(write_chart(
             &chart,
