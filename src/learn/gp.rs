@@ -15,6 +15,8 @@
 
 use thiserror::Error;
 
+use crate::learn::matrix::{Mat, gemm};
+
 /// √5, the scale of the Matérn 5/2 argument.
 const SQRT5: f64 = 2.236_067_977_499_79;
 
@@ -356,28 +358,14 @@ impl Gp {
         }
         let kmat = &mut scratch.kmat;
         kmat.resize(m * n, 0.0);
-        // kmat ← C Xᵀ (m × n).
-        // SAFETY: the pointers cover m×d (row stride d), d×n read as Xᵀ (X is n×d row-major, so
-        // element (p, j) of Xᵀ is at j·d + p: row stride 1, column stride d) and m×n (row stride
-        // n); all slices have exactly these lengths and the output does not alias the inputs.
-        unsafe {
-            matrixmultiply::dgemm(
-                m,
-                d,
-                n,
-                1.0,
-                points.as_ptr(),
-                d as isize,
-                1,
-                self.x.as_ptr(),
-                1,
-                d as isize,
-                0.0,
-                kmat.as_mut_ptr(),
-                n as isize,
-                1,
-            );
-        }
+        // kmat ← C Xᵀ (m × n); X is n×d row-major, read transposed.
+        gemm(
+            1.0,
+            Mat::rm(points, m, d),
+            Mat::rm(&self.x, n, d).t(),
+            0.0,
+            kmat,
+        );
         let scale = SQRT5 / self.length_scale;
         for (i, (row, c)) in kmat
             .chunks_exact_mut(n)
@@ -395,27 +383,14 @@ impl Gp {
         }
         let vmat = &mut scratch.vmat;
         vmat.resize(m * n, 0.0);
-        // vmat ← K_* L⁻ᵀ (m × n).
-        // SAFETY: kmat is m×n (row stride n); L⁻ᵀ read from the n×n row-major L⁻¹ with row
-        // stride 1 and column stride n; vmat is a distinct m×n buffer.
-        unsafe {
-            matrixmultiply::dgemm(
-                m,
-                n,
-                n,
-                1.0,
-                kmat.as_ptr(),
-                n as isize,
-                1,
-                self.chol_inv.as_ptr(),
-                1,
-                n as isize,
-                0.0,
-                vmat.as_mut_ptr(),
-                n as isize,
-                1,
-            );
-        }
+        // vmat ← K_* L⁻ᵀ (m × n), L⁻ᵀ read from the row-major L⁻¹.
+        gemm(
+            1.0,
+            Mat::rm(kmat, m, n),
+            Mat::rm(&self.chol_inv, n, n).t(),
+            0.0,
+            vmat,
+        );
         for (s, row) in std.iter_mut().zip(vmat.chunks_exact(n)) {
             let var_n = (1.0 - dot(row, row)).max(0.0);
             *s = var_n.sqrt() * self.y_std;
@@ -477,26 +452,14 @@ impl Scorer32 {
             return;
         }
         self.kmat.resize(m * n, 0.0);
-        // SAFETY: as in `Gp::predict_batch_with`, with f32 buffers of exactly m×d, n×d (read as
-        // its transpose) and m×n elements; the output is its own buffer.
-        unsafe {
-            matrixmultiply::sgemm(
-                m,
-                d,
-                n,
-                1.0,
-                points.as_ptr(),
-                d as isize,
-                1,
-                self.x.as_ptr(),
-                1,
-                d as isize,
-                0.0,
-                self.kmat.as_mut_ptr(),
-                n as isize,
-                1,
-            );
-        }
+        // kmat ← C Xᵀ, as in `Gp::predict_batch_with`.
+        gemm(
+            1.0,
+            Mat::rm(points, m, d),
+            Mat::rm(&self.x, n, d).t(),
+            0.0,
+            &mut self.kmat,
+        );
         matern_rows_f32(
             &mut self.kmat,
             points,
@@ -506,26 +469,14 @@ impl Scorer32 {
             out,
         );
         self.vmat.resize(m * n, 0.0);
-        // SAFETY: kmat is m×n; L⁻ᵀ is read from the n×n row-major L⁻¹ (row stride 1, column
-        // stride n); vmat is a distinct m×n buffer.
-        unsafe {
-            matrixmultiply::sgemm(
-                m,
-                n,
-                n,
-                1.0,
-                self.kmat.as_ptr(),
-                n as isize,
-                1,
-                self.chol_inv.as_ptr(),
-                1,
-                n as isize,
-                0.0,
-                self.vmat.as_mut_ptr(),
-                n as isize,
-                1,
-            );
-        }
+        // vmat ← K_* L⁻ᵀ.
+        gemm(
+            1.0,
+            Mat::rm(&self.kmat, m, n),
+            Mat::rm(&self.chol_inv, n, n).t(),
+            0.0,
+            &mut self.vmat,
+        );
         add_std_f32(&self.vmat, n, self.kappa, out);
     }
 }

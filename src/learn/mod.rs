@@ -11,6 +11,7 @@ pub mod acquisition;
 pub mod bo;
 pub mod ddpg;
 pub mod gp;
+pub mod matrix;
 pub mod nn;
 
 use crate::body::Body;

@@ -1,112 +1,10 @@
-//! Small dense-network kernels for DDPG: a bounds-checked matrix product over
-//! `matrixmultiply::sgemm`, Adam, global-norm gradient clipping and soft target updates.
+//! Small dense-network kernels for DDPG: Adam, global-norm gradient clipping, soft target
+//! updates and the reductions they use (matrix products are in [`crate::learn::matrix`]).
 //!
 //! Everything is `f32` over flat parameter slices, so one network's parameters are one slice
 //! and Adam, clipping and the soft update are single passes over it. The passes are written
 //! over fixed-width chunks with independent accumulators so the compiler vectorises them; each
 //! fixes its summation order, so results are bit-identical from run to run on one machine.
-
-/// A strided view of a matrix: element `(r, c)` is `data[r·rs + c·cs]`.
-///
-/// Transposing is swapping the strides, which is how the backward passes read `Xᵀ` without
-/// copying.
-#[derive(Clone, Copy, Debug)]
-pub struct Mat<'a> {
-    data: &'a [f32],
-    rows: usize,
-    cols: usize,
-    rs: usize,
-    cs: usize,
-}
-
-impl<'a> Mat<'a> {
-    /// A row-major `rows × cols` matrix at the start of `data`.
-    pub fn rm(data: &'a [f32], rows: usize, cols: usize) -> Mat<'a> {
-        Mat::strided(data, rows, cols, cols, 1)
-    }
-
-    /// A matrix with explicit row and column strides.
-    pub fn strided(data: &'a [f32], rows: usize, cols: usize, rs: usize, cs: usize) -> Mat<'a> {
-        assert!(
-            rows == 0 || cols == 0 || (rows - 1) * rs + (cols - 1) * cs < data.len(),
-            "a {rows}×{cols} matrix with strides ({rs}, {cs}) does not fit in {} values",
-            data.len()
-        );
-        Mat {
-            data,
-            rows,
-            cols,
-            rs,
-            cs,
-        }
-    }
-
-    /// The transpose (no copy).
-    pub fn t(self) -> Mat<'a> {
-        Mat {
-            data: self.data,
-            rows: self.cols,
-            cols: self.rows,
-            rs: self.cs,
-            cs: self.rs,
-        }
-    }
-
-    /// Rows.
-    pub fn rows(&self) -> usize {
-        self.rows
-    }
-
-    /// Columns.
-    pub fn cols(&self) -> usize {
-        self.cols
-    }
-}
-
-/// `C ← α·A·B + β·C` with `C` row-major `a.rows × b.cols` at the start of `c`. With `β = 0`,
-/// `C`'s old contents are never read (they may be garbage).
-pub fn gemm(alpha: f32, a: Mat<'_>, b: Mat<'_>, beta: f32, c: &mut [f32]) {
-    assert_eq!(
-        a.cols, b.rows,
-        "inner dimensions differ: {}×{} · {}×{}",
-        a.rows, a.cols, b.rows, b.cols
-    );
-    let (m, k, n) = (a.rows, a.cols, b.cols);
-    assert!(
-        c.len() >= m * n,
-        "output of {m}×{n} does not fit in {}",
-        c.len()
-    );
-    if m == 0 || n == 0 {
-        return;
-    }
-    if k == 0 {
-        for x in &mut c[..m * n] {
-            *x = if beta == 0.0 { 0.0 } else { beta * *x };
-        }
-        return;
-    }
-    // SAFETY: `Mat::strided` checked that every element (r, c) of A and B lies inside its
-    // slice, and `c` holds the m·n row-major outputs; the slices do not alias (`c` is `&mut`).
-    unsafe {
-        matrixmultiply::sgemm(
-            m,
-            k,
-            n,
-            alpha,
-            a.data.as_ptr(),
-            a.rs as isize,
-            a.cs as isize,
-            b.data.as_ptr(),
-            b.rs as isize,
-            b.cs as isize,
-            beta,
-            c.as_mut_ptr(),
-            n as isize,
-            1,
-        );
-    }
-}
 
 /// Lanes of the chunked reductions: wide enough for AVX-512, fixed so the summation order
 /// (and so every result bit) does not depend on the machine's vector width.
@@ -277,33 +175,6 @@ impl AdamKernel {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn gemm_matches_naive_products_with_transposes() {
-        let a: Vec<f32> = (0..12).map(|i| i as f32 * 0.5 - 2.0).collect(); // 3×4
-        let b: Vec<f32> = (0..20).map(|i| (i as f32).sin()).collect(); // 4×5
-        let mut c = vec![f32::NAN; 15];
-        gemm(1.0, Mat::rm(&a, 3, 4), Mat::rm(&b, 4, 5), 0.0, &mut c);
-        for r in 0..3 {
-            for j in 0..5 {
-                let e: f32 = (0..4).map(|k| a[r * 4 + k] * b[k * 5 + j]).sum();
-                assert!((c[r * 5 + j] - e).abs() < 1e-5, "{r},{j}");
-            }
-        }
-        // (Aᵀ)ᵀ·B with beta = 1 accumulates.
-        let at: Vec<f32> = (0..12).map(|i| a[(i % 3) * 4 + i / 3]).collect(); // 4×3 = Aᵀ
-        let c0 = c.clone();
-        gemm(1.0, Mat::rm(&at, 4, 3).t(), Mat::rm(&b, 4, 5), 1.0, &mut c);
-        for (x, y) in c.iter().zip(&c0) {
-            assert!((x - 2.0 * y).abs() < 1e-4);
-        }
-    }
-
-    #[test]
-    #[should_panic(expected = "does not fit")]
-    fn a_view_larger_than_its_slice_is_refused() {
-        Mat::rm(&[0.0; 5], 2, 3);
-    }
 
     #[test]
     fn clipping_caps_the_global_norm_and_leaves_small_gradients_alone() {

@@ -9,7 +9,7 @@ use crate::brain::{
     ACTION_MIN, HIDDEN, HIDDEN_BIAS_SCALE, HIDDEN_WEIGHT_SCALE, OUTPUT_BIAS_SCALE,
     OUTPUT_WEIGHT_SCALE, sigmoid,
 };
-use crate::learn::nn::{Mat, gemm};
+use crate::learn::matrix::{Mat, gemm};
 
 /// The actor's shape for `inputs` inputs per voxel.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -10,7 +10,8 @@
 //!
 //! Parameters are one flat slice: `W1 (D×128), b1 (128), W2 (128×64), b2 (64), w3 (64), b3`.
 
-use crate::learn::nn::{Mat, dot, gemm};
+use crate::learn::matrix::{Mat, gemm};
+use crate::learn::nn::dot;
 use rand::{Rng, RngExt};
 
 /// Units of the first hidden layer.
