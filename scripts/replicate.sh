@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Runs the reduced-scale replication (scenarios/replication/*.toml), one database per
-# environment under ${OUT:-replication}/, then draws the report. Interrupt it at any time:
+# environment under ${OUT:-replication}/, then draws the report and the fixed-robot analysis. Interrupt it at any time:
 # running it again resumes every unfinished database and skips finished ones.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,3 +13,4 @@ for f in scenarios/replication/*.toml; do
     ./target/release/lamarck run "$f" --db "$out/$name.db" ${THREADS:+--threads "$THREADS"}
 done
 ./target/release/lamarck report --db "$out"/*.db --out docs/replication
+./target/release/lamarck fixed-robots --db "$out/bidirectional-sensor.db" --out docs/replication/fixed
