@@ -399,11 +399,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode, Failure> {
                 window_bidirectional,
                 ..lamarck::report::ReportConfig::new(dbs, out)
             };
-            let summary = runtime()?
-                .block_on(lamarck::report::report(&cfg))
-                .map_err(report_failure)?;
-            print!("{summary}");
-            Ok(ExitCode::SUCCESS)
+            print_report(lamarck::report::report(&cfg))
         }
         Command::FixedRobots {
             db,
@@ -423,11 +419,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode, Failure> {
                 out,
                 threads: threads_or_default(threads)?,
             };
-            let summary = runtime()?
-                .block_on(lamarck::report::fixed_robots(&cfg))
-                .map_err(report_failure)?;
-            print!("{summary}");
-            Ok(ExitCode::SUCCESS)
+            print_report(lamarck::report::fixed_robots(&cfg))
         }
         Command::Replay {
             db,
@@ -454,13 +446,18 @@ fn dispatch(cli: Cli) -> Result<ExitCode, Failure> {
                 every,
                 size: (width, height),
             };
-            let summary = runtime()?
-                .block_on(lamarck::report::replay(&cfg))
-                .map_err(report_failure)?;
-            print!("{summary}");
-            Ok(ExitCode::SUCCESS)
+            print_report(lamarck::report::replay(&cfg))
         }
     }
+}
+
+/// Runs one of the report commands to its end and prints its summary.
+fn print_report<S: std::fmt::Display>(
+    job: impl std::future::Future<Output = Result<S, lamarck::report::ReportError>>,
+) -> Result<ExitCode, Failure> {
+    let summary = runtime()?.block_on(job).map_err(report_failure)?;
+    print!("{summary}");
+    Ok(ExitCode::SUCCESS)
 }
 
 fn report_failure(e: lamarck::report::ReportError) -> Failure {
