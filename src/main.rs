@@ -289,6 +289,15 @@ fn config<E: Into<anyhow::Error>>(e: E) -> Failure {
     Failure::Config(e.into())
 }
 
+/// A store or engine error with the exit code its kind calls for.
+fn evolve_failure(e: evolve::EvolveError) -> Failure {
+    if e.is_usage() {
+        Failure::Config(e.into())
+    } else {
+        Failure::Runtime(e.into())
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match dispatch(cli) {
@@ -669,8 +678,11 @@ fn run_scenario(
     let threads = threads_or_default(threads)?;
     let rt = runtime()?;
     rt.block_on(async move {
-        let lineage = Lineage::open(db).await.map_err(config)?;
-        lineage.check_scenario(&scenario).await.map_err(config)?;
+        let lineage = Lineage::open(db).await.map_err(evolve_failure)?;
+        lineage
+            .check_scenario(&scenario)
+            .await
+            .map_err(evolve_failure)?;
         drive(lineage, scenario, tasks, db, threads).await
     })
 }
@@ -686,8 +698,8 @@ fn resume(db: &Path, threads: Option<usize>) -> Result<ExitCode, Failure> {
                 db.display()
             )));
         }
-        let lineage = Lineage::open(db).await.map_err(config)?;
-        let (scenario, tasks) = lineage.unfinished().await.map_err(config)?;
+        let lineage = Lineage::open(db).await.map_err(evolve_failure)?;
+        let (scenario, tasks) = lineage.unfinished().await.map_err(evolve_failure)?;
         drive(lineage, scenario, tasks, db, threads).await
     })
 }
@@ -813,7 +825,7 @@ async fn show_progress(p: Arc<Progress>, cancel: Arc<AtomicBool>) {
 
 fn status(db: &Path) -> Result<ExitCode, Failure> {
     runtime()?.block_on(async {
-        let lineage = Lineage::open_read_only(db).await.map_err(config)?;
+        let lineage = Lineage::open_read_only(db).await.map_err(evolve_failure)?;
         for line in lineage.status_lines().await? {
             println!("{line}");
         }
@@ -823,7 +835,7 @@ fn status(db: &Path) -> Result<ExitCode, Failure> {
 
 fn lineage_cmd(db: &Path, robot: i64) -> Result<ExitCode, Failure> {
     runtime()?.block_on(async {
-        let lineage = Lineage::open_read_only(db).await.map_err(config)?;
+        let lineage = Lineage::open_read_only(db).await.map_err(evolve_failure)?;
         let lines = lineage.lineage_lines(robot).await?;
         if lines.is_empty() {
             return Err(config(anyhow!(
@@ -840,7 +852,7 @@ fn lineage_cmd(db: &Path, robot: i64) -> Result<ExitCode, Failure> {
 
 fn export(db: &Path, _format: FormatArg, out: Option<PathBuf>) -> Result<ExitCode, Failure> {
     runtime()?.block_on(async {
-        let lineage = Lineage::open_read_only(db).await.map_err(config)?;
+        let lineage = Lineage::open_read_only(db).await.map_err(evolve_failure)?;
         let csv = lineage.export_csv().await?;
         match out {
             Some(path) => std::fs::write(&path, csv)

@@ -358,3 +358,35 @@ fn damaged_database_files_get_clear_errors_and_are_left_untouched() {
     // The cut file fails even for status: its schema pages are gone.
     expect_damage_reported(&["status", "--db", s(&cut)], &cut);
 }
+
+#[test]
+fn a_disk_full_before_the_first_write_is_a_runtime_failure_and_the_run_starts_later() {
+    if !is_root() {
+        eprintln!("skipped: mounting a size-limited tmpfs needs root");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // 40 KB: too small even for the schema and the 32 KB -shm index of WAL mode.
+    let disk = match SmallDisk::mount(d.join("small"), "40k") {
+        Ok(m) => m,
+        Err(why) => {
+            eprintln!("skipped: {why}");
+            return;
+        }
+    };
+    let db = disk.dir.join("new.db");
+    let out = run(&["run", TINY, "--db", s(&db)]);
+    let t = text(&out);
+    // Exit 1 (a runtime failure to retry), not 2 (the user's input is wrong).
+    assert_eq!(out.status.code(), Some(1), "{t}");
+    assert!(t.contains(s(&db)) && t.contains("disk is full"), "{t}");
+    assert!(!t.contains("panicked"), "{t}");
+    // With room, the same command starts the run in what was left and finishes it.
+    disk.resize("64m");
+    run_ok(&["run", TINY, "--db", s(&db)]);
+    let reference = d.join("reference.db");
+    run_ok(&["run", TINY, "--db", s(&reference)]);
+    assert!(dump(&db) == dump(&reference), "the late run differs");
+    assert_eq!(integrity(&db), "ok");
+}

@@ -33,6 +33,19 @@ pub enum EvolveError {
     Actor(String),
 }
 
+impl EvolveError {
+    /// Whether the error is the user's input (exit code 2): a database that cannot be used, or
+    /// one holding another scenario; anything else (a full disk, a failed actor) is a runtime
+    /// failure after which the run resumes.
+    pub fn is_usage(&self) -> bool {
+        match self {
+            EvolveError::Store(e) => e.is_usage(),
+            EvolveError::Mismatch(_) => true,
+            EvolveError::Actor(_) => false,
+        }
+    }
+}
+
 /// A robot of a finished generation, as the next generation needs it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Member {

@@ -111,7 +111,11 @@ pub enum ReportError {
 impl ReportError {
     /// Whether the error is the user's input (exit code 2) rather than a runtime failure.
     pub fn is_usage(&self) -> bool {
-        matches!(self, ReportError::Open(_) | ReportError::Usage(_))
+        match self {
+            ReportError::Open(e) => e.is_usage(),
+            ReportError::Usage(_) => true,
+            _ => false,
+        }
     }
 
     pub(crate) fn io(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {

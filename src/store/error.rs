@@ -175,6 +175,27 @@ pub enum StoreError {
     },
 }
 
+impl StoreError {
+    /// Whether the error is about the file the user named (not a database, a newer schema,
+    /// read-only, corrupted, ...: exit code 2) rather than a failure while using a good one
+    /// (a full disk, an I/O error, the writer stopping: exit code 1, and the run resumes).
+    pub fn is_usage(&self) -> bool {
+        matches!(
+            self,
+            StoreError::NotSqlite { .. }
+                | StoreError::NotLamarck { .. }
+                | StoreError::IsDirectory { .. }
+                | StoreError::Missing { .. }
+                | StoreError::NoDirectory { .. }
+                | StoreError::ReadOnly { .. }
+                | StoreError::Corrupt { .. }
+                | StoreError::NewerSchema { .. }
+                | StoreError::ModifiedSchema { .. }
+                | StoreError::OlderSchema { .. }
+        )
+    }
+}
+
 /// SQLite primary result codes (the low byte of an extended code) that get their own variant.
 const SQLITE_READONLY: i64 = 8;
 const SQLITE_CORRUPT: i64 = 11;
@@ -182,6 +203,10 @@ const SQLITE_FULL: i64 = 13;
 const SQLITE_CANTOPEN: i64 = 14;
 const SQLITE_CONSTRAINT: i64 = 19;
 const SQLITE_NOTADB: i64 = 26;
+/// `SQLITE_IOERR_SHMSIZE`: the `-shm` file could not be enlarged. SQLite documents it as a
+/// sign that the volume is out of space, and it is what a full disk gives when a database is
+/// first opened in WAL mode (before any page reaches the `-wal` file to fail with `FULL`).
+const SQLITE_IOERR_SHMSIZE: i64 = 10 | (19 << 8);
 
 /// Turns an sqlx error into the most specific `StoreError`. `NOTADB` is reported as
 /// corruption: callers check the header first, so a file that reaches SQLite starts like
@@ -192,6 +217,9 @@ pub(crate) fn classify(path: &Path, what: impl Into<String>, err: sqlx::Error) -
     if let sqlx::Error::Database(db) = &err {
         let code = db.code().and_then(|c| c.parse::<i64>().ok()).unwrap_or(0);
         let detail = db.message().to_string();
+        if code == SQLITE_IOERR_SHMSIZE {
+            return StoreError::DiskFull { path, what };
+        }
         match code & 0xff {
             SQLITE_READONLY | SQLITE_CANTOPEN => {
                 return StoreError::ReadOnly {
