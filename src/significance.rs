@@ -124,7 +124,7 @@ pub fn table(comparisons: &[Comparison]) -> String {
     );
     for c in comparisons {
         s.push_str(&format!(
-            "{:<22} {:<36} {:>9.3} {:<36} {:>9.3} {:>2}/{:<2} {:>6.1} {:>8.4}{}\n",
+            "{:<22} {:<36} {:>9.3} {:<36} {:>9.3} {:>2}/{:<2} {:>6.1} {:>8}{}\n",
             c.environment,
             c.a.0,
             c.a.1,
@@ -133,11 +133,21 @@ pub fn table(comparisons: &[Comparison]) -> String {
             c.n.0,
             c.n.1,
             c.test.u,
-            c.test.p,
+            p_text(c.test.p),
             if c.test.exact { "" } else { " (approx.)" }
         ));
     }
     s
+}
+
+/// A p-value to 4 decimals, or to 2 significant digits below 0.001, so that 20-against-20
+/// comparisons (p down to ~1e-11) do not all print as 0.0000.
+fn p_text(p: f64) -> String {
+    if p >= 0.001 {
+        format!("{p:.4}")
+    } else {
+        format!("{p:.1e}")
+    }
 }
 
 #[cfg(test)]
@@ -170,5 +180,12 @@ mod tests {
         assert!((c[0].test.p - 2.0 / 252.0).abs() < 1e-12);
         assert!(table(&c).contains("rugged-c10"));
         assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), 2.5);
+    }
+
+    #[test]
+    fn small_p_values_keep_their_digits() {
+        assert_eq!(p_text(2.0 / 252.0), "0.0079");
+        assert_eq!(p_text(1.0), "1.0000");
+        assert_eq!(p_text(1.45e-11), "1.5e-11");
     }
 }
