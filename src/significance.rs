@@ -40,6 +40,15 @@ pub struct Comparison {
     pub n: (usize, usize),
 }
 
+impl Comparison {
+    /// The effect size next to the test: the probability that a run of `a` beats a run of `b`
+    /// (Vargha and Delaney's A, `U / (n_a n_b)`): 0.5 is no difference, 0 or 1 complete
+    /// separation. With 20 runs a side p shrinks fast; A says how large the difference is.
+    pub fn superiority(&self) -> f64 {
+        self.test.u / (self.n.0 * self.n.1) as f64
+    }
+}
+
 /// Reads every finished run of the databases: the mean of its last `last` generations' mean
 /// fitness (`before = true`: mean before-learning fitness instead).
 pub async fn collect(
@@ -119,12 +128,12 @@ pub fn compare(runs: &[ConditionRuns]) -> Vec<Comparison> {
 /// The comparisons as a text table.
 pub fn table(comparisons: &[Comparison]) -> String {
     let mut s = format!(
-        "{:<22} {:<36} {:>9} {:<36} {:>9} {:>5} {:>6} {:>8}\n",
-        "environment", "a", "median a", "b", "median b", "n", "U", "p"
+        "{:<22} {:<36} {:>9} {:<36} {:>9} {:>5} {:>6} {:>7} {:>8}\n",
+        "environment", "a", "median a", "b", "median b", "n", "U", "P(a>b)", "p"
     );
     for c in comparisons {
         s.push_str(&format!(
-            "{:<22} {:<36} {:>9.3} {:<36} {:>9.3} {:>2}/{:<2} {:>6.1} {:>8}{}\n",
+            "{:<22} {:<36} {:>9.3} {:<36} {:>9.3} {:>2}/{:<2} {:>6.1} {:>7.2} {:>8}{}\n",
             c.environment,
             c.a.0,
             c.a.1,
@@ -133,6 +142,7 @@ pub fn table(comparisons: &[Comparison]) -> String {
             c.n.0,
             c.n.1,
             c.test.u,
+            c.superiority(),
             p_text(c.test.p),
             if c.test.exact { "" } else { " (approx.)" }
         ));
@@ -178,6 +188,7 @@ mod tests {
         assert_eq!(c[0].a.1, 3.0);
         assert_eq!(c[0].b.1, 8.0);
         assert!((c[0].test.p - 2.0 / 252.0).abs() < 1e-12);
+        assert_eq!(c[0].superiority(), 0.0, "no run of a beats one of b");
         assert!(table(&c).contains("rugged-c10"));
         assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), 2.5);
     }
