@@ -148,6 +148,10 @@ enum Command {
         /// SQLite database file.
         #[arg(long)]
         db: PathBuf,
+        /// Also scan the whole file for damage (PRAGMA quick_check; slow on big files), e.g.
+        /// before copying a database off a node or archiving it.
+        #[arg(long)]
+        check: bool,
     },
     /// Show a robot's ancestry with fitness and what it inherited.
     Lineage {
@@ -384,7 +388,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode, Failure> {
             run_scenario(s, tasks, &db, threads)
         }
         Command::Resume { db, threads } => resume(&db, threads),
-        Command::Status { db } => status(&db),
+        Command::Status { db, check } => status(&db, check),
         Command::Lineage { db, robot } => lineage_cmd(&db, robot),
         Command::Export { db, format, out } => export(&db, format, out),
         Command::Merge { out, inputs } => {
@@ -823,11 +827,19 @@ async fn show_progress(p: Arc<Progress>, cancel: Arc<AtomicBool>) {
     }
 }
 
-fn status(db: &Path) -> Result<ExitCode, Failure> {
+fn status(db: &Path, check: bool) -> Result<ExitCode, Failure> {
     runtime()?.block_on(async {
         let lineage = Lineage::open_read_only(db).await.map_err(evolve_failure)?;
         for line in lineage.status_lines().await? {
             println!("{line}");
+        }
+        if check {
+            lineage
+                .store()
+                .quick_check()
+                .await
+                .map_err(|e| evolve_failure(e.into()))?;
+            println!("integrity: ok (PRAGMA quick_check scanned the whole file)");
         }
         Ok(ExitCode::SUCCESS)
     })

@@ -348,6 +348,8 @@ fn damaged_database_files_get_clear_errors_and_are_left_untouched() {
             Some(2) => assert!(t.contains("corrupted"), "{t}"),
             other => panic!("status on {}: exit {other:?}: {t}", db.display()),
         }
+        // status --check scans the whole file and always finds the damage.
+        expect_damage_reported(&["status", "--check", "--db", s(db)], db);
         assert_eq!(
             std::fs::read(db).unwrap(),
             before,
@@ -357,6 +359,9 @@ fn damaged_database_files_get_clear_errors_and_are_left_untouched() {
     }
     // The cut file fails even for status: its schema pages are gone.
     expect_damage_reported(&["status", "--db", s(&cut)], &cut);
+    // The good file passes the scan.
+    let out = run_ok(&["status", "--check", "--db", s(&good)]);
+    assert!(out.contains("integrity: ok"), "{out}");
 }
 
 #[test]
