@@ -179,12 +179,15 @@ enum Command {
         /// Run databases (several: one per environment or per task).
         #[arg(long, required = true, num_args = 1..)]
         db: Vec<PathBuf>,
-        /// How many final generations each run's value averages.
-        #[arg(long, default_value_t = 3)]
+        /// How many final generations each run's value averages (at least 1).
+        #[arg(long, default_value_t = 3, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000))]
         last: usize,
         /// Compare before-learning fitness instead of fitness.
         #[arg(long)]
         before: bool,
+        /// Print CSV (full precision) instead of the aligned table.
+        #[arg(long)]
+        csv: bool,
     },
     /// Merge run databases of one scenario (e.g. a job array's run-I.db files) into OUT.
     Merge {
@@ -353,14 +356,28 @@ fn dispatch(cli: Cli) -> Result<ExitCode, Failure> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Tasks { scenarios } => tasks_cmd(scenarios),
-        Command::Compare { db, last, before } => runtime()?.block_on(async {
-            let runs = lamarck::significance::collect(&db, last, before)
+        Command::Compare {
+            db,
+            last,
+            before,
+            csv,
+        } => runtime()?.block_on(async {
+            use lamarck::significance as sig;
+            let runs = sig::collect(&db, last, before)
                 .await
-                .map_err(config)?;
-            print!(
-                "{}",
-                lamarck::significance::table(&lamarck::significance::compare(&runs))
-            );
+                .map_err(|e| evolve_failure(e.into()))?;
+            for c in runs.iter().filter(|c| c.shortest < last) {
+                eprintln!(
+                    "note: --last {last} is more than the {} generations of {}'s runs; its \
+                     values average whole runs",
+                    c.shortest, c.condition
+                );
+            }
+            let comparisons = sig::compare(&runs);
+            match csv {
+                true => print!("{}", sig::csv(&comparisons)),
+                false => print!("{}", sig::table(&comparisons)),
+            }
             Ok(ExitCode::SUCCESS)
         }),
         Command::Run {

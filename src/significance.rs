@@ -20,6 +20,8 @@ pub struct ConditionRuns {
     pub condition: String,
     /// The environment's name (how conditions are grouped).
     pub environment: String,
+    /// Generations of its shortest finished run: a `last` above it averages whole runs.
+    pub shortest: usize,
     /// One value per finished run: mean of the population mean fitness over the last
     /// generations.
     pub values: Vec<f64>,
@@ -81,9 +83,11 @@ pub async fn collect(
             let tail = &means[means.len().saturating_sub(last.max(1))..];
             let value = tail.iter().sum::<f64>() / tail.len() as f64;
             by.entry(run.run.condition.clone())
+                .and_modify(|c| c.shortest = c.shortest.min(means.len()))
                 .or_insert_with(|| ConditionRuns {
                     condition: run.run.condition.clone(),
                     environment,
+                    shortest: means.len(),
                     values: Vec::new(),
                 })
                 .values
@@ -150,6 +154,32 @@ pub fn table(comparisons: &[Comparison]) -> String {
     s
 }
 
+/// The CSV header of [`csv`].
+pub const CSV_HEADER: &str =
+    "environment,condition_a,median_a,condition_b,median_b,runs_a,runs_b,u,p_a_beats_b,p,exact";
+
+/// The comparisons as CSV (full precision), for analysis elsewhere.
+pub fn csv(comparisons: &[Comparison]) -> String {
+    let mut s = format!("{CSV_HEADER}\n");
+    for c in comparisons {
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{}\n",
+            c.environment,
+            c.a.0,
+            c.a.1,
+            c.b.0,
+            c.b.1,
+            c.n.0,
+            c.n.1,
+            c.test.u,
+            c.superiority(),
+            c.test.p,
+            c.test.exact
+        ));
+    }
+    s
+}
+
 /// A p-value to 4 decimals, or to 2 significant digits below 0.001, so that 20-against-20
 /// comparisons (p down to ~1e-11) do not all print as 0.0000.
 fn p_text(p: f64) -> String {
@@ -170,16 +200,19 @@ mod tests {
             ConditionRuns {
                 condition: "bo-darwinian-rugged-c10".into(),
                 environment: "rugged-c10".into(),
+                shortest: 10,
                 values: vec![1.0, 2.0, 3.0, 4.0, 5.0],
             },
             ConditionRuns {
                 condition: "bo-lamarckian-rugged-c10".into(),
                 environment: "rugged-c10".into(),
+                shortest: 10,
                 values: vec![6.0, 7.0, 8.0, 9.0, 10.0],
             },
             ConditionRuns {
                 condition: "bo-lamarckian-bidirectional".into(),
                 environment: "bidirectional".into(),
+                shortest: 10,
                 values: vec![0.0; 5],
             },
         ];
@@ -190,6 +223,15 @@ mod tests {
         assert!((c[0].test.p - 2.0 / 252.0).abs() < 1e-12);
         assert_eq!(c[0].superiority(), 0.0, "no run of a beats one of b");
         assert!(table(&c).contains("rugged-c10"));
+        let csv = csv(&c);
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(lines[0], CSV_HEADER);
+        assert_eq!(lines.len(), 2);
+        let fields: Vec<&str> = lines[1].split(',').collect();
+        assert_eq!(fields.len(), CSV_HEADER.split(',').count());
+        assert_eq!(fields[0], "rugged-c10");
+        assert_eq!(fields[2].parse::<f64>().unwrap(), 3.0);
+        assert_eq!(fields[9].parse::<f64>().unwrap(), c[0].test.p);
         assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), 2.5);
     }
 

@@ -34,7 +34,7 @@ fn cond(learner: LearnerKind, inheritance: Inheritance, environment: Environment
     }
 }
 
-/// One run: `finished` generations with mean `base + 0.5·g`, then (if `running`) one more
+/// One run of `finished + running` planned generations: `finished` with mean `base + 0.5·g`, then (if `running`) one more
 /// generation without statistics.
 async fn add_run(
     store: &Store,
@@ -53,7 +53,7 @@ async fn add_run(
         condition_json: serde_json::to_string(c).unwrap(),
         repetition,
         seed: id as u64,
-        generations: finished + 1,
+        generations: finished + u32::from(running),
     };
     store.create_run_with_id(Some(id), &run).await.unwrap();
     for g in 0..finished + u32::from(running) {
@@ -264,4 +264,48 @@ fn the_same_run_in_two_databases_is_refused_with_exit_code_2() {
         "{err}"
     );
     assert!(!dir.path().join("figures").exists());
+}
+
+#[test]
+fn compare_pairs_conditions_across_databases_with_hand_computed_u() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = fixture(dir.path());
+    let lamarck = || Command::new(env!("CARGO_BIN_EXE_lamarck"));
+    let out = lamarck()
+        .args(["compare", "--csv", "--db"])
+        .args([&a, &b])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{out:?}");
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[0], lamarck::significance::CSV_HEADER);
+    // One pair: the two rugged conditions. rl-lamarckian-bidirectional has nobody to meet.
+    assert_eq!(lines.len(), 2, "{text}");
+    let f: Vec<&str> = lines[1].split(',').collect();
+    // Last 3 of 5 generations average base + 1.5: Darwinian 1.5, 2.5, 6.5 (bases 0, 1, 5),
+    // Lamarckian 2.5, 3.5, 5.5 (bases 1, 4, 2). Darwinian wins 3 pairs (6.5) and ties one
+    // (2.5 = 2.5): U = 3.5 of 9.
+    assert_eq!(f[1], "bo-darwinian-rugged-c10");
+    assert_eq!(f[3], "bo-lamarckian-rugged-c10");
+    assert_eq!((f[2], f[4]), ("2.5", "3.5"), "medians");
+    assert_eq!((f[5], f[6]), ("3", "3"), "runs, from both databases");
+    assert_eq!(f[7].parse::<f64>().unwrap(), 3.5);
+    assert!((f[8].parse::<f64>().unwrap() - 3.5 / 9.0).abs() < 1e-12);
+
+    // Asking for more generations than the runs have says so; 0 is refused.
+    let out = lamarck()
+        .args(["compare", "--last", "9", "--db"])
+        .arg(&a)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("more than the 5 generations"), "{err}");
+    let out = lamarck()
+        .args(["compare", "--last", "0", "--db"])
+        .arg(&a)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
 }
