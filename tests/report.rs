@@ -34,8 +34,8 @@ fn cond(learner: LearnerKind, inheritance: Inheritance, environment: Environment
     }
 }
 
-/// One run of `finished + running` planned generations: `finished` with mean `base + 0.5·g`, then (if `running`) one more
-/// generation without statistics.
+/// One run of `finished + running` planned generations: `finished` with mean `base + 0.5·g`,
+/// then (if `running`) one more generation without statistics.
 async fn add_run(
     store: &Store,
     id: i64,
