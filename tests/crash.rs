@@ -195,6 +195,18 @@ struct SmallDisk {
 }
 
 impl SmallDisk {
+    /// A disk for a test, or `None` (with the reason printed) where one cannot be mounted:
+    /// the tests that need it then skip.
+    fn for_test(dir: PathBuf, size: &str) -> Option<SmallDisk> {
+        if !is_root() {
+            eprintln!("skipped: mounting a size-limited tmpfs needs root");
+            return None;
+        }
+        SmallDisk::mount(dir, size)
+            .map_err(|why| eprintln!("skipped: {why}"))
+            .ok()
+    }
+
     fn mount(dir: PathBuf, size: &str) -> Result<SmallDisk, String> {
         std::fs::create_dir_all(&dir).unwrap();
         let out = Command::new("mount")
@@ -234,18 +246,10 @@ impl Drop for SmallDisk {
 
 #[test]
 fn a_full_disk_stops_the_run_clearly_and_it_resumes_to_the_same_result() {
-    if !is_root() {
-        eprintln!("skipped: mounting a size-limited tmpfs needs root");
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let disk = match SmallDisk::mount(d.join("small"), "2m") {
-        Ok(m) => m,
-        Err(why) => {
-            eprintln!("skipped: {why}");
-            return;
-        }
+    let Some(disk) = SmallDisk::for_test(d.join("small"), "2m") else {
+        return;
     };
     let reference = d.join("reference.db");
     run_ok(&["run", TINY, "--db", s(&reference)]);
@@ -366,19 +370,11 @@ fn damaged_database_files_get_clear_errors_and_are_left_untouched() {
 
 #[test]
 fn a_disk_full_before_the_first_write_is_a_runtime_failure_and_the_run_starts_later() {
-    if !is_root() {
-        eprintln!("skipped: mounting a size-limited tmpfs needs root");
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     // 40 KB: too small even for the schema and the 32 KB -shm index of WAL mode.
-    let disk = match SmallDisk::mount(d.join("small"), "40k") {
-        Ok(m) => m,
-        Err(why) => {
-            eprintln!("skipped: {why}");
-            return;
-        }
+    let Some(disk) = SmallDisk::for_test(d.join("small"), "40k") else {
+        return;
     };
     let db = disk.dir.join("new.db");
     let out = run(&["run", TINY, "--db", s(&db)]);
