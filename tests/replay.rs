@@ -9,31 +9,18 @@ use lamarck::report::{FixedConfig, ReplayConfig, ReplayOutput, TrialChoice, fixe
 use lamarck::store::Store;
 use lamarck::store::ids::robot_id;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-const TINY: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/tiny.toml");
+mod common;
+use common::{TINY, rt, run, stdout_ok};
+
 /// Tiny's episodes: 40 steps, control every 5.
 const STEPS: usize = 40;
-
-fn lamarck(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lamarck"))
-        .args(args)
-        .output()
-        .expect("lamarck runs")
-}
-
-fn rt() -> tokio::runtime::Runtime {
-    tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .unwrap()
-}
 
 /// Runs one task of the tiny scenario (0: bo-lamarckian-rugged-c10, 1:
 /// bo-darwinian-bidirectional, 2: rl-lamarckian-bidirectional-sensor) into `dir/NAME`.
 fn tiny_task(dir: &Path, task: usize) -> PathBuf {
     let db = dir.join(format!("task{task}.db"));
-    let out = lamarck(&[
+    stdout_ok(&[
         "run",
         TINY,
         "--db",
@@ -43,11 +30,6 @@ fn tiny_task(dir: &Path, task: usize) -> PathBuf {
         "--task-index",
         &task.to_string(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     db
 }
 
@@ -114,7 +96,7 @@ fn a_stored_bo_trial_replays_to_its_fitness_and_renders_a_gif_of_every_fifth_ste
     // The CLI: the best trial as an animated SVG, and a frame every 3 steps as PNGs.
     let svg = dir.path().join("robot.svg");
     let id = robot.to_string();
-    let out = lamarck(&[
+    let text = stdout_ok(&[
         "replay",
         "--db",
         db.to_str().unwrap(),
@@ -124,12 +106,6 @@ fn a_stored_bo_trial_replays_to_its_fitness_and_renders_a_gif_of_every_fifth_ste
         "--out",
         svg.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8_lossy(&out.stdout);
     let best = stored.iter().map(|t| t.2).fold(f64::NEG_INFINITY, f64::max);
     assert!(
         text.contains(&format!(
@@ -142,7 +118,7 @@ fn a_stored_bo_trial_replays_to_its_fitness_and_renders_a_gif_of_every_fifth_ste
         svg.contains("<animate attributeName=\"points\"") && svg.contains("horizontal actuator")
     );
     let frames = dir.path().join("frames");
-    let out = lamarck(&[
+    stdout_ok(&[
         "replay",
         "--db",
         db.to_str().unwrap(),
@@ -155,11 +131,6 @@ fn a_stored_bo_trial_replays_to_its_fitness_and_renders_a_gif_of_every_fifth_ste
         "--frames",
         frames.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let pngs = std::fs::read_dir(&frames).unwrap().count();
     assert_eq!(pngs, Recorder::frame_count(3, STEPS));
     assert_eq!(pngs, 15, "steps 0, 3, ..., 39 and 40");
@@ -220,7 +191,7 @@ fn a_fitness_that_does_not_replay_is_an_error_with_exit_code_1() {
         pool.close().await;
     });
     let gif = dir.path().join("x.gif");
-    let out = lamarck(&[
+    let out = run(&[
         "replay",
         "--db",
         db.to_str().unwrap(),
@@ -242,7 +213,7 @@ fn a_fitness_that_does_not_replay_is_an_error_with_exit_code_1() {
         "nothing is rendered from a trial that does not replay"
     );
     // A robot that does not exist is a usage error naming it.
-    let out = lamarck(&[
+    let out = run(&[
         "replay",
         "--db",
         db.to_str().unwrap(),
@@ -291,7 +262,7 @@ fn fixed_robots_without_the_sensor_move_left_exactly_as_far_as_right() {
     assert_eq!(csv.lines().count(), 1 + 12);
     assert!(out.join("fixed-robots.svg").exists() && out.join("fixed-robots.png").exists());
     // Asking for more distinct bodies than exist is a usage error.
-    let cli = lamarck(&[
+    let cli = run(&[
         "fixed-robots",
         "--db",
         dir.path().join("task1.db").to_str().unwrap(),

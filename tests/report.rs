@@ -12,14 +12,9 @@ use lamarck::report::{ReportConfig, report};
 use lamarck::scenario::{Condition, EnvironmentKind, Inheritance, LearnerKind};
 use lamarck::store::{GenerationRow, GenerationStats, NewRun, Store};
 use std::path::Path;
-use std::process::Command;
 
-fn rt() -> tokio::runtime::Runtime {
-    tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .unwrap()
-}
+mod common;
+use common::{rt, run, s, stdout_ok};
 
 fn cond(learner: LearnerKind, inheritance: Inheritance, environment: EnvironmentKind) -> Condition {
     Condition {
@@ -249,14 +244,8 @@ fn report_writes_every_figure_and_the_hand_computed_percentiles() {
 fn the_same_run_in_two_databases_is_refused_with_exit_code_2() {
     let dir = tempfile::tempdir().unwrap();
     let (a, _) = fixture(dir.path());
-    let out = Command::new(env!("CARGO_BIN_EXE_lamarck"))
-        .args(["report", "--db"])
-        .arg(&a)
-        .arg(&a)
-        .arg("--out")
-        .arg(dir.path().join("figures"))
-        .output()
-        .unwrap();
+    let figures = dir.path().join("figures");
+    let out = run(&["report", "--db", s(&a), s(&a), "--out", s(&figures)]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -270,14 +259,7 @@ fn the_same_run_in_two_databases_is_refused_with_exit_code_2() {
 fn compare_pairs_conditions_across_databases_with_hand_computed_u() {
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = fixture(dir.path());
-    let lamarck = || Command::new(env!("CARGO_BIN_EXE_lamarck"));
-    let out = lamarck()
-        .args(["compare", "--csv", "--db"])
-        .args([&a, &b])
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{out:?}");
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = stdout_ok(&["compare", "--csv", "--db", s(&a), s(&b)]);
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines[0], lamarck::significance::CSV_HEADER);
     // One pair: the two rugged conditions. rl-lamarckian-bidirectional has nobody to meet.
@@ -294,18 +276,10 @@ fn compare_pairs_conditions_across_databases_with_hand_computed_u() {
     assert!((f[8].parse::<f64>().unwrap() - 3.5 / 9.0).abs() < 1e-12);
 
     // Asking for more generations than the runs have says so; 0 is refused.
-    let out = lamarck()
-        .args(["compare", "--last", "9", "--db"])
-        .arg(&a)
-        .output()
-        .unwrap();
+    let out = run(&["compare", "--last", "9", "--db", s(&a)]);
     assert!(out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("more than the 5 generations"), "{err}");
-    let out = lamarck()
-        .args(["compare", "--last", "0", "--db"])
-        .arg(&a)
-        .output()
-        .unwrap();
+    let out = run(&["compare", "--last", "0", "--db", s(&a)]);
     assert_eq!(out.status.code(), Some(2));
 }

@@ -43,6 +43,18 @@ pub fn run_ok(args: &[&str]) -> String {
     text(&out)
 }
 
+/// Runs lamarck, which must succeed; returns its standard output alone (for checks that a
+/// line is printed as the result, not as a diagnostic).
+pub fn stdout_ok(args: &[&str]) -> String {
+    let out = run(args);
+    assert!(
+        out.status.success(),
+        "lamarck {args:?} failed: {}",
+        text(&out)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
 /// Runs `args`, expects exit `code` and every needle in the output; returns the output.
 pub fn expect(args: &[&str], code: i32, needles: &[&str]) -> String {
     let out = run(args);
