@@ -296,9 +296,39 @@ fn config<E: Into<anyhow::Error>>(e: E) -> Failure {
     Failure::Config(e.into())
 }
 
-/// A store or engine error with the exit code its kind calls for.
-fn evolve_failure(e: evolve::EvolveError) -> Failure {
-    if e.is_usage() {
+/// A library error that says whether it is the user's input (exit code 2) or a runtime
+/// failure (exit code 1).
+trait Kind: Into<anyhow::Error> {
+    fn is_input(&self) -> bool;
+}
+
+impl Kind for lamarck::store::StoreError {
+    fn is_input(&self) -> bool {
+        self.is_usage()
+    }
+}
+
+impl Kind for evolve::EvolveError {
+    fn is_input(&self) -> bool {
+        self.is_usage()
+    }
+}
+
+impl Kind for lamarck::report::ReportError {
+    fn is_input(&self) -> bool {
+        self.is_usage()
+    }
+}
+
+impl Kind for lamarck::store::merge::MergeError {
+    fn is_input(&self) -> bool {
+        self.is_refusal()
+    }
+}
+
+/// A library error with the exit code its kind calls for.
+fn failure<E: Kind>(e: E) -> Failure {
+    if e.is_input() {
         Failure::Config(e.into())
     } else {
         Failure::Runtime(e.into())
@@ -363,9 +393,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode, Failure> {
             csv,
         } => runtime()?.block_on(async {
             use lamarck::significance as sig;
-            let runs = sig::collect(&db, last, before)
-                .await
-                .map_err(|e| evolve_failure(e.into()))?;
+            let runs = sig::collect(&db, last, before).await.map_err(failure)?;
             for c in runs.iter().filter(|c| c.shortest < last) {
                 eprintln!(
                     "note: --last {last} is more than the {} generations of {}'s runs; its \
@@ -411,10 +439,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode, Failure> {
         Command::Merge { out, inputs } => {
             let report = runtime()?
                 .block_on(lamarck::store::merge::merge(&out, &inputs))
-                .map_err(|e| match e.is_refusal() {
-                    true => config(e),
-                    false => Failure::Runtime(e.into()),
-                })?;
+                .map_err(failure)?;
             print!("{report}");
             Ok(ExitCode::SUCCESS)
         }
@@ -465,7 +490,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode, Failure> {
             use lamarck::report::{ReplayConfig, ReplayOutput, TrialChoice};
             let output = match (out, frames) {
                 (_, Some(dir)) => ReplayOutput::Frames(dir),
-                (Some(path), None) => ReplayOutput::from_path(&path).map_err(report_failure)?,
+                (Some(path), None) => ReplayOutput::from_path(&path).map_err(failure)?,
                 (None, None) => unreachable!("clap requires --out or --frames"),
             };
             let cfg = ReplayConfig {
@@ -485,17 +510,9 @@ fn dispatch(cli: Cli) -> Result<ExitCode, Failure> {
 fn print_report<S: std::fmt::Display>(
     job: impl std::future::Future<Output = Result<S, lamarck::report::ReportError>>,
 ) -> Result<ExitCode, Failure> {
-    let summary = runtime()?.block_on(job).map_err(report_failure)?;
+    let summary = runtime()?.block_on(job).map_err(failure)?;
     print!("{summary}");
     Ok(ExitCode::SUCCESS)
-}
-
-fn report_failure(e: lamarck::report::ReportError) -> Failure {
-    if e.is_usage() {
-        Failure::Config(e.into())
-    } else {
-        Failure::Runtime(e.into())
-    }
 }
 
 fn terrain_of(robot: &RobotArgs) -> Terrain {
@@ -699,11 +716,8 @@ fn run_scenario(
     let threads = threads_or_default(threads)?;
     let rt = runtime()?;
     rt.block_on(async move {
-        let lineage = Lineage::open(db).await.map_err(evolve_failure)?;
-        lineage
-            .check_scenario(&scenario)
-            .await
-            .map_err(evolve_failure)?;
+        let lineage = Lineage::open(db).await.map_err(failure)?;
+        lineage.check_scenario(&scenario).await.map_err(failure)?;
         drive(lineage, scenario, tasks, db, threads).await
     })
 }
@@ -719,8 +733,8 @@ fn resume(db: &Path, threads: Option<usize>) -> Result<ExitCode, Failure> {
                 db.display()
             )));
         }
-        let lineage = Lineage::open(db).await.map_err(evolve_failure)?;
-        let (scenario, tasks) = lineage.unfinished().await.map_err(evolve_failure)?;
+        let lineage = Lineage::open(db).await.map_err(failure)?;
+        let (scenario, tasks) = lineage.unfinished().await.map_err(failure)?;
         drive(lineage, scenario, tasks, db, threads).await
     })
 }
@@ -846,16 +860,12 @@ async fn show_progress(p: Arc<Progress>, cancel: Arc<AtomicBool>) {
 
 fn status(db: &Path, check: bool) -> Result<ExitCode, Failure> {
     runtime()?.block_on(async {
-        let lineage = Lineage::open_read_only(db).await.map_err(evolve_failure)?;
+        let lineage = Lineage::open_read_only(db).await.map_err(failure)?;
         for line in lineage.status_lines().await? {
             println!("{line}");
         }
         if check {
-            lineage
-                .store()
-                .quick_check()
-                .await
-                .map_err(|e| evolve_failure(e.into()))?;
+            lineage.store().quick_check().await.map_err(failure)?;
             println!("integrity: ok (PRAGMA quick_check scanned the whole file)");
         }
         Ok(ExitCode::SUCCESS)
@@ -864,7 +874,7 @@ fn status(db: &Path, check: bool) -> Result<ExitCode, Failure> {
 
 fn lineage_cmd(db: &Path, robot: i64) -> Result<ExitCode, Failure> {
     runtime()?.block_on(async {
-        let lineage = Lineage::open_read_only(db).await.map_err(evolve_failure)?;
+        let lineage = Lineage::open_read_only(db).await.map_err(failure)?;
         let lines = lineage.lineage_lines(robot).await?;
         if lines.is_empty() {
             return Err(config(anyhow!(
@@ -881,7 +891,7 @@ fn lineage_cmd(db: &Path, robot: i64) -> Result<ExitCode, Failure> {
 
 fn export(db: &Path, _format: FormatArg, out: Option<PathBuf>) -> Result<ExitCode, Failure> {
     runtime()?.block_on(async {
-        let lineage = Lineage::open_read_only(db).await.map_err(evolve_failure)?;
+        let lineage = Lineage::open_read_only(db).await.map_err(failure)?;
         let csv = lineage.export_csv().await?;
         match out {
             Some(path) => std::fs::write(&path, csv)
