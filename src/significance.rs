@@ -7,9 +7,9 @@
 //! one environment is compared with a two-sided Mann-Whitney U test over the runs
 //! ([`crate::stats::mann_whitney`]).
 
-use crate::scenario::Condition;
+use crate::report::ReportError;
+use crate::report::study::load_curves;
 use crate::stats::{MannWhitney, mann_whitney};
-use crate::store::{Store, StoreError};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -52,48 +52,39 @@ impl Comparison {
 }
 
 /// Reads every finished run of the databases: the mean of its last `last` generations' mean
-/// fitness (`before = true`: mean before-learning fitness instead).
+/// fitness (`before = true`: mean before-learning fitness instead). The runs are read as the
+/// report reads them ([`load_curves`]), so a run given twice is refused here too rather than
+/// counted twice.
 pub async fn collect(
     dbs: &[PathBuf],
     last: usize,
     before: bool,
-) -> Result<Vec<ConditionRuns>, StoreError> {
+) -> Result<Vec<ConditionRuns>, ReportError> {
+    let (curves, _) = load_curves(dbs).await?;
     let mut by: BTreeMap<String, ConditionRuns> = BTreeMap::new();
-    for path in dbs {
-        let store = Store::open_read_only(path).await?;
-        for run in store.runs().await? {
-            let condition: Option<Condition> = serde_json::from_str(&run.run.condition_json).ok();
-            let environment = condition
-                .map(|c| c.environment_name())
-                .unwrap_or_else(|| "unknown".into());
-            let mut means = Vec::new();
-            for g in 0..run.run.generations {
-                match store.generation(run.id, g).await? {
-                    Some(row) => match row.stats {
-                        Some(s) if before => means.extend(s.mean_before),
-                        Some(s) => means.push(s.mean),
-                        None => break,
-                    },
-                    None => break,
-                }
-            }
-            if means.len() < run.run.generations as usize || means.is_empty() {
-                continue; // unfinished runs are left out
-            }
-            let tail = &means[means.len().saturating_sub(last.max(1))..];
-            let value = tail.iter().sum::<f64>() / tail.len() as f64;
-            by.entry(run.run.condition.clone())
-                .and_modify(|c| c.shortest = c.shortest.min(means.len()))
-                .or_insert_with(|| ConditionRuns {
-                    condition: run.run.condition.clone(),
-                    environment,
-                    shortest: means.len(),
-                    values: Vec::new(),
-                })
-                .values
-                .push(value);
+    for run in curves {
+        let means: Vec<f64> = if before {
+            run.before.iter().flatten().copied().collect()
+        } else {
+            run.mean
+        };
+        // Unfinished runs, and runs missing a before-learning value, are left out.
+        if means.len() < run.generations as usize || means.is_empty() {
+            continue;
         }
-        store.close().await;
+        let tail = &means[means.len().saturating_sub(last.max(1))..];
+        let value = tail.iter().sum::<f64>() / tail.len() as f64;
+        let condition = run.condition.name();
+        by.entry(condition.clone())
+            .and_modify(|c| c.shortest = c.shortest.min(means.len()))
+            .or_insert_with(|| ConditionRuns {
+                condition,
+                environment: run.condition.environment_name(),
+                shortest: means.len(),
+                values: Vec::new(),
+            })
+            .values
+            .push(value);
     }
     Ok(by.into_values().collect())
 }

@@ -282,4 +282,9 @@ fn compare_pairs_conditions_across_databases_with_hand_computed_u() {
     assert!(err.contains("more than the 5 generations"), "{err}");
     let out = run(&["compare", "--last", "0", "--db", s(&a)]);
     assert_eq!(out.status.code(), Some(2));
+    // A database given twice would count its runs twice: refused, as by the report.
+    let out = run(&["compare", "--db", s(&a), s(&a)]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("is in both"), "{err}");
 }

@@ -78,6 +78,8 @@ pub struct RunCurve {
     pub condition: Condition,
     /// Its repetition.
     pub repetition: u32,
+    /// Generations it was planned to run (finished when `mean` has them all).
+    pub generations: u32,
     /// Mean fitness of each finished generation, from generation 0.
     pub mean: Vec<f64>,
     /// Mean before-learning fitness of the same generations (`None` where absent).
@@ -233,6 +235,7 @@ pub async fn load_curves(dbs: &[PathBuf]) -> Result<(Vec<RunCurve>, Vec<String>)
                 scenario_hash: run.run.scenario_hash.clone(),
                 condition,
                 repetition: run.run.repetition,
+                generations: run.run.generations,
                 mean,
                 before,
             });
