@@ -7,7 +7,7 @@ use lamarck::learn::TrialKind;
 use lamarck::report::render::Recorder;
 use lamarck::report::{FixedConfig, ReplayConfig, ReplayOutput, TrialChoice, fixed_robots, replay};
 use lamarck::store::Store;
-use lamarck::store::ids::robot_id;
+use lamarck::store::ids::{robot_id, split_robot_id};
 use std::path::{Path, PathBuf};
 
 mod common;
@@ -35,7 +35,7 @@ fn tiny_task(dir: &Path, task: usize) -> PathBuf {
 
 /// (index, kind, fitness) of a stored robot's trials.
 fn trials(db: &Path, robot: i64) -> Vec<(u32, TrialKind, f64)> {
-    let (run, g) = (robot >> 28, ((robot >> 14) & 0x3fff) as u32);
+    let (run, g, _) = split_robot_id(robot).unwrap();
     rt().block_on(async {
         let s = Store::open_read_only(db).await.unwrap();
         let r = s.robots(run, g).await.unwrap();

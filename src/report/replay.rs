@@ -26,7 +26,7 @@ use crate::episode;
 use crate::learn::ddpg::{DdpgLearner, LearningController};
 use crate::learn::{Lifetime, Seed, Trial, TrialKind, best_of};
 use crate::scenario::{Condition, LearnerKind, Scenario};
-use crate::store::ids::{MAX_INDEX, SLOT_BITS};
+use crate::store::ids::split_robot_id;
 use crate::store::{GenerationRow, RunRow, StoredRobot, TrialRow};
 use crate::terrain::Terrain;
 use crate::world::World;
@@ -174,18 +174,6 @@ impl StoredTrial {
     pub fn trial(&self) -> &crate::store::TrialRow {
         &self.robot.trials[self.index]
     }
-}
-
-/// Splits a robot id into (run, generation, slot) (see [`crate::store::ids::robot_id`]).
-pub fn split_robot_id(id: i64) -> Option<(i64, u32, u32)> {
-    if id <= 0 {
-        return None;
-    }
-    let mask = MAX_INDEX as i64;
-    let slot = (id & mask) as u32;
-    let generation = ((id >> SLOT_BITS) & mask) as u32;
-    let run = id >> (2 * SLOT_BITS);
-    (run > 0).then_some((run, generation, slot))
 }
 
 /// Reads a robot's trial and rebuilds its lifetime from the store.
@@ -450,15 +438,6 @@ pub async fn replay(cfg: &ReplayConfig) -> Result<ReplaySummary, ReportError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::store::ids::robot_id;
-
-    #[test]
-    fn robot_ids_split_back_into_run_generation_and_slot() {
-        let id = robot_id(7, 99, 42);
-        assert_eq!(split_robot_id(id), Some((7, 99, 42)));
-        assert_eq!(split_robot_id(0), None);
-        assert_eq!(split_robot_id(5), None); // run 0 does not exist
-    }
 
     #[test]
     fn outputs_are_chosen_by_extension() {

@@ -16,6 +16,18 @@ pub fn robot_id(run_id: i64, generation: u32, slot: u32) -> i64 {
     (((run_id << SLOT_BITS) | generation as i64) << SLOT_BITS) | slot as i64
 }
 
+/// Splits a robot id back into (run, generation, slot); `None` for ids no robot can have.
+pub fn split_robot_id(id: i64) -> Option<(i64, u32, u32)> {
+    if id <= 0 {
+        return None;
+    }
+    let mask = MAX_INDEX as i64;
+    let slot = (id & mask) as u32;
+    let generation = ((id >> SLOT_BITS) & mask) as u32;
+    let run = id >> (2 * SLOT_BITS);
+    (run > 0).then_some((run, generation, slot))
+}
+
 /// The id of trial `idx` of robot `robot_id`.
 pub fn trial_id(robot_id: i64, idx: u32) -> i64 {
     (robot_id << TRIAL_BITS) | idx as i64
@@ -29,6 +41,14 @@ pub fn trial_index(trial_id: i64) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn robot_ids_split_back_into_run_generation_and_slot() {
+        let id = robot_id(7, 99, 42);
+        assert_eq!(split_robot_id(id), Some((7, 99, 42)));
+        assert_eq!(split_robot_id(0), None);
+        assert_eq!(split_robot_id(5), None); // run 0 does not exist
+    }
 
     #[test]
     fn ids_are_ordered_distinct_and_decodable() {
