@@ -442,12 +442,12 @@ impl Scenario {
     }
 }
 
-/// Most robots per generation: robot ids pack the slot into 14 bits.
-pub const MAX_SLOTS: usize = 16_383;
-/// Most generations: robot ids pack the generation into 14 bits.
-pub const MAX_GENERATIONS: usize = 16_383;
-/// Most trials per robot: trial ids pack the index into 14 bits.
-pub const MAX_TRIALS: usize = 16_383;
+/// Most robots per generation: robot ids pack the slot ([`crate::ids`]).
+pub const MAX_SLOTS: usize = crate::ids::MAX_INDEX as usize;
+/// Most generations: robot ids pack the generation ([`crate::ids`]).
+pub const MAX_GENERATIONS: usize = crate::ids::MAX_INDEX as usize;
+/// Most trials per robot: trial ids pack the index ([`crate::ids`]).
+pub const MAX_TRIALS: usize = crate::ids::MAX_INDEX as usize;
 
 /// 1-based line where `key = ...` appears inside `[table]` (or `[[table]]`), else the table's
 /// header line, else 1. A plain scan is enough: this is only for pointing at the line.

@@ -3,11 +3,11 @@
 //! to the expected frames, a tampered fitness is reported, and without the sensor a fixed
 //! robot's fitness towards −x is exactly minus its fitness towards +x.
 
+use lamarck::ids::{robot_id, split_robot_id};
 use lamarck::learn::TrialKind;
 use lamarck::report::render::Recorder;
 use lamarck::report::{FixedConfig, ReplayConfig, ReplayOutput, TrialChoice, fixed_robots, replay};
 use lamarck::store::Store;
-use lamarck::store::ids::{robot_id, split_robot_id};
 use std::path::{Path, PathBuf};
 
 mod common;
@@ -178,7 +178,7 @@ fn a_fitness_that_does_not_replay_is_an_error_with_exit_code_1() {
     let dir = tempfile::tempdir().unwrap();
     let db = tiny_task(dir.path(), 0);
     let robot = robot_id(1, 0, 1);
-    let trial = lamarck::store::ids::trial_id(robot, 0);
+    let trial = lamarck::ids::trial_id(robot, 0);
     rt().block_on(async {
         let pool = sqlx::SqlitePool::connect(&format!("sqlite://{}", db.display()))
             .await

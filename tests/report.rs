@@ -261,7 +261,7 @@ fn compare_pairs_conditions_across_databases_with_hand_computed_u() {
     let (a, b) = fixture(dir.path());
     let text = stdout_ok(&["compare", "--csv", "--db", s(&a), s(&b)]);
     let lines: Vec<&str> = text.lines().collect();
-    assert_eq!(lines[0], lamarck::significance::CSV_HEADER);
+    assert_eq!(lines[0], lamarck::report::compare::CSV_HEADER);
     // One pair: the two rugged conditions. rl-lamarckian-bidirectional has nobody to meet.
     assert_eq!(lines.len(), 2, "{text}");
     let f: Vec<&str> = lines[1].split(',').collect();

@@ -2,19 +2,19 @@
 //! into store rows and back, and decides what a database may continue.
 //!
 //! Run ids are task index + 1, and the store derives robot and trial ids from them
-//! ([`crate::store::ids`]). The same scenario and seed therefore give the same database, row for
+//! ([`crate::ids`]). The same scenario and seed therefore give the same database, row for
 //! row, whatever the thread count, the interleaving of concurrent runs or the number of
 //! interruptions; and databases of different tasks merge without clashes.
 
+use super::environment::Environment;
+use super::error::EvolveError;
+use super::member::Member;
 use super::robot::{RobotOrder, RobotReport};
-use super::supervisor::Environment;
-use super::{EvolveError, Member, RunContext};
-use crate::body::Body;
 
+use crate::ids::{robot_id, trial_id};
 use crate::scenario::{Scenario, Task, stable_hash};
-use crate::store::ids::{robot_id, trial_id};
 use crate::store::{
-    GenerationRow, GenerationStats, NewRobot, NewRun, NewTrial, RunState, Store, StoreHandle,
+    GenerationRow, GenerationStats, NewRobot, NewRun, NewTrial, Run, RunState, Store, StoreHandle,
     StoredRobot, TrialRow,
 };
 use std::path::Path;
@@ -31,13 +31,12 @@ pub fn scenario_hash(s: &Scenario) -> String {
     format!("{:016x}", stable_hash(&canonical_text(s)))
 }
 
-/// Whether a stored scenario text describes `s`: both are brought to this version's canonical
-/// form first, so a database written before a new field (with its default) was added still
-/// matches the same scenario file.
-fn same_scenario(stored_text: &str, s: &Scenario) -> bool {
-    Scenario::parse(stored_text, "stored scenario")
-        .map(|stored| canonical_text(&stored) == canonical_text(s))
-        .unwrap_or(false)
+/// Whether a stored run is of scenario `s`: the same hash, or the same scenario once both are
+/// brought to this version's canonical form, so a database written before a new field (with
+/// its default) was added still matches the same scenario file.
+fn same_scenario(stored: &Run, s: &Scenario) -> bool {
+    stored.row.run.scenario_hash == scenario_hash(s)
+        || canonical_text(&stored.scenario) == canonical_text(s)
 }
 
 /// Reading and writing the lineage of runs.
@@ -79,17 +78,17 @@ impl Lineage {
         let hash = scenario_hash(s);
         if let Some(other) = self
             .store
-            .runs()
+            .decoded_runs()
             .await?
             .into_iter()
-            .find(|r| r.run.scenario_hash != hash && !same_scenario(&r.run.scenario_text, s))
+            .find(|r| !same_scenario(r, s))
         {
             return Err(EvolveError::Mismatch(format!(
                 "database {} holds runs of another scenario ('{}', hash {}; this one is '{}', hash {hash}); \
                  use another --db, or `lamarck resume --db {}` to continue what it holds",
                 self.store.path().display(),
-                other.run.scenario_name,
-                other.run.scenario_hash,
+                other.row.run.scenario_name,
+                other.row.run.scenario_hash,
                 s.name,
                 self.store.path().display(),
             )));
@@ -100,9 +99,9 @@ impl Lineage {
     /// The run row of a task: created if missing; `None` when it is finished already.
     pub async fn open_run(&self, s: &Scenario, task: &Task) -> Result<Option<i64>, EvolveError> {
         let id = task.index as i64 + 1;
-        if let Some(row) = self.store.run(id).await? {
-            if !(row.run.scenario_hash == scenario_hash(s)
-                || same_scenario(&row.run.scenario_text, s))
+        if let Some(stored) = self.store.decoded_run(id).await? {
+            let row = &stored.row;
+            if !same_scenario(&stored, s)
                 || row.run.condition != task.condition.name()
                 || row.run.repetition as usize != task.repetition
             {
@@ -142,11 +141,7 @@ impl Lineage {
                 "database {path} holds no runs; start one with `lamarck run SCENARIO --db {path}`"
             )));
         };
-        let scenario = Scenario::parse(
-            &first.run.scenario_text,
-            &format!("{path} (stored scenario)"),
-        )
-        .map_err(|e| EvolveError::Mismatch(e.to_string()))?;
+        let scenario = self.store.decode_run(first.clone())?.scenario;
         let tasks = scenario.tasks();
         let mut out = Vec::new();
         for r in &runs {
@@ -179,14 +174,8 @@ impl Lineage {
 
     /// How many generations of a run are complete, counted from generation 0.
     pub async fn completed_generations(&self, run_id: i64) -> Result<usize, EvolveError> {
-        let mut g = 0;
-        while let Some(row) = self.store.generation(run_id, g as u32).await? {
-            if !row.is_finished() {
-                break;
-            }
-            g += 1;
-        }
-        Ok(g)
+        let last = self.store.last_finished_generation(run_id).await?;
+        Ok(last.map_or(0, |g| g.generation as usize + 1))
     }
 
     /// The stored robots of a generation, in slot order.
@@ -196,7 +185,7 @@ impl Lineage {
         generation: usize,
     ) -> Result<Vec<Member>, EvolveError> {
         let rows = self.store.robots(run_id, generation as u32).await?;
-        rows.into_iter().map(member_of).collect()
+        rows.into_iter().map(|r| self.member_of(r)).collect()
     }
 
     /// Stores a generation's environment, or checks it against the stored one.
@@ -235,14 +224,14 @@ impl Lineage {
     /// Stores a finished robot with all its trials (one transaction) and returns it as a member.
     pub async fn store_robot(
         &self,
-        ctx: &RunContext,
+        run_id: i64,
         order: &RobotOrder,
         report: &RobotReport,
         parent: Option<&Member>,
     ) -> Result<Member, EvolveError> {
-        let id = robot_id(ctx.run_id, order.generation as u32, order.slot as u32);
+        let id = robot_id(run_id, order.generation as u32, order.slot as u32);
         let robot = NewRobot {
-            run_id: ctx.run_id,
+            run_id,
             generation: order.generation as u32,
             slot: order.slot as u32,
             parent_id: parent.map(|p| p.id),
@@ -324,83 +313,16 @@ impl Lineage {
         self.store.close().await;
     }
 
-    /// One line per run: condition, repetition, status, generations, best fitness.
-    pub async fn status_lines(&self) -> Result<Vec<String>, EvolveError> {
-        let rows = self.store.status().await?;
-        let mut out = vec![format!(
-            "{:>4}  {:<34} {:>4}  {:<11} {:>11}  {:>8}  {:>10}",
-            "run", "condition", "rep", "status", "generations", "robots", "best"
-        )];
-        for r in rows {
-            out.push(format!(
-                "{:>4}  {:<34} {:>4}  {:<11} {:>5}/{:<5}  {:>8}  {:>10}",
-                r.run_id,
-                r.condition,
-                r.repetition,
-                r.status.as_str(),
-                r.generations_done,
-                r.generations_planned,
-                r.robots,
-                r.best_fitness
-                    .map(|f| format!("{f:.3}"))
-                    .unwrap_or_else(|| "-".into())
-            ));
-        }
-        Ok(out)
+    fn member_of(&self, s: StoredRobot) -> Result<Member, EvolveError> {
+        let r = &s.robot.robot;
+        Ok(Member {
+            id: s.robot.id,
+            slot: r.slot as usize,
+            body: self.store.body(&s.robot)?,
+            genome: r.genome.clone(),
+            fitness: r.fitness,
+            before_fitness: r.before_fitness.unwrap_or(f64::NAN),
+            trials: s.trials.iter().map(TrialRow::to_trial).collect(),
+        })
     }
-
-    /// A robot's ancestry, the robot first; empty when there is no such robot.
-    pub async fn lineage_lines(&self, robot: i64) -> Result<Vec<String>, EvolveError> {
-        let steps = self.store.lineage(robot).await?;
-        let mut out = Vec::new();
-        if !steps.is_empty() {
-            out.push(format!(
-                "{:>16}  {:>4} {:>5} {:>5}  {:<29} {:>9} {:>9}  inherited (improved)",
-                "robot", "run", "gen", "slot", "body", "fitness", "before"
-            ));
-        }
-        for s in steps {
-            out.push(format!(
-                "{:>16}  {:>4} {:>5} {:>5}  {:<29} {:>9.3} {:>9}  {} ({})",
-                s.robot_id,
-                s.run_id,
-                s.generation,
-                s.slot,
-                s.body,
-                s.fitness,
-                s.before_fitness
-                    .map(|f| format!("{f:.3}"))
-                    .unwrap_or_else(|| "-".into()),
-                s.inherited_trials,
-                s.inherited_improved
-            ));
-        }
-        Ok(out)
-    }
-
-    /// Per-generation statistics as CSV.
-    pub async fn export_csv(&self) -> Result<String, EvolveError> {
-        let stats = self.store.generation_stats(None).await?;
-        let mut out = Vec::new();
-        crate::store::write_generation_stats_csv(&mut out, &stats)
-            .expect("writing to memory cannot fail");
-        Ok(String::from_utf8(out).expect("the CSV is UTF-8"))
-    }
-}
-
-fn member_of(s: StoredRobot) -> Result<Member, EvolveError> {
-    let r = &s.robot.robot;
-    let body = Body::parse(&r.body).map_err(|e| {
-        EvolveError::Mismatch(format!("stored robot {} has a bad body: {e}", s.robot.id))
-    })?;
-    let trials = s.trials.iter().map(TrialRow::to_trial).collect();
-    Ok(Member {
-        id: s.robot.id,
-        slot: r.slot as usize,
-        body,
-        genome: r.genome.clone(),
-        fitness: r.fitness,
-        before_fitness: r.before_fitness.unwrap_or(f64::NAN),
-        trials,
-    })
 }

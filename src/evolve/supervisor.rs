@@ -7,61 +7,40 @@
 //! after any number of interruptions: a resumed generation reads its finished robots back from
 //! the store and re-runs only the missing slots from their seeds.
 
+use super::environment::{Environment, environments};
+use super::error::EvolveError;
 use super::inheritance::{mutate_genome, offspring_seeds, random_genome};
+use super::lineage::Lineage;
+use super::member::Member;
+use super::pool::ComputePool;
+use super::progress::Progress;
 use super::robot::{RobotOrder, RobotReport, live};
 use super::selection::tournament;
-use super::{EvolveError, Member, Progress, RunContext};
 use crate::body::Body;
-use crate::episode::Goal;
 use crate::learn::Lifetime;
-use crate::scenario::{EnvironmentKind, Inheritance};
+use crate::scenario::{Inheritance, Scenario, Task};
 use crate::seed::{self, Purpose};
-use crate::terrain::{RuggedProfile, Terrain};
-use serde::{Deserialize, Serialize};
 use std::sync::Arc;
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicBool, Ordering};
+use tokio::sync::Semaphore;
 use tokio::task::JoinSet;
 
-/// The environment of one generation: shared by every robot in it.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Environment {
-    /// The ground.
-    pub terrain: Terrain,
-    /// The goal direction.
-    pub goal: Goal,
-}
-
-/// The environments of generations `0..=generation`, computed from the run's environment seed
-/// (cheap: a profile is 100 steps).
-pub fn environments(ctx: &RunContext, upto: usize) -> Vec<Environment> {
-    let c = &ctx.task.condition;
-    let env_seed = ctx.scenario.environment_seed(c, ctx.task.repetition);
-    let mut out: Vec<Environment> = Vec::with_capacity(upto + 1);
-    for g in 0..=upto {
-        let mut rng = seed::rng(seed::derive(env_seed, g as u64, 0, Purpose::Environment));
-        let env = match c.environment {
-            EnvironmentKind::Rugged => {
-                let profile = match out.last() {
-                    None => RuggedProfile::random(&mut rng),
-                    Some(Environment {
-                        terrain: Terrain::Rugged(prev),
-                        ..
-                    }) => prev.changed(c.change, &mut rng),
-                    Some(_) => unreachable!("rugged runs only have rugged terrain"),
-                };
-                Environment {
-                    terrain: Terrain::Rugged(profile),
-                    goal: Goal::Right,
-                }
-            }
-            EnvironmentKind::Bidirectional | EnvironmentKind::BidirectionalSensor => Environment {
-                terrain: Terrain::Flat,
-                goal: if g % 2 == 0 { Goal::Right } else { Goal::Left },
-            },
-        };
-        out.push(env);
-    }
-    out
+/// What one run's supervisor works with.
+pub struct RunContext {
+    /// The scenario.
+    pub scenario: Arc<Scenario>,
+    /// This run's condition and repetition.
+    pub task: Task,
+    /// Row id of the run.
+    pub run_id: i64,
+    /// The store.
+    pub lineage: Lineage,
+    /// Where CPU work runs.
+    pub pool: ComputePool,
+    /// Robots in flight across the process.
+    pub lifetimes: Arc<Semaphore>,
+    /// Set by Ctrl-C / SIGTERM: stop between trials.
+    pub cancel: Arc<AtomicBool>,
 }
 
 /// The order of one slot of a generation: its body, genome and seeds, from the parents.
@@ -135,7 +114,7 @@ pub async fn supervise(ctx: Arc<RunContext>, progress: Arc<Progress>) -> Result<
     let generations = sc.evolution.generations;
     let population = sc.evolution.population;
     let run_id = ctx.run_id;
-    let envs = environments(&ctx, generations - 1);
+    let envs = environments(&ctx.scenario, &ctx.task, generations - 1);
     let done = ctx.lineage.completed_generations(run_id).await?;
     let mut parents: Vec<Member> = if done > 0 {
         ctx.lineage.members(run_id, done - 1).await?
@@ -189,7 +168,10 @@ pub async fn supervise(ctx: Arc<RunContext>, progress: Arc<Progress>) -> Result<
                         .find(|(o, _)| o.slot == slot)
                         .expect("every actor has an order");
                     let parent = parent.map(|k| &parents[k]);
-                    let member = ctx.lineage.store_robot(&ctx, order, &r, parent).await?;
+                    let member = ctx
+                        .lineage
+                        .store_robot(ctx.run_id, order, &r, parent)
+                        .await?;
                     members[slot] = Some(member);
                     reports[slot] = Some(r);
                     progress.robots_done.fetch_add(1, Ordering::Relaxed);

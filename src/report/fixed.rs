@@ -26,12 +26,13 @@ use super::{ReportError, csv_num, ensure_dir, open_all};
 use crate::body::Body;
 use crate::episode::{EpisodeSpec, Goal, evaluate_genome};
 use crate::evolve::inheritance::random_genome;
-use crate::scenario::{Condition, Scenario};
+use crate::evolve::pool::ComputePool;
 use crate::seed::{self, Purpose};
 use crate::terrain::Terrain;
 use plotters::style::RGBColor;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// Options of `lamarck fixed-robots`.
 #[derive(Clone, Debug, PartialEq)]
@@ -155,40 +156,26 @@ pub async fn choose_bodies(
 ) -> Result<Vec<(FixedBody, EpisodeSpec)>, ReportError> {
     let store = open_all(std::slice::from_ref(&cfg.db)).await?.remove(0);
     let mut candidates: Vec<(FixedBody, EpisodeSpec)> = Vec::new();
-    let runs = store.runs().await?;
+    let runs = store.decoded_runs().await?;
     let mut conditions = Vec::new();
     for run in &runs {
-        conditions.push(run.run.condition.clone());
+        conditions.push(run.row.run.condition.clone());
         if cfg
             .condition
             .as_ref()
-            .is_some_and(|c| *c != run.run.condition)
+            .is_some_and(|c| *c != run.row.run.condition)
         {
             continue;
         }
-        let origin = format!("{} run {} (stored scenario)", cfg.db.display(), run.id);
-        let scenario = Scenario::parse(&run.run.scenario_text, &origin)
-            .map_err(|e| ReportError::Data(e.to_string()))?;
-        let condition: Condition = serde_json::from_str(&run.run.condition_json)
-            .map_err(|e| ReportError::Data(format!("{origin}: unreadable condition_json ({e})")))?;
-        let Some(mut g) = store.last_generation(run.id).await? else {
+        let Some(g) = store.last_finished_generation(run.id()).await? else {
             continue;
         };
-        while !g.is_finished() && g.generation > 0 {
-            match store.generation(run.id, g.generation - 1).await? {
-                Some(prev) => g = prev,
-                None => break,
-            }
-        }
-        if !g.is_finished() {
-            continue;
-        }
-        let spec = scenario.episode_spec(&condition, Goal::Right);
-        for r in store.robots(run.id, g.generation).await? {
+        let spec = run.scenario.episode_spec(&run.condition, Goal::Right);
+        for r in store.robots(run.id(), g.generation).await? {
             candidates.push((
                 FixedBody {
                     robot_id: r.robot.id,
-                    condition: run.run.condition.clone(),
+                    condition: run.row.run.condition.clone(),
                     generation: g.generation,
                     fitness: r.robot.robot.fitness,
                     body: r.robot.robot.body.clone(),
@@ -233,8 +220,9 @@ pub async fn choose_bodies(
     Ok(out)
 }
 
-/// Evaluates every (body, genome, sensor, goal) episode on `threads` threads.
-pub fn evaluate_pairs(
+/// Evaluates every (body, genome, sensor, goal) episode on the compute pool, `threads` at
+/// a time (one job per body and genome: its four episodes).
+pub async fn evaluate_pairs(
     bodies: &[(FixedBody, EpisodeSpec)],
     genomes: &[Vec<Vec<f64>>; 2],
     threads: usize,
@@ -247,50 +235,47 @@ pub fn evaluate_pairs(
         })
         .collect::<Result<_, _>>()?;
     let n = genomes[0].len();
-    // Job k: body, genome, sensor, goal in that nesting order (goal fastest).
-    let jobs = bodies.len() * n * 4;
-    let threads = threads.clamp(1, jobs.max(1));
-    let run = |k: usize| -> f64 {
-        let goal = if k.is_multiple_of(2) {
-            Goal::Right
-        } else {
-            Goal::Left
-        };
-        let sensor = (k / 2) % 2 == 1;
-        let j = (k / 4) % n;
-        let b = k / (4 * n);
-        let spec = EpisodeSpec {
-            goal,
-            sensor,
-            ..bodies[b].1.clone()
-        };
-        evaluate_genome(
-            &parsed[b],
-            &Terrain::Flat,
-            &spec,
-            &genomes[sensor as usize][j],
-        )
-        .expect("random genomes have the brain's size and lie in the box")
-    };
-    let mut fitness = vec![0.0; jobs];
-    std::thread::scope(|s| {
-        let handles: Vec<_> = (0..threads)
-            .map(|t| {
-                let run = &run;
-                s.spawn(move || {
-                    (t..jobs)
-                        .step_by(threads)
-                        .map(|k| (k, run(k)))
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        for h in handles {
-            for (k, f) in h.join().expect("an episode thread panicked") {
-                fitness[k] = f;
-            }
+    let pool = ComputePool::new(threads, Default::default());
+    let genomes = Arc::new(genomes.clone());
+    let mut jobs = tokio::task::JoinSet::new();
+    for (b, (body, spec)) in parsed
+        .into_iter()
+        .zip(bodies.iter().map(|(_, s)| s.clone()))
+        .enumerate()
+    {
+        for j in 0..n {
+            let (pool, genomes, spec) = (pool.clone(), genomes.clone(), spec.clone());
+            jobs.spawn(async move {
+                let four = pool
+                    .run(move || {
+                        // Sensor, then goal, in the order of `FixedPair`'s fields.
+                        [false, true].map(|sensor| {
+                            [Goal::Right, Goal::Left].map(|goal| {
+                                let spec = EpisodeSpec {
+                                    goal,
+                                    sensor,
+                                    ..spec.clone()
+                                };
+                                evaluate_genome(
+                                    &body,
+                                    &Terrain::Flat,
+                                    &spec,
+                                    &genomes[sensor as usize][j],
+                                )
+                                .expect("random genomes have the brain's size and lie in the box")
+                            })
+                        })
+                    })
+                    .await;
+                (b * n + j, four)
+            });
         }
-    });
+    }
+    let mut fitness = vec![0.0; bodies.len() * n * 4];
+    while let Some(done) = jobs.join_next().await {
+        let (k, four) = done.map_err(|e| ReportError::Data(format!("an episode failed: {e}")))?;
+        fitness[4 * k..4 * k + 4].copy_from_slice(four.as_flattened());
+    }
     Ok(fitness
         .chunks_exact(2)
         .enumerate()
@@ -387,7 +372,7 @@ pub async fn fixed_robots(cfg: &FixedConfig) -> Result<FixedSummary, ReportError
     }
     let bodies = choose_bodies(cfg).await?;
     let genomes = genomes(cfg.seed, cfg.genomes);
-    let pairs = evaluate_pairs(&bodies, &genomes, cfg.threads)?;
+    let pairs = evaluate_pairs(&bodies, &genomes, cfg.threads).await?;
     let mirrored = pairs
         .iter()
         .filter(|p| !p.sensor && p.left.to_bits() == (-p.right).to_bits())

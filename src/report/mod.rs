@@ -5,6 +5,8 @@
 //!   generations of every condition (median and interquartile band across repetitions,
 //!   smoothed), the same for the before-learning fitness of the Lamarckian conditions, and a
 //!   CSV of every plotted number.
+//! - [`compare`]: `lamarck compare`: every pair of conditions of an environment at the final
+//!   generations, with an exact Mann-Whitney U test and the effect size.
 //! - [`fixed`]: `lamarck fixed-robots`: evolved bodies × random genomes evaluated with the
 //!   goal at +x and at −x, with and without the direction sensor.
 //! - [`replay`]: `lamarck replay`: re-simulates one stored trial (exactly: it must reproduce
@@ -23,6 +25,7 @@
 //! libraries. The statistics are in [`stats`], the chart drawing in [`chart`].
 
 pub mod chart;
+pub mod compare;
 pub mod fixed;
 pub mod render;
 pub mod replay;
@@ -112,7 +115,7 @@ impl ReportError {
     /// Whether the error is the user's input (exit code 2) rather than a runtime failure.
     pub fn is_usage(&self) -> bool {
         match self {
-            ReportError::Open(e) => e.is_usage(),
+            ReportError::Open(e) | ReportError::Store(e) => e.is_usage(),
             ReportError::Usage(_) => true,
             _ => false,
         }

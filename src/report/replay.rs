@@ -20,15 +20,13 @@
 
 use super::render::{Recorder, Scene, write_gif, write_png_frames, write_svg};
 use super::{ReportError, open_all};
-use crate::body::Body;
 use crate::brain::Brain;
 use crate::episode;
+use crate::ids::split_robot_id;
 use crate::learn::ddpg::{DdpgLearner, LearningController};
 use crate::learn::{Lifetime, Seed, Trial, TrialKind, best_of};
 use crate::scenario::{Condition, LearnerKind, Scenario};
-use crate::store::ids::split_robot_id;
-use crate::store::{GenerationRow, RunRow, StoredRobot, TrialRow};
-use crate::terrain::Terrain;
+use crate::store::{GenerationRow, Run, RunRow, StoredRobot, TrialRow};
 use crate::world::World;
 use std::path::{Path, PathBuf};
 
@@ -193,7 +191,7 @@ pub async fn load_trial(
     let (run_id, g, slot) =
         split_robot_id(robot_id).ok_or_else(|| missing("robot ids are positive".into()))?;
     let run = store
-        .run(run_id)
+        .decoded_run(run_id)
         .await?
         .ok_or_else(|| missing(format!("the database has no run {run_id}")))?;
     let generation = store
@@ -210,23 +208,13 @@ pub async fn load_trial(
                 "slot {slot} of generation {g} of run {run_id} is not stored"
             ))
         })?;
-    let origin = format!("{} run {run_id} (stored scenario)", db.display());
-    let scenario = Scenario::parse(&run.run.scenario_text, &origin)
-        .map_err(|e| ReportError::Data(e.to_string()))?;
-    let condition: Condition = serde_json::from_str(&run.run.condition_json)
-        .map_err(|e| ReportError::Data(format!("{origin}: unreadable condition_json ({e})")))?;
-    let body = Body::parse(&robot.robot.robot.body).map_err(|e| {
-        ReportError::Data(format!(
-            "{}: robot {robot_id} has a bad body: {e}",
-            db.display()
-        ))
-    })?;
-    let terrain: Terrain = serde_json::from_str(&generation.environment_json).map_err(|e| {
-        ReportError::Data(format!(
-            "{}: generation {g} of run {run_id} has an unreadable environment_json ({e})",
-            db.display()
-        ))
-    })?;
+    let body = store.body(&robot.robot)?;
+    let terrain = store.terrain(&generation)?;
+    let Run {
+        row: run,
+        scenario,
+        condition,
+    } = run;
     let spec = scenario.episode_spec(&condition, generation.goal);
     if spec.sensor != generation.sensor {
         return Err(ReportError::Data(format!(

@@ -185,15 +185,7 @@ pub async fn load_curves(dbs: &[PathBuf]) -> Result<(Vec<RunCurve>, Vec<String>)
     let mut notes = Vec::new();
     for (store, db) in stores.iter().zip(dbs) {
         for run in store.runs().await? {
-            let condition: Condition =
-                serde_json::from_str(&run.run.condition_json).map_err(|e| {
-                    ReportError::Data(format!(
-                        "{}: run {} has an unreadable condition_json ({e}): {}",
-                        db.display(),
-                        run.id,
-                        run.run.condition_json
-                    ))
-                })?;
+            let condition = store.condition(&run)?;
             if let Some(other) = curves.iter().find(|c| {
                 c.scenario_hash == run.run.scenario_hash
                     && c.condition.name() == condition.name()
@@ -211,14 +203,13 @@ pub async fn load_curves(dbs: &[PathBuf]) -> Result<(Vec<RunCurve>, Vec<String>)
                     run.id
                 )));
             }
-            let (mut mean, mut before) = (Vec::new(), Vec::new());
-            let mut g = 0u32;
-            while let Some(row) = store.generation(run.id, g).await? {
-                let Some(stats) = row.stats else { break };
-                mean.push(stats.mean);
-                before.push(stats.mean_before);
-                g += 1;
-            }
+            let (mean, before): (Vec<f64>, Vec<Option<f64>>) = store
+                .finished_generations(run.id)
+                .await?
+                .iter()
+                .filter_map(|g| g.stats)
+                .map(|s| (s.mean, s.mean_before))
+                .unzip();
             if mean.is_empty() {
                 notes.push(format!(
                     "{}: run {} ({} repetition {}) has no finished generation; skipped",

@@ -177,7 +177,7 @@ pub enum StoreError {
 
 impl StoreError {
     /// Whether the error is about the file the user named (not a database, a newer schema,
-    /// read-only, corrupted, ...: exit code 2) rather than a failure while using a good one
+    /// read-only, corrupted, a row it asked for that does not exist, ...: exit code 2) rather than a failure while using a good one
     /// (a full disk, an I/O error, the writer stopping: exit code 1, and the run resumes).
     pub fn is_usage(&self) -> bool {
         matches!(
@@ -192,6 +192,8 @@ impl StoreError {
                 | StoreError::NewerSchema { .. }
                 | StoreError::ModifiedSchema { .. }
                 | StoreError::OlderSchema { .. }
+                | StoreError::NotFound { .. }
+                | StoreError::BadValue { .. }
         )
     }
 }

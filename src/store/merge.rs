@@ -24,9 +24,10 @@
 //!   reported as unfinished.
 
 use super::error::classify;
-use super::ids::robot_id;
+use super::read::{GENERATION_COLUMNS, ROBOT_COLUMNS, RUN_COLUMNS, TRIAL_COLUMNS};
 use super::rows::{RunRow, RunState, RunStatus};
 use super::{Store, StoreError};
+use crate::ids::robot_id;
 use sqlx::sqlite::SqliteConnection;
 use sqlx::{Connection, Row};
 use std::collections::BTreeMap;
@@ -37,18 +38,9 @@ use thiserror::Error;
 /// Most source databases attached to one connection at a time (SQLite allows 10).
 pub const CHUNK: usize = 8;
 
-/// The columns copied, table by table (all of them: the schemas are checked to be this
-/// build's, so both sides have exactly these).
-const RUN_COLUMNS: &str = "id, scenario_name, scenario_hash, scenario_text, condition, \
-    condition_json, repetition, seed, status, generations, created_at";
 /// The run columns that make a run's identity when comparing two copies (not `created_at`).
 const RUN_COMPARED: &str = "id, scenario_name, scenario_hash, scenario_text, condition, \
     condition_json, repetition, seed, status, generations";
-const GENERATION_COLUMNS: &str = "run_id, generation, environment_json, goal, sensor, \
-    mean_fitness, best_fitness, mean_before_fitness";
-const ROBOT_COLUMNS: &str =
-    "id, run_id, generation, slot, parent_id, body, genome, fitness, before_fitness, seed";
-const TRIAL_COLUMNS: &str = "id, robot_id, idx, kind, source_trial_id, genome, fitness";
 
 /// Why a merge did not happen. [`MergeError::is_refusal`] tells configuration problems
 /// (exit code 2) from failures while writing (exit code 1).
@@ -230,10 +222,10 @@ impl Source {
             if scan {
                 store.quick_check().await?;
             }
-            let bad: i64 = sqlx::query(
-                "SELECT count(*) FROM robots \
-                 WHERE id <> (((run_id << 14) | generation) << 14) | slot",
-            )
+            let bad: i64 = sqlx::query(sqlx::AssertSqlSafe(format!(
+                "SELECT count(*) FROM robots WHERE id <> {}",
+                crate::ids::robot_id_sql("run_id", "generation", "slot")
+            )))
             .fetch_one(&store.pool)
             .await
             .map_err(|e| store.err("checking robot ids", e))?
@@ -493,7 +485,7 @@ fn same_file(a: &Path, b: &Path) -> bool {
 /// The id range of a run's robots, and of its trials.
 fn ranges(run: i64) -> ((i64, i64), (i64, i64)) {
     let (lo, hi) = (robot_id(run, 0, 0), robot_id(run + 1, 0, 0));
-    let t = |r: i64| r << super::ids::TRIAL_BITS;
+    let t = |r: i64| r << crate::ids::TRIAL_BITS;
     ((lo, hi), (t(lo), t(hi)))
 }
 
@@ -828,7 +820,7 @@ mod tests {
         let ((lo, hi), (tlo, thi)) = ranges(3);
         assert_eq!(hi, ranges(4).0.0);
         assert!(lo <= robot_id(3, 5, 7) && robot_id(3, 5, 7) < hi);
-        let t = super::super::ids::trial_id(robot_id(3, 16383, 16383), 16383);
+        let t = crate::ids::trial_id(robot_id(3, 16383, 16383), 16383);
         assert!(tlo <= t && t < thi);
     }
 }

@@ -24,8 +24,8 @@
 mod dump;
 mod error;
 pub mod genome;
-pub mod ids;
 pub mod merge;
+mod model;
 mod query;
 mod read;
 pub mod rows;
@@ -33,6 +33,7 @@ mod write;
 mod writer;
 
 pub use error::StoreError;
+pub use model::Run;
 pub use query::write_generation_stats_csv;
 pub use rows::*;
 pub use write::RobotIds;

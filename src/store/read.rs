@@ -11,11 +11,15 @@ use crate::learn::TrialKind;
 use sqlx::Row;
 use sqlx::sqlite::SqliteRow;
 
-const RUN_COLUMNS: &str = "id, scenario_name, scenario_hash, scenario_text, condition, \
-    condition_json, repetition, seed, status, generations, created_at";
-
-const GENERATION_COLUMNS: &str = "run_id, generation, environment_json, goal, sensor, \
-    mean_fitness, best_fitness, mean_before_fitness";
+/// Every column of each table, in schema order: what the readers select and what `merge`
+/// copies (it checks both schemas are this build's, so both sides have exactly these).
+pub(super) const RUN_COLUMNS: &str = "id, scenario_name, scenario_hash, scenario_text, \
+    condition, condition_json, repetition, seed, status, generations, created_at";
+pub(super) const GENERATION_COLUMNS: &str = "run_id, generation, environment_json, goal, \
+    sensor, mean_fitness, best_fitness, mean_before_fitness";
+pub(super) const ROBOT_COLUMNS: &str =
+    "id, run_id, generation, slot, parent_id, body, genome, fitness, before_fitness, seed";
+pub(super) const TRIAL_COLUMNS: &str = "id, robot_id, idx, kind, source_trial_id, genome, fitness";
 
 impl Store {
     /// Every run, by id.
@@ -87,10 +91,9 @@ impl Store {
         // One read transaction: both lists come from the same snapshot even while the
         // writer is adding robots.
         let mut tx = self.pool.begin().await.map_err(|e| self.err(what(), e))?;
-        let robots = sqlx::query(
-            "SELECT id, run_id, generation, slot, parent_id, body, genome, fitness, \
-             before_fitness, seed FROM robots WHERE run_id = ? AND generation = ? ORDER BY slot",
-        )
+        let robots = sqlx::query(sqlx::AssertSqlSafe(format!(
+            "SELECT {ROBOT_COLUMNS} FROM robots WHERE run_id = ? AND generation = ? ORDER BY slot"
+        )))
         .bind(run_id)
         .bind(i64::from(generation))
         .fetch_all(&mut *tx)
@@ -156,7 +159,7 @@ impl Store {
         })
     }
 
-    fn generation_row(&self, r: &SqliteRow) -> Result<GenerationRow, StoreError> {
+    pub(super) fn generation_row(&self, r: &SqliteRow) -> Result<GenerationRow, StoreError> {
         let run_id: i64 = r.get("run_id");
         let generation =
             self.u32_col(r, "generation", || format!("a generation of run {run_id}"))?;

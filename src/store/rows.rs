@@ -176,7 +176,7 @@ impl TrialRow {
             source: self
                 .trial
                 .source_trial_id
-                .map(|id| super::ids::trial_index(id) as usize),
+                .map(|id| crate::ids::trial_index(id) as usize),
             genome: self.trial.genome.clone(),
             fitness: Some(self.trial.fitness),
         }

@@ -2,9 +2,9 @@
 //! half a robot or half a batch.
 
 use super::genome;
-use super::ids::{robot_id, trial_id};
 use super::rows::{GenerationRow, GenerationStats, NewRobot, NewRun, NewTrial, RunState};
 use super::{Store, StoreError};
+use crate::ids::{robot_id, trial_id};
 use sqlx::sqlite::Sqlite;
 use sqlx::{Row, Transaction};
 

@@ -16,6 +16,12 @@ pub fn robot_id(run_id: i64, generation: u32, slot: u32) -> i64 {
     (((run_id << SLOT_BITS) | generation as i64) << SLOT_BITS) | slot as i64
 }
 
+/// The SQL expression of [`robot_id`] over three column names, for queries that check or
+/// derive ids inside SQLite (the same bit layout, from the same constants).
+pub fn robot_id_sql(run: &str, generation: &str, slot: &str) -> String {
+    format!("((({run} << {SLOT_BITS}) | {generation}) << {SLOT_BITS}) | {slot}")
+}
+
 /// Splits a robot id back into (run, generation, slot); `None` for ids no robot can have.
 pub fn split_robot_id(id: i64) -> Option<(i64, u32, u32)> {
     if id <= 0 {
@@ -48,6 +54,28 @@ mod tests {
         assert_eq!(split_robot_id(id), Some((7, 99, 42)));
         assert_eq!(split_robot_id(0), None);
         assert_eq!(split_robot_id(5), None); // run 0 does not exist
+    }
+
+    #[test]
+    fn the_sql_expression_packs_like_robot_id() {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .unwrap();
+        let got: i64 = rt.block_on(async {
+            use sqlx::Row;
+            let pool = sqlx::SqlitePool::connect("sqlite::memory:").await.unwrap();
+            let sql = format!(
+                "SELECT {} FROM (SELECT 7 AS r, 99 AS g, 42 AS s)",
+                robot_id_sql("r", "g", "s")
+            );
+            sqlx::query(sqlx::AssertSqlSafe(sql))
+                .fetch_one(&pool)
+                .await
+                .unwrap()
+                .get(0)
+        });
+        assert_eq!(got, robot_id(7, 99, 42));
     }
 
     #[test]

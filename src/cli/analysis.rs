@@ -1,0 +1,167 @@
+//! The commands that analyse finished databases: `report`, `compare`, `fixed-robots`, `replay`.
+
+use super::common::{print, runtime, threads_or_default};
+use lamarck::report::{
+    FixedConfig, ReplayConfig, ReplayOutput, ReportConfig, ReportError, TrialChoice,
+};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// `lamarck compare`'s arguments.
+#[derive(clap::Args)]
+pub struct CompareArgs {
+    /// Run databases (several: one per environment or per task).
+    #[arg(long, required = true, num_args = 1..)]
+    db: Vec<PathBuf>,
+    /// How many final generations each run's value averages (at least 1).
+    #[arg(long, default_value_t = 3, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000))]
+    last: usize,
+    /// Compare before-learning fitness instead of fitness.
+    #[arg(long)]
+    before: bool,
+    /// Print CSV (full precision) instead of the aligned table.
+    #[arg(long)]
+    csv: bool,
+}
+
+/// `lamarck report`'s arguments.
+#[derive(clap::Args)]
+pub struct ReportArgs {
+    /// Lineage databases (`--db a.db b.db` or `--db a.db --db b.db`); runs are grouped by
+    /// condition across all of them, e.g. one database per job-array task.
+    #[arg(long = "db", required = true, num_args = 1..)]
+    dbs: Vec<PathBuf>,
+    /// Output folder (created if missing).
+    #[arg(long, default_value = "report")]
+    out: PathBuf,
+    /// Smoothing window on rugged terrain, in generations.
+    #[arg(long, default_value_t = 4)]
+    window_rugged: usize,
+    /// Smoothing window on bidirectional ground, in generations.
+    #[arg(long, default_value_t = 2)]
+    window_bidirectional: usize,
+}
+
+/// `lamarck fixed-robots`'s arguments.
+#[derive(clap::Args)]
+pub struct FixedRobotsArgs {
+    /// SQLite database the bodies come from.
+    #[arg(long)]
+    db: PathBuf,
+    /// Distinct bodies: the best robots of each run's last finished generation.
+    #[arg(long, default_value_t = 10)]
+    bodies: usize,
+    /// Random genomes per body.
+    #[arg(long, default_value_t = 10)]
+    genomes: usize,
+    /// Seed of the random genomes.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Take bodies only from runs of this condition, e.g. rl-lamarckian-bidirectional-sensor.
+    #[arg(long)]
+    condition: Option<String>,
+    /// Output folder (created if missing).
+    #[arg(long, default_value = "fixed-robots")]
+    out: PathBuf,
+    /// Compute threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+/// `lamarck replay`'s arguments.
+#[derive(clap::Args)]
+pub struct ReplayArgs {
+    /// SQLite database file.
+    #[arg(long)]
+    db: PathBuf,
+    /// Robot id (robots.id).
+    #[arg(long)]
+    robot: i64,
+    /// Trial index to replay.
+    #[arg(long, conflicts_with = "best")]
+    trial: Option<u32>,
+    /// Replay the robot's best trial (the default).
+    #[arg(long)]
+    best: bool,
+    /// Animation file: .gif, or .svg (animated SVG).
+    #[arg(long, required_unless_present = "frames", conflicts_with = "frames")]
+    out: Option<PathBuf>,
+    /// Write one PNG per frame into this folder instead.
+    #[arg(long)]
+    frames: Option<PathBuf>,
+    /// One frame every this many simulation steps (default: the control interval, 5).
+    #[arg(long)]
+    every: Option<usize>,
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 720)]
+    width: u32,
+    /// Image height in pixels.
+    #[arg(long, default_value_t = 405)]
+    height: u32,
+}
+
+pub fn compare(a: CompareArgs) -> anyhow::Result<ExitCode> {
+    use lamarck::report::compare as cmp;
+    let runs = runtime()?.block_on(cmp::collect(&a.db, a.last, a.before))?;
+    for c in runs.iter().filter(|c| c.shortest < a.last) {
+        eprintln!(
+            "note: --last {} is more than the {} generations of {}'s runs; its values average \
+             whole runs",
+            a.last, c.shortest, c.condition
+        );
+    }
+    let comparisons = cmp::compare(&runs);
+    match a.csv {
+        true => print(cmp::csv(&comparisons))?,
+        false => print(cmp::table(&comparisons))?,
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn report(a: ReportArgs) -> anyhow::Result<ExitCode> {
+    let cfg = ReportConfig {
+        window_rugged: a.window_rugged,
+        window_bidirectional: a.window_bidirectional,
+        ..ReportConfig::new(a.dbs, a.out)
+    };
+    print_summary(lamarck::report::report(&cfg))
+}
+
+pub fn fixed_robots(a: FixedRobotsArgs) -> anyhow::Result<ExitCode> {
+    let cfg = FixedConfig {
+        db: a.db,
+        bodies: a.bodies,
+        genomes: a.genomes,
+        seed: a.seed,
+        condition: a.condition,
+        out: a.out,
+        threads: threads_or_default(a.threads)?,
+    };
+    print_summary(lamarck::report::fixed_robots(&cfg))
+}
+
+pub fn replay(a: ReplayArgs) -> anyhow::Result<ExitCode> {
+    let output = match (a.out, a.frames) {
+        (_, Some(dir)) => ReplayOutput::Frames(dir),
+        (Some(path), None) => ReplayOutput::from_path(&path)?,
+        (None, None) => unreachable!("clap requires --out or --frames"),
+    };
+    let cfg = ReplayConfig {
+        db: a.db,
+        robot: a.robot,
+        trial: a.trial.map_or(TrialChoice::Best, TrialChoice::Index),
+        output,
+        every: a.every,
+        size: (a.width, a.height),
+    };
+    print_summary(lamarck::report::replay(&cfg))
+}
+
+/// Runs one of the report commands to its end and prints its summary.
+fn print_summary<S: std::fmt::Display>(
+    job: impl std::future::Future<Output = Result<S, ReportError>>,
+) -> anyhow::Result<ExitCode> {
+    let summary = runtime()?.block_on(job)?;
+    print(summary)?;
+    Ok(ExitCode::SUCCESS)
+}

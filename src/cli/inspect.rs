@@ -1,0 +1,165 @@
+//! The commands that read scenarios and databases without running anything: `check`, `tasks`,
+//! `status`, `lineage`, `export`, and `merge` (which writes only its output database).
+
+use super::common::{print, print_lines, runtime};
+use super::tables;
+use anyhow::Context;
+use clap::ValueEnum;
+use lamarck::scenario::Scenario;
+use lamarck::store::Store;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// `lamarck check`'s arguments.
+#[derive(clap::Args)]
+pub struct CheckArgs {
+    /// Scenario files.
+    #[arg(required = true)]
+    scenarios: Vec<PathBuf>,
+}
+
+/// `lamarck tasks`'s arguments.
+#[derive(clap::Args)]
+pub struct TasksArgs {
+    /// Scenario files.
+    #[arg(required = true)]
+    scenarios: Vec<PathBuf>,
+}
+
+/// `lamarck status`'s arguments.
+#[derive(clap::Args)]
+pub struct StatusArgs {
+    /// SQLite database file.
+    #[arg(long)]
+    db: PathBuf,
+    /// Also scan the whole file for damage (PRAGMA quick_check; slow on big files), e.g.
+    /// before copying a database off a node or archiving it.
+    #[arg(long)]
+    check: bool,
+}
+
+/// `lamarck lineage`'s arguments.
+#[derive(clap::Args)]
+pub struct LineageArgs {
+    /// SQLite database file.
+    #[arg(long)]
+    db: PathBuf,
+    /// Robot id (robots.id).
+    #[arg(long)]
+    robot: i64,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FormatArg {
+    Csv,
+}
+
+/// `lamarck export`'s arguments.
+#[derive(clap::Args)]
+pub struct ExportArgs {
+    /// SQLite database file.
+    #[arg(long)]
+    db: PathBuf,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "csv")]
+    format: FormatArg,
+    /// Output file (default: standard output).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+/// `lamarck merge`'s arguments.
+#[derive(clap::Args)]
+pub struct MergeArgs {
+    /// Output database; created if missing, else the new runs are added in one transaction.
+    out: PathBuf,
+    /// Input databases (only read).
+    #[arg(required = true)]
+    inputs: Vec<PathBuf>,
+}
+
+pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
+    for path in a.scenarios {
+        let s = Scenario::load(&path)?;
+        print_lines([format!(
+            "{}: ok ({} conditions × {} repetitions = {} runs, {} generations of {} robots)",
+            path.display(),
+            s.conditions.len(),
+            s.repetitions,
+            s.tasks().len(),
+            s.evolution.generations,
+            s.evolution.population
+        )])?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn tasks(a: TasksArgs) -> anyhow::Result<ExitCode> {
+    let mut total = 0;
+    let mut lines = Vec::new();
+    for path in &a.scenarios {
+        let s = Scenario::load(path)?;
+        let tasks = s.tasks();
+        lines.push(format!("# {} ({})", path.display(), s.name));
+        for t in &tasks {
+            lines.push(format!(
+                "{:>4}  {:<36} repetition {:>3}  seed {}",
+                t.index,
+                t.condition.name(),
+                t.repetition,
+                t.seed
+            ));
+        }
+        lines.push(format!(
+            "# array size {}: sbatch --array=0-{} (one task per run)",
+            tasks.len(),
+            tasks.len() - 1
+        ));
+        total += tasks.len();
+    }
+    if a.scenarios.len() > 1 {
+        lines.push(format!("# {total} tasks in all"));
+    }
+    print_lines(lines)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn status(a: StatusArgs) -> anyhow::Result<ExitCode> {
+    runtime()?.block_on(async {
+        let store = Store::open_read_only(&a.db).await?;
+        print_lines(tables::status_lines(&store).await?)?;
+        if a.check {
+            store.quick_check().await?;
+            print_lines(["integrity: ok (PRAGMA quick_check scanned the whole file)"])?;
+        }
+        Ok(ExitCode::SUCCESS)
+    })
+}
+
+pub fn lineage(a: LineageArgs) -> anyhow::Result<ExitCode> {
+    runtime()?.block_on(async {
+        let store = Store::open_read_only(&a.db).await?;
+        print_lines(tables::lineage_lines(&store, a.robot).await?)?;
+        Ok(ExitCode::SUCCESS)
+    })
+}
+
+pub fn export(a: ExportArgs) -> anyhow::Result<ExitCode> {
+    let FormatArg::Csv = a.format;
+    runtime()?.block_on(async {
+        let store = Store::open_read_only(&a.db).await?;
+        let csv = tables::export_csv(&store).await?;
+        match a.out {
+            Some(path) => std::fs::write(&path, csv)
+                .with_context(|| format!("cannot write {}", path.display()))?,
+            None => print(csv)?,
+        }
+        Ok(ExitCode::SUCCESS)
+    })
+}
+
+pub fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
+    let report = runtime()?.block_on(lamarck::store::merge::merge(&a.out, &a.inputs))?;
+    print(report)?;
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,159 @@
+//! `lamarck run` and `lamarck resume`: drive an experiment into its database, with progress
+//! and signal handling, and print the summary.
+
+use super::common::{print_lines, runtime, threads_or_default};
+use super::exit::usage;
+use super::{progress, tables};
+use lamarck::evolve::{self, Outcome, Progress, lineage::Lineage};
+use lamarck::scenario::{Scenario, Task};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// `lamarck run`'s arguments.
+#[derive(clap::Args)]
+pub struct RunArgs {
+    /// Scenario file (TOML).
+    scenario: PathBuf,
+    /// SQLite database file; created if missing.
+    #[arg(long, default_value = "lamarck.db")]
+    db: PathBuf,
+    /// Override the scenario's master seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Compute threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Run only this task of `lamarck tasks` (for job arrays).
+    #[arg(long)]
+    task_index: Option<usize>,
+}
+
+/// `lamarck resume`'s arguments.
+#[derive(clap::Args)]
+pub struct ResumeArgs {
+    /// SQLite database file written by `lamarck run`.
+    #[arg(long)]
+    db: PathBuf,
+    /// Compute threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
+    let mut s = Scenario::load(&a.scenario)?;
+    if let Some(seed) = a.seed {
+        s.seed = seed;
+    }
+    let tasks = s.tasks();
+    let tasks = match a.task_index {
+        None => tasks,
+        Some(i) => vec![tasks.get(i).cloned().ok_or_else(|| {
+            usage(format!(
+                "--task-index {i} is out of range: {} has tasks 0 to {}",
+                a.scenario.display(),
+                tasks.len() - 1
+            ))
+        })?],
+    };
+    let threads = threads_or_default(a.threads)?;
+    runtime()?.block_on(async move {
+        let lineage = Lineage::open(&a.db).await?;
+        lineage.check_scenario(&s).await?;
+        drive(lineage, s, tasks, &a.db, threads).await
+    })
+}
+
+pub fn resume(a: ResumeArgs) -> anyhow::Result<ExitCode> {
+    let threads = threads_or_default(a.threads)?;
+    let db = a.db;
+    runtime()?.block_on(async move {
+        if !db.exists() {
+            return Err(usage(format!(
+                "database {} does not exist; start a run with `lamarck run SCENARIO --db {}`",
+                db.display(),
+                db.display()
+            )));
+        }
+        let lineage = Lineage::open(&db).await?;
+        let (scenario, tasks) = lineage.unfinished().await?;
+        drive(lineage, scenario, tasks, &db, threads).await
+    })
+}
+
+async fn drive(
+    lineage: Lineage,
+    scenario: Scenario,
+    tasks: Vec<Task>,
+    db: &Path,
+    threads: usize,
+) -> anyhow::Result<ExitCode> {
+    let cancel = Arc::new(AtomicBool::new(false));
+    let progress = Arc::new(Progress::default());
+    let signals = tokio::spawn(watch_signals(cancel.clone()));
+    let ticker = tokio::spawn(progress::show(progress.clone(), cancel.clone()));
+    let t0 = Instant::now();
+    let n_tasks = tasks.len();
+    let scenario = Arc::new(scenario);
+    let outcome = evolve::run_tasks(
+        scenario.clone(),
+        tasks,
+        lineage.clone(),
+        threads,
+        cancel.clone(),
+        progress.clone(),
+    )
+    .await;
+    ticker.abort();
+    signals.abort();
+    lineage.flush().await?;
+    eprintln!();
+    let summary = tables::status_lines(lineage.store()).await;
+    lineage.close().await;
+    match outcome? {
+        Outcome::Finished if progress.robots_total.load(Ordering::Relaxed) == 0 => {
+            print_lines([format!(
+                "nothing to do: the {n_tasks} run(s) asked for are already finished in {}",
+                db.display()
+            )])?;
+            print_lines(summary?)?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Outcome::Finished => {
+            let trials = progress.trials_done.load(Ordering::Relaxed);
+            let secs = t0.elapsed().as_secs_f64();
+            print_lines([format!(
+                "finished {n_tasks} run(s) of {} in {:.1} s: {} robots, {} trials ({:.1} trials/s) on {threads} thread(s)",
+                scenario.name,
+                secs,
+                progress.robots_done.load(Ordering::Relaxed),
+                trials,
+                trials as f64 / secs.max(1e-9)
+            )])?;
+            print_lines(summary?)?;
+            print_lines([format!("database: {}", db.display())])?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Outcome::Interrupted => {
+            eprintln!(
+                "interrupted: every finished robot is stored. Resume with:\n  lamarck resume --db {}",
+                db.display()
+            );
+            Ok(ExitCode::from(130))
+        }
+    }
+}
+
+/// Ctrl-C and SIGTERM (SLURM pre-emption) set the cancel flag; robots stop between trials.
+async fn watch_signals(cancel: Arc<AtomicBool>) {
+    let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+        .expect("installing a SIGTERM handler");
+    tokio::select! {
+        _ = tokio::signal::ctrl_c() => {}
+        _ = term.recv() => {}
+    }
+    eprintln!("\nstopping: finishing the store, unfinished robots will be re-run on resume ...");
+    cancel.store(true, Ordering::Relaxed);
+}

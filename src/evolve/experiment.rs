@@ -1,0 +1,95 @@
+//! Runs the tasks of a scenario: one supervisor per run, all concurrent in one process, on one
+//! compute pool and one store writer; every run's status recorded however it ends.
+
+use super::error::EvolveError;
+use super::lineage::Lineage;
+use super::pool::ComputePool;
+use super::progress::Progress;
+use super::supervisor::{self, RunContext};
+use crate::scenario::{Scenario, Task};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use tokio::sync::Semaphore;
+
+/// How an experiment ended.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Outcome {
+    /// Every run reached its last generation.
+    Finished,
+    /// Cancelled; the store holds every finished robot and the runs can be resumed.
+    Interrupted,
+}
+
+/// Runs (or resumes) the given tasks of a scenario concurrently.
+pub async fn run_tasks(
+    scenario: Arc<Scenario>,
+    tasks: Vec<Task>,
+    lineage: Lineage,
+    threads: usize,
+    cancel: Arc<AtomicBool>,
+    progress: Arc<Progress>,
+) -> Result<Outcome, EvolveError> {
+    let pool = ComputePool::new(threads, progress.compute_ns.clone());
+    let lifetimes = Arc::new(Semaphore::new(2 * pool.threads()));
+    let mut contexts = Vec::new();
+    for task in tasks {
+        let Some(run_id) = lineage.open_run(&scenario, &task).await? else {
+            continue; // finished already
+        };
+        progress.robots_total.fetch_add(
+            (scenario.evolution.generations * scenario.evolution.population) as u64,
+            Ordering::Relaxed,
+        );
+        contexts.push(Arc::new(RunContext {
+            scenario: scenario.clone(),
+            task,
+            run_id,
+            lineage: lineage.clone(),
+            pool: pool.clone(),
+            lifetimes: lifetimes.clone(),
+            cancel: cancel.clone(),
+        }));
+    }
+    let mut set = tokio::task::JoinSet::new();
+    for ctx in contexts {
+        let progress = progress.clone();
+        set.spawn(async move {
+            let r = supervisor::supervise(ctx.clone(), progress).await;
+            (ctx, r)
+        });
+    }
+    let mut outcome = Outcome::Finished;
+    let mut first_error = None;
+    // Every run is joined and its status recorded even after a failure (a full disk, a
+    // panicked actor): the first error is returned, and each run is left resumable.
+    while let Some(joined) = set.join_next().await {
+        let (run_id, r) = match joined {
+            Ok((ctx, r)) => (Some(ctx.run_id), r),
+            Err(e) => (None, Err(EvolveError::Actor(e.to_string()))),
+        };
+        let status = match &r {
+            Ok(true) => crate::store::RunState::Finished,
+            _ => crate::store::RunState::Interrupted,
+        };
+        match r {
+            Ok(true) => {}
+            Ok(false) => outcome = Outcome::Interrupted,
+            Err(e) => {
+                // Stop the other runs between trials; what they finished stays stored.
+                cancel.store(true, Ordering::Relaxed);
+                first_error.get_or_insert(e);
+            }
+        }
+        if let Some(id) = run_id
+            && let Err(e) = lineage.set_status(id, status).await
+        {
+            cancel.store(true, Ordering::Relaxed);
+            first_error.get_or_insert(e);
+        }
+    }
+    lineage.flush().await?;
+    match first_error {
+        Some(e) => Err(e),
+        None => Ok(outcome),
+    }
+}
