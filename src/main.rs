@@ -10,7 +10,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use lamarck::body::Body;
 use lamarck::episode::{self, EpisodeSpec, Goal};
 use lamarck::evolve::{self, Outcome, Progress, lineage::Lineage};
-use lamarck::learn::{self, Learner, Lifetime, Seed, TrialKind};
+use lamarck::learn::{self, Lifetime, Seed, TrialKind};
 use lamarck::scenario::{Scenario, Task};
 use lamarck::seed;
 use lamarck::terrain::{RuggedProfile, Terrain};
@@ -598,38 +598,24 @@ fn learn_cmd(robot: RobotArgs, learner: LearnerArg, trials: usize) -> Result<Exi
         source: None,
     };
     let learn_seed = seed::derive(robot.seed, 0, 0, seed::Purpose::Learning);
-    let mut l: Box<dyn Learner> = match learner {
-        LearnerArg::Bo => Box::new(
-            learn::bo::BoLearner::new(
-                learn::bo::BoConfig {
-                    trials,
-                    ..Default::default()
-                },
-                p,
-                vec![start],
-                learn_seed,
-            )
-            .map_err(config)?,
-        ),
-        LearnerArg::Rl => Box::new(learn::ddpg::DdpgLearner::new(
-            learn::ddpg::DdpgConfig {
-                episodes: trials,
-                ..Default::default()
-            },
-            life.body.actuators().len(),
-            inputs,
-            start,
-            learn_seed,
-        )),
+    let spec = match learner {
+        LearnerArg::Bo => learn::LearnerSpec::Bo(learn::bo::BoConfig {
+            trials,
+            ..Default::default()
+        }),
+        LearnerArg::Rl => learn::LearnerSpec::Rl(learn::ddpg::DdpgConfig {
+            episodes: trials,
+            ..Default::default()
+        }),
     };
+    let mut l = learn::driver::build(&spec, &life, vec![start], learn_seed).map_err(config)?;
     let t0 = Instant::now();
-    while let Some(trial) = l.ask() {
-        let f = l.evaluate(&trial, &life);
-        l.tell(f);
+    while let Some(trial) = learn::driver::step(&mut *l, &life, None) {
         println!(
-            "trial {:>3}  {:<9}  {f:>10.4}",
+            "trial {:>3}  {:<9}  {:>10.4}",
             trial.index,
-            trial.kind.as_str()
+            trial.kind.as_str(),
+            trial.fitness.unwrap_or(f64::NAN)
         );
     }
     let best = l.best().expect("at least one trial");

@@ -6,6 +6,7 @@
 //! the default and spoil an experiment. Errors name the file, the line and the field.
 
 use crate::episode::EpisodeSpec;
+use crate::learn::LearnerSpec;
 use crate::learn::bo::BoConfig;
 use crate::learn::ddpg::DdpgConfig;
 use crate::world::WorldParams;
@@ -430,6 +431,14 @@ impl Scenario {
             world: WorldParams {
                 friction: self.episode.friction as f32,
             },
+        }
+    }
+
+    /// The learner of a condition, with this scenario's settings for it.
+    pub fn learner(&self, kind: LearnerKind) -> LearnerSpec {
+        match kind {
+            LearnerKind::Bo => LearnerSpec::Bo(self.bo.clone()),
+            LearnerKind::Rl => LearnerSpec::Rl(self.ddpg.clone()),
         }
     }
 

@@ -38,7 +38,7 @@ fn random_seed(s: u64) -> Seed {
 }
 
 fn learner(config: DdpgConfig, life: &Lifetime, start: Seed, s: u64) -> DdpgLearner {
-    DdpgLearner::new(config, life.body.actuators().len(), INPUTS, start, s)
+    DdpgLearner::new(config, life.body.actuators().len(), INPUTS, start, s).unwrap()
 }
 
 fn short() -> DdpgConfig {
@@ -109,9 +109,9 @@ fn inherited_seeds_keep_their_kind_and_source() {
     assert_eq!((t.kind, t.source), (TrialKind::Inherited, Some(17)));
     // Asking again without telling gives the same trial; evaluating twice learns once.
     assert_eq!(l.ask().unwrap(), t);
-    let f = l.evaluate(&t, &life);
+    let f = l.evaluate(&t, &life, None);
     let g = l.agent().genome().to_vec();
-    assert_eq!(l.evaluate(&t, &life).to_bits(), f.to_bits());
+    assert_eq!(l.evaluate(&t, &life, None).to_bits(), f.to_bits());
     assert_eq!(l.agent().genome(), &g[..]);
     l.tell(f);
     assert_eq!(l.ask().unwrap().kind, TrialKind::Episode);

@@ -1,17 +1,18 @@
 //! One robot's whole lifetime (50 trials × 500 steps) for the filled 5×5 body on rugged
 //! ground, with BO and with DDPG, and the share of it spent in physics.
 //!
-//! The physics share is measured on the lifetime's own episodes: for BO, each trial's episode
-//! is timed as it runs (what is left is the GP and the acquisition); for DDPG, whose learning
-//! runs inside its episodes, the genomes it tried are re-run afterwards as plain episodes, which
-//! is the physics (and brain) part of the same 50 episodes.
+//! Both lifetimes run through the learners' own driver ([`driver::live`]), as in a run. The
+//! physics share is measured the same way for both: the genomes the lifetime tried are re-run
+//! afterwards as plain episodes. For BO that is exactly the episodes it ran (what is left is
+//! the GP and the acquisition); for DDPG, whose learning runs inside its episodes, it is the
+//! physics (and brain) part of the same 50 episodes.
 
 use crate::body::Body;
 use crate::episode::EpisodeSpec;
 use crate::evolve::inheritance::random_genome;
-use crate::learn::bo::{BoConfig, BoLearner};
-use crate::learn::ddpg::{DdpgConfig, DdpgLearner};
-use crate::learn::{Learner, Lifetime, Seed, TrialKind, live};
+use crate::learn::bo::BoConfig;
+use crate::learn::ddpg::DdpgConfig;
+use crate::learn::{LearnerSpec, Lifetime, Seed, TrialKind, driver};
 use crate::seed;
 use crate::terrain::{RuggedProfile, Terrain};
 use serde::Serialize;
@@ -28,7 +29,7 @@ pub struct LifetimeFigures {
     pub rl_s: f64,
     /// Share of the DDPG lifetime spent in physics, 0-1.
     pub rl_physics_share: f64,
-    /// Wall time of the BO lifetime's episodes, seconds.
+    /// Wall time of plain episodes of the BO lifetime's trial genomes, seconds.
     pub bo_physics_s: f64,
     /// Wall time of plain episodes of the DDPG lifetime's trial genomes, seconds.
     pub rl_physics_s: f64,
@@ -43,48 +44,39 @@ pub fn figures() -> LifetimeFigures {
         terrain,
         spec: EpisodeSpec::default(),
     };
-    let inputs = life.spec.inputs();
-    let p = crate::brain::param_count(inputs);
-    let genome = random_genome(p, &mut seed::rng(12));
+    let p = crate::brain::param_count(life.spec.inputs());
     let start = Seed {
-        genome: genome.clone(),
+        genome: random_genome(p, &mut seed::rng(12)),
         kind: TrialKind::Initial,
         source: None,
     };
-    let t = Instant::now();
-    let mut bo = BoLearner::new(BoConfig::default(), p, vec![start.clone()], 13)
-        .expect("default settings and an in-box genome");
-    let mut bo_physics_s = 0.0;
-    while let Some(trial) = bo.ask() {
-        let e = Instant::now();
-        let f = bo.evaluate(&trial, &life);
-        bo_physics_s += e.elapsed().as_secs_f64();
-        bo.tell(f);
-    }
-    let bo_s = t.elapsed().as_secs_f64();
-
-    let t = Instant::now();
-    let mut rl = DdpgLearner::new(
-        DdpgConfig::default(),
-        life.body.actuators().len(),
-        inputs,
-        start,
-        14,
+    let (bo_s, bo_physics_s) = lifetime(
+        &LearnerSpec::Bo(BoConfig::default()),
+        &life,
+        start.clone(),
+        13,
     );
-    let trials = live(&mut rl as &mut dyn Learner, &life);
-    let rl_s = t.elapsed().as_secs_f64();
-    let t = Instant::now();
-    for trial in &trials {
-        std::hint::black_box(life.evaluate(&trial.genome));
-    }
-    let rl_physics_s = t.elapsed().as_secs_f64();
-
+    let (rl_s, rl_physics_s) = lifetime(&LearnerSpec::Rl(DdpgConfig::default()), &life, start, 14);
     LifetimeFigures {
         bo_s,
-        bo_physics_share: bo_physics_s / bo_s,
+        bo_physics_share: (bo_physics_s / bo_s).min(1.0),
         rl_s,
         rl_physics_share: (rl_physics_s / rl_s).min(1.0),
         bo_physics_s,
         rl_physics_s,
     }
+}
+
+/// Wall time of one lifetime and of plain episodes of its trial genomes, seconds.
+fn lifetime(spec: &LearnerSpec, life: &Lifetime, start: Seed, rng_seed: u64) -> (f64, f64) {
+    let t = Instant::now();
+    let mut learner =
+        driver::build(spec, life, vec![start], rng_seed).expect("default settings, in-box genome");
+    let trials = driver::live(&mut *learner, life);
+    let total = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    for trial in &trials {
+        std::hint::black_box(life.evaluate(&trial.genome));
+    }
+    (total, t.elapsed().as_secs_f64())
 }

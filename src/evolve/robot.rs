@@ -1,14 +1,12 @@
 //! The robot actor: one robot's lifetime learning, driven trial by trial on the compute pool.
 //!
-//! The actor owns its learner; for each trial it moves the learner into a compute job (ask,
-//! evaluate, tell) and takes it back, so no state is shared between threads and the actor can
-//! stop between trials when the run is cancelled.
+//! The actor owns its learner; for each trial it moves the learner into a compute job (one
+//! [`driver::step`]: ask, evaluate, tell) and takes it back, so no state is shared between
+//! threads and the actor can stop between trials when the run is cancelled.
 
 use super::pool::ComputePool;
 use crate::body::Body;
-use crate::learn::bo::BoLearner;
-use crate::learn::ddpg::DdpgLearner;
-use crate::learn::{Learner, Lifetime, Seed, Trial, TrialKind};
+use crate::learn::{Lifetime, Seed, Trial, TrialKind, driver};
 use crate::scenario::{LearnerKind, Scenario};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -63,25 +61,6 @@ pub fn before_fitness(trials: &[Trial]) -> f64 {
     }
 }
 
-/// Builds the learner of an order.
-pub fn learner_for(order: &RobotOrder, scenario: &Scenario) -> Box<dyn Learner> {
-    let inputs = order.life.spec.inputs();
-    let p = crate::brain::param_count(inputs);
-    match order.learner {
-        LearnerKind::Bo => Box::new(
-            BoLearner::new(scenario.bo.clone(), p, order.seeds.clone(), order.seed)
-                .expect("a validated scenario and in-box seeds make a valid learner"),
-        ),
-        LearnerKind::Rl => Box::new(DdpgLearner::new(
-            scenario.ddpg.clone(),
-            order.body.actuators().len(),
-            inputs,
-            order.seeds[0].clone(),
-            order.seed,
-        )),
-    }
-}
-
 /// Lives one robot's lifetime. Returns `None` when `cancel` is set before it finishes (its
 /// partial work is dropped: resume re-runs it from its seed).
 pub async fn live(
@@ -91,7 +70,16 @@ pub async fn live(
     cancel: Arc<AtomicBool>,
     trials_done: Arc<AtomicU64>,
 ) -> Option<RobotReport> {
-    let mut learner = learner_for(&order, &scenario);
+    // Cannot fail: the scenario was validated, seeds are in-box genomes of the body's brain
+    // (one for DDPG), and a body always has an actuator. Should it, stopping the run beats
+    // storing a lifetime that was not the configured one.
+    let mut learner = driver::build(
+        &scenario.learner(order.learner),
+        &order.life,
+        order.seeds,
+        order.seed,
+    )
+    .unwrap_or_else(|e| panic!("robot {} of generation {}: {e}", order.slot, order.generation));
     let life = Arc::new(order.life);
     loop {
         if cancel.load(Ordering::Relaxed) {
@@ -99,13 +87,9 @@ pub async fn live(
         }
         let life = life.clone();
         let (back, more) = pool
-            .run(move || match learner.ask() {
-                None => (learner, false),
-                Some(trial) => {
-                    let f = learner.evaluate(&trial, &life);
-                    learner.tell(f);
-                    (learner, true)
-                }
+            .run(move || {
+                let told = driver::step(&mut *learner, &life, None).is_some();
+                (learner, told)
             })
             .await;
         learner = back;

@@ -55,7 +55,7 @@ pub use replay::Replay;
 use crate::brain::{GenomeError, check_genome};
 use crate::episode::{self, ControlStep, Controller};
 use crate::learn::nn::{Adam, clip_grad_norm};
-use crate::learn::{Learner, Lifetime, Seed, Trial, TrialKind, best_of};
+use crate::learn::{Learner, Lifetime, Observer, Seed, Trial, TrialKind, best_of};
 use crate::seed;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -106,6 +106,13 @@ impl Default for DdpgConfig {
 }
 
 impl DdpgConfig {
+    /// Whether trial `index` is the lifetime's last: a plain episode of the best
+    /// start-of-episode genome so far, without learning (see the module doc). The one place
+    /// this rule is written; a replay asks it to know which trials stand alone.
+    pub fn is_final(&self, index: usize) -> bool {
+        index + 1 == self.episodes
+    }
+
     /// Checks every field's range. The error is `(field, message)` with the message in the
     /// scenario validator's form, e.g. `("batch", "is 0, must be at least 1")`.
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
@@ -401,8 +408,7 @@ pub struct LearningController<'a> {
 }
 
 impl<'a> LearningController<'a> {
-    /// A controller that learns with `agent` during one episode (replays use it to re-run a
-    /// stored learning episode exactly as the learner ran it).
+    /// A controller that learns with `agent` during one episode.
     pub fn new(agent: &'a mut Agent) -> LearningController<'a> {
         let (n, i) = (agent.n_act, agent.inputs);
         LearningController {
@@ -443,7 +449,7 @@ impl Controller for LearningController<'_> {
 /// A robot's DDPG lifetime behind the ask/tell [`Learner`] interface.
 #[derive(Clone, Debug)]
 pub struct DdpgLearner {
-    episodes: usize,
+    config: DdpgConfig,
     start: Seed,
     agent: Agent,
     trials: Vec<Trial>,
@@ -454,25 +460,10 @@ pub struct DdpgLearner {
 
 impl DdpgLearner {
     /// A learner for a robot with `n_act` actuated voxels and `inputs` inputs each, starting
-    /// from `start`, with every random stream derived from `rng_seed`.
-    ///
-    /// # Panics
-    /// On the inputs [`DdpgLearner::try_new`] rejects: a validated scenario and a valid body
-    /// never produce them, so the robot actor uses this form.
+    /// from `start`, with every random stream derived from `rng_seed`. An error names a bad
+    /// setting, a robot without actuators, an input count other than 30 or 31, or a start
+    /// genome that does not fit the brain.
     pub fn new(
-        config: DdpgConfig,
-        n_act: usize,
-        inputs: usize,
-        start: Seed,
-        rng_seed: u64,
-    ) -> DdpgLearner {
-        DdpgLearner::try_new(config, n_act, inputs, start, rng_seed)
-            .unwrap_or_else(|e| panic!("{e}"))
-    }
-
-    /// [`DdpgLearner::new`], with an error naming a bad setting, a robot without actuators,
-    /// an input count other than 30 or 31, or a start genome outside the box.
-    pub fn try_new(
         config: DdpgConfig,
         n_act: usize,
         inputs: usize,
@@ -491,7 +482,7 @@ impl DdpgLearner {
         check_genome(&start.genome, inputs)?;
         let agent = Agent::new(&config, n_act, inputs, &start.genome, rng_seed);
         Ok(DdpgLearner {
-            episodes: config.episodes,
+            config,
             start,
             agent,
             trials: Vec::new(),
@@ -513,12 +504,12 @@ impl DdpgLearner {
         stored: &[Trial],
         life: &Lifetime,
     ) -> Result<DdpgLearner, DdpgError> {
-        let mut l = DdpgLearner::try_new(config, n_act, inputs, start, rng_seed)?;
+        let mut l = DdpgLearner::new(config, n_act, inputs, start, rng_seed)?;
         let told: Vec<&Trial> = stored.iter().take_while(|t| t.fitness.is_some()).collect();
-        if told.len() > l.episodes {
+        if told.len() > l.config.episodes {
             return Err(DdpgError::TooManyTrials {
                 stored: told.len(),
-                budget: l.episodes,
+                budget: l.config.episodes,
             });
         }
         for s in told {
@@ -526,7 +517,7 @@ impl DdpgLearner {
             if t.genome != s.genome || t.kind != s.kind || t.index != s.index {
                 return Err(DdpgError::GenomeMismatch { index: s.index });
             }
-            let f = l.evaluate(&t, life);
+            let f = l.evaluate(&t, life, None);
             let stored = s.fitness.expect("told");
             if f.to_bits() != stored.to_bits() {
                 return Err(DdpgError::FitnessMismatch {
@@ -546,7 +537,7 @@ impl DdpgLearner {
     }
 
     fn is_final(&self, index: usize) -> bool {
-        index + 1 == self.episodes
+        self.config.is_final(index)
     }
 }
 
@@ -556,7 +547,7 @@ impl Learner for DdpgLearner {
             return Some(p.clone());
         }
         let index = self.trials.len();
-        if index >= self.episodes {
+        if index >= self.config.episodes {
             return None;
         }
         let trial = if self.is_final(index) {
@@ -591,8 +582,12 @@ impl Learner for DdpgLearner {
 
     /// Runs the asked trial: a learning episode, or for the last trial a plain episode of the
     /// best genome. Evaluating the same asked trial again returns the first result without
-    /// learning twice.
-    fn evaluate(&mut self, trial: &Trial, life: &Lifetime) -> f64 {
+    /// learning twice (and without showing `observer` anything).
+    ///
+    /// # Panics
+    /// Without a pending `ask`, or for a trial other than the asked one: a caller bug that
+    /// [`crate::learn::driver::step`] cannot make.
+    fn evaluate(&mut self, trial: &Trial, life: &Lifetime, observer: Option<Observer<'_>>) -> f64 {
         let pending = self
             .pending
             .as_ref()
@@ -605,20 +600,24 @@ impl Learner for DdpgLearner {
             return f;
         }
         let f = if self.is_final(trial.index) {
-            life.evaluate(&trial.genome)
+            life.run(&trial.genome, observer)
+                .expect("the best genome so far was checked or learned inside the box")
         } else {
             let mut c = LearningController::new(&mut self.agent);
-            episode::run(&life.body, &life.terrain, &life.spec, &mut c, None)
+            episode::run(&life.body, &life.terrain, &life.spec, &mut c, observer)
         };
         self.evaluated = Some(f);
         f
     }
 
+    /// Records `fitness` for the pending trial (asking first if `tell` came without `ask`, as
+    /// BO does; the actor then has not learned in that trial); does nothing once the budget is
+    /// spent.
     fn tell(&mut self, fitness: f64) {
-        let mut t = self
-            .pending
-            .take()
-            .expect("DdpgLearner::tell called without a pending ask");
+        if self.pending.is_none() && self.ask().is_none() {
+            return;
+        }
+        let mut t = self.pending.take().expect("ask just made one pending");
         t.fitness = Some(fitness);
         self.trials.push(t);
         self.evaluated = None;
@@ -788,7 +787,7 @@ mod tests {
             kind: TrialKind::Initial,
             source: None,
         };
-        let e = DdpgLearner::try_new(
+        let e = DdpgLearner::new(
             DdpgConfig {
                 batch: 0,
                 ..DdpgConfig::default()
@@ -803,7 +802,7 @@ mod tests {
             e.to_string(),
             "ddpg.batch is 0, must be at least 1 transition"
         );
-        let e = DdpgLearner::try_new(
+        let e = DdpgLearner::new(
             DdpgConfig {
                 gamma: 1.5,
                 ..DdpgConfig::default()
@@ -820,9 +819,9 @@ mod tests {
             "{e}"
         );
         let e =
-            DdpgLearner::try_new(DdpgConfig::default(), 0, INPUTS, seed.clone(), 1).unwrap_err();
+            DdpgLearner::new(DdpgConfig::default(), 0, INPUTS, seed.clone(), 1).unwrap_err();
         assert_eq!(e, DdpgError::NoActuators);
-        let e = DdpgLearner::try_new(DdpgConfig::default(), 2, 31, seed, 1).unwrap_err();
+        let e = DdpgLearner::new(DdpgConfig::default(), 2, 31, seed, 1).unwrap_err();
         assert!(matches!(e, DdpgError::Genome(_)), "{e}");
     }
 

@@ -1,22 +1,32 @@
-//! Lifetime learning (SPEC §5) behind one ask/tell interface that a robot actor drives one
-//! trial at a time.
+//! Lifetime learning (SPEC §5) behind one ask/tell interface, stepped one trial at a time by
+//! one driver ([`driver`]).
 //!
 //! A learner is a state machine stepped from outside (as in argmin and egobox): `ask` names the
 //! next trial, the caller has it evaluated (`evaluate`, on the compute pool), then `tell`s the
 //! fitness. Evaluation is a learner method because a DDPG trial *is* learning: its updates
 //! happen inside the episode, through the episode's per-control-step callback. For BO it is a
 //! plain episode of the trial's genome.
+//!
+//! Nobody outside this module writes that loop or picks a learner type: the CLI, the robot
+//! actor, the benchmarks and `lamarck replay` all go through [`driver::build`],
+//! [`driver::restore`], [`driver::step`] and [`driver::rerun`], so a trial is evaluated by the
+//! same code whether it is being learned, benchmarked or re-simulated for a picture.
 
 pub mod acquisition;
 pub mod bo;
 pub mod ddpg;
+pub mod driver;
 pub mod gp;
 pub mod matrix;
 pub mod nn;
 
+pub use driver::{LearnError, LearnerSpec, live};
+
 use crate::body::Body;
+use crate::brain::{Brain, GenomeError};
 use crate::episode::{self, EpisodeSpec};
 use crate::terrain::Terrain;
+use crate::world::World;
 use serde::{Deserialize, Serialize};
 
 /// Where a trial's genome came from.
@@ -93,25 +103,58 @@ pub struct Lifetime {
     pub spec: EpisodeSpec,
 }
 
+/// Watches an episode: called with the world after it is built and after every simulation
+/// step (not only at control steps, so a replay can render any frame interval).
+pub type Observer<'a> = &'a mut dyn FnMut(&World);
+
 impl Lifetime {
-    /// Fitness of one fixed-genome episode.
+    /// Fitness of one fixed-genome episode of a genome a learner proposed.
+    ///
+    /// # Panics
+    /// If the genome does not fit the brain: learners only propose genomes inside the box, of
+    /// the length they were built for. Genomes read from elsewhere go through [`Lifetime::run`].
     pub fn evaluate(&self, genome: &[f64]) -> f64 {
-        episode::evaluate_genome(&self.body, &self.terrain, &self.spec, genome)
+        self.run(genome, None)
             .expect("learners only propose genomes inside the box")
+    }
+
+    /// Fitness of one fixed-genome episode, shown to `observer` if given; an error if the
+    /// genome does not fit the brain (a stored genome can be anything).
+    pub fn run(&self, genome: &[f64], observer: Option<Observer<'_>>) -> Result<f64, GenomeError> {
+        let mut brain = Brain::decode(genome, self.spec.inputs())?;
+        Ok(episode::run(
+            &self.body,
+            &self.terrain,
+            &self.spec,
+            &mut brain,
+            observer,
+        ))
     }
 }
 
-/// An ask/tell lifetime learner.
+/// An ask/tell lifetime learner. Both learners keep one contract:
+///
+/// - `new` checks every input and returns a `thiserror` error naming the bad one; it never
+///   panics.
+/// - `ask` twice without `tell` returns the same trial; `None` once the budget is spent.
+/// - `tell` without a pending `ask` asks first, then records the fitness for that trial (so
+///   `tell` alone steps the learner, as the pure-optimiser tests do); once the budget is spent
+///   it does nothing.
+/// - `evaluate` takes the trial from the last `ask`; evaluating it again does not learn twice.
+///
+/// Callers step a learner with [`driver::step`] rather than calling these one by one.
 pub trait Learner: Send {
     /// The next trial to evaluate, or `None` when the budget is spent. Calling `ask` twice
     /// without `tell` returns the same trial.
     fn ask(&mut self) -> Option<Trial>;
-    /// Evaluates the trial from `ask` in `life` and returns its fitness. BO runs one episode of
-    /// the genome; DDPG runs one learning episode.
-    fn evaluate(&mut self, trial: &Trial, life: &Lifetime) -> f64 {
-        life.evaluate(&trial.genome)
+    /// Evaluates the trial from `ask` in `life` and returns its fitness, showing the episode to
+    /// `observer` if given. BO runs one episode of the genome; DDPG runs one learning episode.
+    fn evaluate(&mut self, trial: &Trial, life: &Lifetime, observer: Option<Observer<'_>>) -> f64 {
+        life.run(&trial.genome, observer)
+            .expect("learners only propose genomes inside the box")
     }
-    /// Records the fitness of the trial from `ask`.
+    /// Records the fitness of the trial from `ask`, asking first if no trial is pending; does
+    /// nothing once the budget is spent.
     fn tell(&mut self, fitness: f64);
     /// Every trial so far; told ones have a fitness.
     fn trials(&self) -> &[Trial];
@@ -132,15 +175,6 @@ pub fn best_of(trials: &[Trial]) -> Option<&Trial> {
         }
     }
     best
-}
-
-/// Runs a learner's whole lifetime in this thread; returns its trials.
-pub fn live(learner: &mut dyn Learner, life: &Lifetime) -> Vec<Trial> {
-    while let Some(trial) = learner.ask() {
-        let f = learner.evaluate(&trial, life);
-        learner.tell(f);
-    }
-    learner.trials().to_vec()
 }
 
 /// Lamarckian handover (SPEC §5.1): the parent's `n` best trials by the parent's fitness

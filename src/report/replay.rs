@@ -9,22 +9,20 @@
 //! - A BO trial (kind `initial`, `inherited`, `suggested`) is one plain episode of its genome.
 //! - An RL trial is one DDPG *learning* episode: the actor changes during it. The learner is
 //!   deterministic from the robot's stored seed (`robots.seed`), so the replay re-runs the
-//!   robot's lifetime up to that episode ([`DdpgLearner::restore`], which checks every earlier
+//!   robot's lifetime up to that episode (restoring the learner, which checks every earlier
 //!   episode's genome and fitness bit for bit), then runs the episode itself with learning,
 //!   exactly as during evolution, while recording it. Episode N therefore costs N learning
 //!   episodes first. The last RL trial is a plain episode of the best genome (no learning).
 //!
-//! The learning episode is driven by the learner's own [`LearningController`] on the restored
-//! [`Agent`], so the replay cannot drift from how the learner ran it; the fitness check
-//! confirms it.
+//! Which trials stand alone, and how a learning episode runs, is the learners' knowledge: the
+//! replay asks [`driver::rerun`], which evaluates the trial with the learner's own
+//! `evaluate` and only adds the recorder as its observer, so the replay cannot drift from how
+//! the learner ran it; the fitness check confirms it.
 
 use super::render::{Recorder, Scene, write_gif, write_png_frames, write_svg};
 use super::{ReportError, open_all};
 use crate::body::Body;
-use crate::brain::Brain;
-use crate::episode;
-use crate::learn::ddpg::{DdpgLearner, LearningController};
-use crate::learn::{Lifetime, Seed, Trial, TrialKind, best_of};
+use crate::learn::{Lifetime, Trial, TrialKind, best_of, driver};
 use crate::scenario::{Condition, LearnerKind, Scenario};
 use crate::store::ids::split_robot_id;
 use crate::store::{GenerationRow, RunRow, StoredRobot, TrialRow};
@@ -281,85 +279,33 @@ pub fn resimulate(
     observer: &mut dyn FnMut(&World),
 ) -> Result<(f64, String), ReportError> {
     let trial = t.trial();
-    let genome = &trial.trial.genome;
-    let life = &t.life;
-    let inputs = life.spec.inputs();
-    let plain = |observer: &mut dyn FnMut(&World)| -> Result<f64, ReportError> {
-        let mut brain = Brain::decode(genome, inputs).map_err(|e| {
-            ReportError::Data(format!(
-                "trial {} of robot {}: {e}",
-                trial.trial.idx, trial.robot_id
-            ))
-        })?;
-        Ok(episode::run(
-            &life.body,
-            &life.terrain,
-            &life.spec,
-            &mut brain,
-            Some(observer),
+    let idx = trial.trial.idx;
+    let spec = t.scenario.learner(t.condition.learner);
+    let rerun = driver::rerun(
+        &spec,
+        &t.life,
+        t.robot.robot.robot.seed,
+        &as_trials(&t.robot),
+        t.index,
+        Some(observer),
+    )
+    .map_err(|e| {
+        ReportError::Data(format!(
+            "replaying trial {idx} of robot {}: {e}",
+            trial.robot_id
         ))
-    };
-    match t.condition.learner {
-        LearnerKind::Bo => Ok((plain(observer)?, "one episode of the trial's genome".into())),
-        LearnerKind::Rl => {
-            let idx = trial.trial.idx as usize;
-            let episodes = t.scenario.ddpg.episodes;
-            if idx + 1 == episodes {
-                return Ok((
-                    plain(observer)?,
-                    "the final RL episode: the best start-of-episode genome, without learning"
-                        .into(),
-                ));
-            }
-            let stored = as_trials(&t.robot);
-            let first = stored.first().ok_or_else(|| {
-                ReportError::Data(format!("robot {} has no trials", trial.robot_id))
-            })?;
-            let start = Seed {
-                genome: first.genome.clone(),
-                kind: first.kind,
-                source: first.source,
-            };
-            let n_act = life.body.actuators().len();
-            let learner = DdpgLearner::restore(
-                t.scenario.ddpg.clone(),
-                n_act,
-                inputs,
-                start,
-                t.robot.robot.robot.seed,
-                &stored[..idx],
-                life,
-            )
-            .map_err(|e| {
-                ReportError::Data(format!(
-                    "re-running the lifetime of robot {} up to episode {idx}: {e}",
-                    trial.robot_id
-                ))
-            })?;
-            let mut agent = learner.agent().clone();
-            if idx > 0 && agent.genome_f64() != *genome {
-                return Err(ReportError::Data(format!(
-                    "re-running robot {} up to episode {idx} gave another actor than trial {idx}'s stored genome",
-                    trial.robot_id
-                )));
-            }
-            let mut c = LearningController::new(&mut agent);
-            let f = episode::run(
-                &life.body,
-                &life.terrain,
-                &life.spec,
-                &mut c,
-                Some(observer),
-            );
-            Ok((
-                f,
-                format!(
-                    "RL learning episode {idx}: the lifetime re-run from the robot's seed \
-                     ({idx} earlier episodes, each checked), then this episode with learning"
-                ),
-            ))
+    })?;
+    let method = match (t.condition.learner, rerun.learning) {
+        (LearnerKind::Bo, _) => "one episode of the trial's genome".to_string(),
+        (LearnerKind::Rl, false) => {
+            "the final RL episode: the best start-of-episode genome, without learning".into()
         }
-    }
+        (LearnerKind::Rl, true) => format!(
+            "RL learning episode {idx}: the lifetime re-run from the robot's seed \
+             ({idx} earlier episodes, each checked), then this episode with learning"
+        ),
+    };
+    Ok((rerun.fitness, method))
 }
 
 /// `lamarck replay`: re-simulates the trial, checks its fitness and renders it.
