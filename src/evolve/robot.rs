@@ -79,7 +79,12 @@ pub async fn live(
         order.seeds,
         order.seed,
     )
-    .unwrap_or_else(|e| panic!("robot {} of generation {}: {e}", order.slot, order.generation));
+    .unwrap_or_else(|e| {
+        panic!(
+            "robot {} of generation {}: {e}",
+            order.slot, order.generation
+        )
+    });
     let life = Arc::new(order.life);
     loop {
         if cancel.load(Ordering::Relaxed) {

@@ -818,8 +818,7 @@ mod tests {
                 .contains("ddpg.gamma is 1.5, must be a number in [0, 1]"),
             "{e}"
         );
-        let e =
-            DdpgLearner::new(DdpgConfig::default(), 0, INPUTS, seed.clone(), 1).unwrap_err();
+        let e = DdpgLearner::new(DdpgConfig::default(), 0, INPUTS, seed.clone(), 1).unwrap_err();
         assert_eq!(e, DdpgError::NoActuators);
         let e = DdpgLearner::new(DdpgConfig::default(), 2, 31, seed, 1).unwrap_err();
         assert!(matches!(e, DdpgError::Genome(_)), "{e}");

@@ -87,29 +87,15 @@ pub enum LearnError {
 /// A learner for the robot of `life` that starts from `seeds` (BO evaluates them first; DDPG
 /// takes exactly one) and derives all its randomness from `rng_seed`. The genome dimension,
 /// actuator count and inputs per actuator come from `life`, so they cannot disagree with the
-/// episodes the learner will run.
+/// episodes the learner will run. A fresh learner is one [`restore`]d from no trials, so the
+/// two cannot drift apart.
 pub fn build(
     spec: &LearnerSpec,
     life: &Lifetime,
     seeds: Vec<Seed>,
     rng_seed: u64,
 ) -> Result<Box<dyn Learner>, LearnError> {
-    let inputs = life.spec.inputs();
-    Ok(match spec {
-        LearnerSpec::Bo(c) => Box::new(BoLearner::new(
-            c.clone(),
-            param_count(inputs),
-            seeds,
-            rng_seed,
-        )?),
-        LearnerSpec::Rl(c) => Box::new(DdpgLearner::new(
-            c.clone(),
-            life.body.actuators().len(),
-            inputs,
-            one_seed(seeds)?,
-            rng_seed,
-        )?),
-    })
+    restore(spec, life, seeds, rng_seed, &[])
 }
 
 /// The learner [`build`] makes, continued from its stored trials (told ones first; a trailing
@@ -298,6 +284,21 @@ mod tests {
     }
 
     #[test]
+    fn restore_from_any_prefix_continues_as_the_uninterrupted_lifetime() {
+        let life = life();
+        for spec in specs() {
+            let full = live(&mut *build(&spec, &life, vec![start()], 9).unwrap(), &life);
+            for told in 0..full.len() {
+                let mut stored = full[..=told].to_vec();
+                stored[told].fitness = None; // asked, not told, when interrupted
+                let mut l = restore(&spec, &life, vec![start()], 9, &stored).unwrap();
+                assert_eq!(l.trials(), &full[..told], "{spec:?} after {told}");
+                assert_eq!(live(&mut *l, &life), full, "{spec:?} after {told}");
+            }
+        }
+    }
+
+    #[test]
     fn both_learners_keep_one_contract_for_tell_without_ask() {
         let life = life();
         for spec in specs() {
@@ -309,7 +310,11 @@ mod tests {
             for _ in 1..spec.trials() + 2 {
                 l.tell(0.5);
             }
-            assert_eq!(l.trials().len(), spec.trials(), "{spec:?}: tell past the budget");
+            assert_eq!(
+                l.trials().len(),
+                spec.trials(),
+                "{spec:?}: tell past the budget"
+            );
             assert!(l.ask().is_none());
         }
     }
@@ -331,7 +336,10 @@ mod tests {
         let mut short = start();
         short.genome.pop();
         let e = build(&bo, &life, vec![short], 1).err().unwrap();
-        assert!(matches!(e, LearnError::Bo(BoError::SeedLength { .. })), "{e}");
+        assert!(
+            matches!(e, LearnError::Bo(BoError::SeedLength { .. })),
+            "{e}"
+        );
     }
 
     #[test]
@@ -353,7 +361,13 @@ mod tests {
                 assert_eq!(r.learning, learning, "{spec:?} trial {i}");
             }
             let e = rerun(&spec, &life, 9, &stored, stored.len(), None).unwrap_err();
-            assert_eq!(e, LearnError::NoTrial { index: 3, stored: 3 });
+            assert_eq!(
+                e,
+                LearnError::NoTrial {
+                    index: 3,
+                    stored: 3
+                }
+            );
         }
     }
 
@@ -369,7 +383,10 @@ mod tests {
         // Another learning seed is another critic: episode 0 already re-runs differently.
         let e = rerun(&rl, &life, 10, &stored, 1, None).unwrap_err();
         assert!(
-            matches!(e, LearnError::Ddpg(DdpgError::FitnessMismatch { index: 0, .. })),
+            matches!(
+                e,
+                LearnError::Ddpg(DdpgError::FitnessMismatch { index: 0, .. })
+            ),
             "{e}"
         );
     }
