@@ -12,6 +12,7 @@
 use lamarck::body::BodyError;
 use lamarck::brain::GenomeError;
 use lamarck::evolve::EvolveError;
+use lamarck::learn::driver::LearnError;
 use lamarck::report::ReportError;
 use lamarck::scenario::ScenarioError;
 use lamarck::store::StoreError;
@@ -60,6 +61,7 @@ pub fn classify(e: &anyhow::Error) -> Exit {
             || cause.is::<ScenarioError>()
             || cause.is::<BodyError>()
             || cause.is::<GenomeError>()
+            || cause.is::<LearnError>()
         {
             Some(true)
         } else if let Some(s) = cause.downcast_ref::<StoreError>() {
