@@ -421,8 +421,153 @@ mod tests {
                 b = m;
             }
         }
-        // k = 0 has probability 1/4, so about a quarter (plus no-op changes) stay equal.
+        // k = 0 has probability 1/4, so about a quarter (plus no-op changes) stay equal; the
+        // exact distribution is pinned by the next test.
         assert!(unchanged > 20_000 && unchanged < 40_000, "{unchanged}");
+    }
+
+    /// What a mutation did, as far as the result shows it: 0 unchanged; 1-3 `add` applied
+    /// k = 1-3 times (k more voxels); 4-6 `delete` k times (k fewer); 7-9 `change`, leaving
+    /// 1-3 cells different (a cell changed twice may differ once, or not at all: then it is
+    /// bin 0). Adding and deleting always move the voxel count by exactly k (the frontier holds
+    /// empty cells only, the deleted cells are filled ones), so the bins tell op and k apart.
+    const BINS: usize = 10;
+
+    fn bin(before: &Body, after: &Body) -> usize {
+        let delta = after.voxel_count() as i64 - before.voxel_count() as i64;
+        let differing = (0..CELLS)
+            .filter(|&i| before.cells[i] != after.cells[i])
+            .count();
+        match delta {
+            0 if differing == 0 => 0,
+            0 => 6 + differing,
+            d if d > 0 => d as usize,
+            d => 3 + (-d) as usize,
+        }
+    }
+
+    /// Filled cells, and empty cells orthogonally next to a filled one, written out again from
+    /// SPEC §1 (not with the module's helpers) so the expectation is computed independently.
+    fn filled_of(cells: &[Voxel; CELLS]) -> Vec<usize> {
+        (0..CELLS).filter(|&i| cells[i] != Voxel::Empty).collect()
+    }
+
+    /// Adds to `out[bin]` the probability of every path of `k` deletions (each a uniform filled
+    /// cell) or `k` changes (a uniform filled cell to a uniform other type) from `cells` that
+    /// ends in a valid body.
+    fn enumerate(
+        start: &[Voxel; CELLS],
+        cells: [Voxel; CELLS],
+        delete: bool,
+        k: usize,
+        p: f64,
+        out: &mut [f64; BINS],
+    ) {
+        if k == 0 {
+            if validate(&cells).is_ok() {
+                let (a, b) = (Body { cells: *start }, Body { cells });
+                out[bin(&a, &b)] += p;
+            }
+            return;
+        }
+        let filled = filled_of(&cells);
+        for &cell in &filled {
+            if delete {
+                let mut next = cells;
+                next[cell] = Voxel::Empty;
+                enumerate(start, next, delete, k - 1, p / filled.len() as f64, out);
+            } else {
+                for v in Voxel::FILLED.into_iter().filter(|&v| v != cells[cell]) {
+                    let mut next = cells;
+                    next[cell] = v;
+                    enumerate(
+                        start,
+                        next,
+                        delete,
+                        k - 1,
+                        p / (3 * filled.len()) as f64,
+                        out,
+                    );
+                }
+            }
+        }
+    }
+
+    /// The exact distribution of `bin(body, body.mutate())`: op ~ U{add, change, delete} and
+    /// k ~ U{0..3} (12 equally likely pairs), each pair's paths weighted by their probability
+    /// and kept only when the result is valid, then renormalised (the retry loop). Adding k
+    /// voxels on the frontier keeps the body connected and its actuators, so it is valid
+    /// exactly when the grid has room for k more (when it fills up, the frontier is empty and
+    /// the attempt is rejected).
+    fn expected_bins(body: &Body) -> [f64; BINS] {
+        let mut w = [0.0; BINS];
+        for _op in 0..3 {
+            w[0] += 1.0 / 12.0; // k = 0: the body itself, valid
+        }
+        for k in 1..=3 {
+            if body.voxel_count() + k <= CELLS {
+                w[k] += 1.0 / 12.0;
+            }
+            enumerate(&body.cells, body.cells, true, k, 1.0 / 12.0, &mut w);
+            enumerate(&body.cells, body.cells, false, k, 1.0 / 12.0, &mut w);
+        }
+        let total: f64 = w.iter().sum();
+        w.map(|x| x / total)
+    }
+
+    /// Upper 1e-6 quantiles of the chi-square distribution with 1 to 9 degrees of freedom.
+    const CHI2_1E6: [f64; 9] = [
+        23.93, 27.63, 30.66, 33.38, 35.89, 38.26, 40.52, 42.70, 44.81,
+    ];
+
+    #[test]
+    fn operator_and_count_frequencies_match_the_exact_distribution_after_rejection() {
+        // A mid-size body; the smallest valid body (every deletion rejected, a change often
+        // removes its one actuator); a nearly full grid (no room to add 2 or 3); and a snake
+        // whose middle voxels are cut vertices (deletions often disconnect it).
+        let bodies = [
+            "00300/01330/11111/01010/01010",
+            "30000/10000/11000/01000/00000",
+            "11111/11111/11311/11111/11110",
+            "33333/00001/11111/10000/11111",
+        ];
+        let n = 40_000;
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        for text in bodies {
+            let body = Body::parse(text).unwrap();
+            let p = expected_bins(&body);
+            let mut observed = [0usize; BINS];
+            for _ in 0..n {
+                observed[bin(&body, &body.mutate(&mut rng))] += 1;
+            }
+            // Chi-square over the bins that can occur; the threshold is the 1e-6 quantile, so
+            // a correct implementation fails with probability 1e-6 per body (seeds are fixed:
+            // deterministic anyway). Impossible bins must stay empty.
+            let mut chi2 = 0.0;
+            let mut used = 0;
+            for b in 0..BINS {
+                let e = p[b] * n as f64;
+                if p[b] == 0.0 {
+                    assert_eq!(observed[b], 0, "{text}: bin {b} is impossible");
+                    continue;
+                }
+                assert!(e >= 5.0, "{text}: bin {b} expects {e:.1}: too few samples");
+                chi2 += (observed[b] as f64 - e).powi(2) / e;
+                used += 1;
+            }
+            let limit = CHI2_1E6[used - 2];
+            println!(
+                "{text}: chi2 {chi2:.2} on {} dof (limit {limit}); observed {observed:?}, \
+                 expected {:?}",
+                used - 1,
+                p.map(|x| (x * n as f64).round())
+            );
+            assert!(
+                chi2 < limit,
+                "{text}: observed {observed:?}, expected {:?}: chi2 {chi2:.1} >= {limit}",
+                p.map(|x| x * n as f64)
+            );
+        }
     }
 
     #[test]

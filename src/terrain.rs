@@ -229,6 +229,90 @@ mod tests {
         }
     }
 
+    /// The expected number of steps of `old` that `changed(c)` alters, computed exactly by
+    /// propagating the distribution of the new profile's state (previous step, height) column
+    /// by column, from SPEC §4 alone: at each column the allowed steps are 0, and ±1 only after
+    /// a flat step within the height bounds; the old step is kept with probability 1 - c if it
+    /// is allowed, and otherwise (or with probability c) the step is drawn uniformly from the
+    /// allowed ones, which may draw the old step again.
+    fn expected_changed_steps(old: &RuggedProfile, c: f64) -> f64 {
+        let levels = (MAX_HEIGHT - MIN_HEIGHT + 1) as usize;
+        // p[prev + 1][h - MIN_HEIGHT]: probability of the state after the previous column.
+        let mut p = vec![[0.0f64; 16]; 3];
+        p[1][0] = 1.0; // the flat start: last step 0, height 1
+        let mut expected = 0.0;
+        for i in FLAT_START..COLUMNS {
+            let o = old.steps()[i];
+            let mut next = vec![[0.0f64; 16]; 3];
+            for prev in -1i32..=1 {
+                for hi in 0..levels {
+                    let q = p[(prev + 1) as usize][hi];
+                    if q == 0.0 {
+                        continue;
+                    }
+                    let h = MIN_HEIGHT + hi as i32;
+                    let opts: Vec<i32> = (-1..=1)
+                        .filter(|&d| {
+                            d == 0 || (prev == 0 && (MIN_HEIGHT..=MAX_HEIGHT).contains(&(h + d)))
+                        })
+                        .collect();
+                    let n = opts.len() as f64;
+                    let old_allowed = opts.contains(&i32::from(o));
+                    for &d in &opts {
+                        let pd = if !old_allowed {
+                            1.0 / n
+                        } else if d == i32::from(o) {
+                            (1.0 - c) + c / n
+                        } else {
+                            c / n
+                        };
+                        if d != i32::from(o) {
+                            expected += q * pd;
+                        }
+                        next[(d + 1) as usize][(h + d - MIN_HEIGHT) as usize] += q * pd;
+                    }
+                }
+            }
+            p = next;
+        }
+        expected
+    }
+
+    #[test]
+    fn the_changed_step_count_matches_the_exact_expectation_for_every_c() {
+        // 10 000 profiles per c; the per-profile counts are independent, so the sum of
+        // (observed - expected) over profiles, divided by the root of the summed squared
+        // residuals, is a z score. |z| <= 5 fails a correct implementation with probability
+        // below 6e-7 per c (normal approximation, which 10 000 profiles make accurate); the
+        // seeds are fixed, so the test is deterministic anyway. The standard error is about
+        // 0.4 % of the expected count at c = 0.1, so a keep probability off by a tenth of c
+        // (or a redraw that excludes the old step) is tens of standard errors away.
+        for &c in &[0.05, 0.1, 0.2, 0.4, 1.0] {
+            let (mut observed, mut expected, mut residual2) = (0.0, 0.0, 0.0);
+            for seed in 0..10_000u64 {
+                let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x7e77a1);
+                let p = RuggedProfile::random(&mut rng);
+                let q = p.changed(c, &mut rng);
+                let x = q.changed_steps(&p) as f64;
+                let e = expected_changed_steps(&p, c);
+                observed += x;
+                expected += e;
+                residual2 += (x - e) * (x - e);
+            }
+            let z = (observed - expected) / residual2.sqrt();
+            let steps = (10_000 * (COLUMNS - FLAT_START)) as f64;
+            println!(
+                "c = {c}: changed rate {:.5}, expected {:.5}, z = {z:.2}",
+                observed / steps,
+                expected / steps
+            );
+            assert!(
+                z.abs() <= 5.0,
+                "c = {c}: {observed} steps changed, {expected:.1} expected (z = {z:.2})"
+            );
+        }
+    }
+
     #[test]
     fn stored_steps_are_checked() {
         let mut steps = vec![0i8; COLUMNS];

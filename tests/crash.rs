@@ -195,16 +195,15 @@ struct SmallDisk {
 }
 
 impl SmallDisk {
-    /// A disk for a test, or `None` (with the reason printed) where one cannot be mounted:
-    /// the tests that need it then skip.
-    fn for_test(dir: PathBuf, size: &str) -> Option<SmallDisk> {
-        if !is_root() {
-            eprintln!("skipped: mounting a size-limited tmpfs needs root");
-            return None;
-        }
-        SmallDisk::mount(dir, size)
-            .map_err(|why| eprintln!("skipped: {why}"))
-            .ok()
+    /// A disk for `test`, or `None` where one cannot be mounted: then the test fails in CI
+    /// and elsewhere skips, saying so on the terminal ([`cannot_set_up`]).
+    fn for_test(test: &str, dir: PathBuf, size: &str) -> Option<SmallDisk> {
+        let disk = if is_root() {
+            SmallDisk::mount(dir, size)
+        } else {
+            Err("mounting a size-limited tmpfs needs root".into())
+        };
+        disk.map_err(|why| cannot_set_up(test, &why)).ok()
     }
 
     fn mount(dir: PathBuf, size: &str) -> Result<SmallDisk, String> {
@@ -248,7 +247,11 @@ impl Drop for SmallDisk {
 fn a_full_disk_stops_the_run_clearly_and_it_resumes_to_the_same_result() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let Some(disk) = SmallDisk::for_test(d.join("small"), "2m") else {
+    let Some(disk) = SmallDisk::for_test(
+        "a_full_disk_stops_the_run_clearly_and_it_resumes_to_the_same_result",
+        d.join("small"),
+        "2m",
+    ) else {
         return;
     };
     let reference = d.join("reference.db");
@@ -373,7 +376,11 @@ fn a_disk_full_before_the_first_write_is_a_runtime_failure_and_the_run_starts_la
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     // 40 KB: too small even for the schema and the 32 KB -shm index of WAL mode.
-    let Some(disk) = SmallDisk::for_test(d.join("small"), "40k") else {
+    let Some(disk) = SmallDisk::for_test(
+        "a_disk_full_before_the_first_write_is_a_runtime_failure_and_the_run_starts_later",
+        d.join("small"),
+        "40k",
+    ) else {
         return;
     };
     let db = disk.dir.join("new.db");

@@ -171,28 +171,96 @@ fn restore_rebuilds_an_interrupted_lifetime_by_re_simulation() {
 /// per lifetime, so the FIFO buffer does wrap) keeps 10 full lifetimes within the test budget.
 const LEARNING_STEPS: usize = 250;
 
+/// One seed's lifetime, evaluated without learning: the start genome's plain-episode fitness,
+/// the mean plain fitness of the start genomes of the last 10 learning episodes (episodes
+/// 39-48; 49 is the final re-run), and the same for a random drift of equal size.
+#[derive(Debug)]
+struct Gains {
+    first: f64,
+    best: f64,
+    unlearned: f64,
+    learned: f64,
+    drifted: f64,
+}
+
+fn lifetime_gains(life: &Lifetime, config: &DdpgConfig, k: u64) -> Gains {
+    let start = random_seed(100 + k);
+    let mut l = learner(config.clone(), life, start.clone(), k);
+    let t = live(&mut l, life);
+    let late = &t[39..49];
+    // The control: each late genome's displacement from the start, gene by gene, with random
+    // signs. It moves the genome exactly as far, gene for gene, in a direction learning did
+    // not choose: parameter drift without learning.
+    let mut rng = seed::rng(seed::derive(k, 1, 0, seed::Purpose::Analysis));
+    let drifted: Vec<Vec<f64>> = late
+        .iter()
+        .map(|g| {
+            g.genome
+                .iter()
+                .zip(&start.genome)
+                .map(|(x, s0)| {
+                    let d = if rng.random_bool(0.5) { x - s0 } else { s0 - x };
+                    (s0 + d).clamp(-1.0, 1.0)
+                })
+                .collect()
+        })
+        .collect();
+    let mean = |v: &mut dyn Iterator<Item = f64>| v.sum::<f64>() / late.len() as f64;
+    Gains {
+        first: t[0].fitness.unwrap(),
+        best: best_of(&t).unwrap().fitness.unwrap(),
+        unlearned: life.evaluate(&start.genome),
+        learned: mean(&mut late.iter().map(|g| life.evaluate(&g.genome))),
+        drifted: mean(&mut drifted.iter().map(|g| life.evaluate(g))),
+    }
+}
+
+/// Mean and standard error of a sample.
+fn mean_se(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
+    (m, (var / n).sqrt())
+}
+
+/// The learning bound, separate from the test so the report can show a control failing it:
+/// judged on plain (noise-free, non-learning) episodes of the genomes, the late genomes walk
+/// farther than the start genome (mean gain over 10 seeds above 2 standard errors) and farther
+/// than a random drift of the same size (paired, again above 2 standard errors), the latter on
+/// at least 7 of 10 seeds. A learning rate of 0 leaves every genome at the start (gain 0 on
+/// every seed: fails); random parameter drift does not walk farther on average (fails).
+fn check_learning(results: &[Gains]) -> Result<String, String> {
+    let gain: Vec<f64> = results.iter().map(|r| r.learned - r.unlearned).collect();
+    let over_drift: Vec<f64> = results.iter().map(|r| r.learned - r.drifted).collect();
+    let (g, g_se) = mean_se(&gain);
+    let (d, d_se) = mean_se(&over_drift);
+    let beats_drift = over_drift.iter().filter(|&&x| x > 0.0).count();
+    let summary = format!(
+        "gain over the start genome {g:.4} ± {g_se:.4} (SE); over an equal random drift \
+         {d:.4} ± {d_se:.4}, positive on {beats_drift} of {} seeds",
+        results.len()
+    );
+    if g > 2.0 * g_se && g > 0.0 && d > 2.0 * d_se && d > 0.0 && beats_drift >= 7 {
+        Ok(summary)
+    } else {
+        Err(summary)
+    }
+}
+
 #[test]
-fn learning_beats_the_first_episode_on_most_seeds() {
+fn learned_genomes_walk_farther_than_the_start_and_than_an_equal_random_drift() {
     let life = life(LEARNING_STEPS);
+    let config = DdpgConfig::default();
     let seeds: Vec<u64> = (0..10).collect();
-    let results: Vec<(f64, f64, f64)> = std::thread::scope(|s| {
+    let results: Vec<Gains> = std::thread::scope(|s| {
         let handles: Vec<_> = seeds
             .chunks(5)
             .map(|chunk| {
-                let life = &life;
+                let (life, config) = (&life, &config);
                 s.spawn(move || {
                     chunk
                         .iter()
-                        .map(|&k| {
-                            let mut l =
-                                learner(DdpgConfig::default(), life, random_seed(100 + k), k);
-                            let t = live(&mut l, life);
-                            let first = t[0].fitness.unwrap();
-                            let best = best_of(&t).unwrap().fitness.unwrap();
-                            let last10 =
-                                t[39..49].iter().map(|t| t.fitness.unwrap()).sum::<f64>() / 10.0;
-                            (first, best, last10)
-                        })
+                        .map(|&k| lifetime_gains(life, config, k))
                         .collect::<Vec<_>>()
                 })
             })
@@ -203,30 +271,21 @@ fn learning_beats_the_first_episode_on_most_seeds() {
             .collect()
     });
     for (k, r) in results.iter().enumerate() {
-        println!(
-            "seed {k}: first {:.3}, best {:.3}, mean of episodes 40-49 {:.3}",
-            r.0, r.1, r.2
-        );
+        println!("seed {k}: {r:?}");
     }
-    // Without learning every episode repeats the first (see the lr = 0 test), so the best
-    // beats the first on 0 seeds; 10 of 10 are observed (9 of 10 with the first world
-    // version). A seed whose start is already near what lr = 1e-4 Adam steps reach in 49
-    // episodes may stay put, and the physics constants may still be tuned, so the test asks
-    // for a clear majority, 7 of 10.
-    let improved = results.iter().filter(|r| r.1 > r.0).count();
+    // The first learning episode of a fresh actor is the plain episode of its start genome
+    // only with lr = 0; here the actor already moves during episode 0, so compare like with
+    // like: plain episodes on both sides.
+    let improved = results.iter().filter(|r| r.best > r.first).count();
     println!("best beats first on {improved} of 10 seeds");
     assert!(
         improved >= 7,
-        "best beat the first episode on only {improved} of 10 seeds"
+        "best beat the first episode on {improved} of 10 seeds"
     );
-    // Learning, not just variation: the late episodes walk farther than the first on average
-    // (observed: +0.28 voxel lengths per episode, late episodes better on 8 of 10 seeds).
-    let gain = results.iter().map(|r| r.2 - r.0).sum::<f64>() / results.len() as f64;
-    println!("mean gain of episodes 40-49 over episode 1: {gain:.3}");
-    assert!(
-        gain > 0.0,
-        "late episodes are worse than the first on average: {gain}"
-    );
+    match check_learning(&results) {
+        Ok(summary) => println!("{summary}"),
+        Err(summary) => panic!("no learning: {summary}"),
+    }
 }
 
 /// Prints the benchmark figures: `cargo test --release --test ddpg_learning

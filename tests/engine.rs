@@ -7,7 +7,7 @@ use lamarck::scenario::Scenario;
 use lamarck::seed::{self, Purpose};
 use lamarck::store::Store;
 use std::path::{Path, PathBuf};
-use std::process::{Output, Stdio};
+use std::process::{Child, Output, Stdio};
 use std::time::Duration;
 
 mod common;
@@ -49,7 +49,8 @@ fn a_tiny_scenario_stores_what_it_ran() {
         let runs = store.runs().await.unwrap();
         assert_eq!(runs.len(), scenario.tasks().len());
         let mut lamarckian_bo_checked = 0;
-        let mut darwinian_checked = 0;
+        let mut lamarckian_rl_checked = 0;
+        let mut darwinian_checked = std::collections::BTreeMap::new();
         for (run, task) in runs.iter().zip(scenario.tasks()) {
             assert_eq!(run.run.condition, task.condition.name());
             let budget = scenario.trials(&task.condition);
@@ -101,6 +102,35 @@ fn a_tiny_scenario_stores_what_it_ran() {
                         assert_eq!(r.trials[expected.len()].trial.kind, TrialKind::Suggested);
                         lamarckian_bo_checked += 1;
                     }
+                    if lamarckian && !bo {
+                        // RL: the first episode starts from the genome at the start of the
+                        // parent's best episode (best fitness, the earlier on a tie), linked
+                        // to that trial; the offspring has no genome of its own, and its
+                        // before-learning fitness is that first episode's.
+                        let best = parent
+                            .trials
+                            .iter()
+                            .max_by(|a, b| {
+                                a.trial
+                                    .fitness
+                                    .total_cmp(&b.trial.fitness)
+                                    .then(b.trial.idx.cmp(&a.trial.idx))
+                            })
+                            .unwrap();
+                        let first = &r.trials[0];
+                        assert_eq!(first.trial.kind, TrialKind::Inherited);
+                        assert_eq!(first.trial.genome, best.trial.genome);
+                        assert_eq!(first.trial.source_trial_id, Some(best.id));
+                        assert_eq!(r.robot.robot.genome, None);
+                        assert_eq!(r.robot.robot.before_fitness, Some(first.trial.fitness));
+                        assert!(
+                            r.trials[1..]
+                                .iter()
+                                .all(|t| t.trial.kind == TrialKind::Episode
+                                    && t.trial.source_trial_id.is_none())
+                        );
+                        lamarckian_rl_checked += 1;
+                    }
                     if !lamarckian {
                         // The genome is the parent's plus exactly the seeded mutation.
                         let pg = parent.robot.robot.genome.as_ref().unwrap();
@@ -118,14 +148,24 @@ fn a_tiny_scenario_stores_what_it_ran() {
                             &r.trials[0].trial.genome, own,
                             "Darwinian trial 0 is the genome"
                         );
-                        darwinian_checked += 1;
+                        assert_eq!(r.trials[0].trial.kind, TrialKind::Initial);
+                        assert_eq!(
+                            r.robot.robot.before_fitness,
+                            Some(r.trials[0].trial.fitness),
+                            "Darwinian before-learning fitness is trial 0's"
+                        );
+                        *darwinian_checked.entry(bo).or_insert(0) += 1;
                     }
                 }
                 previous = robots;
             }
         }
-        assert!(lamarckian_bo_checked >= pop * (gens - 1));
-        assert!(darwinian_checked >= 2 * pop * (gens - 1));
+        // tiny has one run of each condition: every offspring of each was checked.
+        let offspring = pop * (gens - 1);
+        assert_eq!(lamarckian_bo_checked, offspring);
+        assert_eq!(lamarckian_rl_checked, offspring);
+        assert_eq!(darwinian_checked.get(&true), Some(&offspring), "BO");
+        assert_eq!(darwinian_checked.get(&false), Some(&offspring), "RL");
     });
 }
 
@@ -139,50 +179,115 @@ fn one_and_two_threads_give_identical_databases() {
     assert!(a == b, "databases differ between 1 and 2 threads");
 }
 
+/// Robots stored so far in `db`, read over a read-only connection while a run writes it
+/// (WAL: readers do not block the writer); `None` before the file or its schema exists.
+fn robots_stored(db: &Path) -> Option<i64> {
+    if !db.exists() {
+        return None;
+    }
+    rt().block_on(async {
+        let opts = sqlx::sqlite::SqliteConnectOptions::new()
+            .filename(db)
+            .read_only(true);
+        let mut c = <sqlx::SqliteConnection as sqlx::Connection>::connect_with(&opts)
+            .await
+            .ok()?;
+        let n = sqlx::query_scalar::<_, i64>("SELECT count(*) FROM robots")
+            .fetch_one(&mut c)
+            .await
+            .ok();
+        let _ = sqlx::Connection::close(c).await;
+        n
+    })
+}
+
+/// Starts `args` and waits until at least `robots` robots are stored, then returns the
+/// still-running child; `None` if the run ended first.
+fn start_and_wait_for_robots(args: &[&str], db: &Path, robots: i64) -> Option<Child> {
+    let mut child = lamarck()
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            return None;
+        }
+        if robots_stored(db).is_some_and(|n| n >= robots) {
+            return Some(child);
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// tiny stores 4 runs × 3 generations × 4 robots.
+const TINY_ROBOTS: i64 = 48;
+
 #[test]
-fn sigkill_at_random_points_then_resume_gives_the_uninterrupted_database() {
+fn sigkill_after_stored_robots_then_resume_gives_the_uninterrupted_database() {
     let dir = tempfile::tempdir().unwrap();
-    let started = std::time::Instant::now();
     let reference = tiny_db(dir.path(), "reference.db", "2");
-    // Kill moments are fractions of the uninterrupted run's duration, so they fall inside the
-    // run however fast the machine is; later attempts resume, with less work left.
-    let run_ms = started.elapsed().as_millis() as u64;
+    // Kills on an observed event, not a time: once 6, then 20, then 34 of the 48 robots are
+    // stored (each attempt resumes what the last left), so every kill lands mid-run however
+    // busy the machine is.
     let db = dir.path().join("killed.db");
     let dbs = db.to_str().unwrap();
-    let mut rng = seed::rng(42);
     let mut kills = 0;
-    let mut first = true;
-    for _ in 0..4 {
-        let args: Vec<&str> = if first {
+    for (attempt, at) in [6, 20, 34].into_iter().enumerate() {
+        let args: Vec<&str> = if attempt == 0 {
             vec!["run", TINY, "--db", dbs, "--threads", "2"]
         } else {
             vec!["resume", "--db", dbs, "--threads", "2"]
         };
-        let mut child = lamarck()
-            .args(&args)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        let wait_ms = run_ms * rand::RngExt::random_range(&mut rng, 10..60u64) / 100;
-        std::thread::sleep(Duration::from_millis(wait_ms));
-        if child.try_wait().unwrap().is_none() {
-            child.kill().unwrap(); // SIGKILL
+        let Some(mut child) = start_and_wait_for_robots(&args, &db, at) else {
+            panic!("attempt {attempt}: the run ended before {at} robots were stored");
+        };
+        child.kill().unwrap(); // SIGKILL
+        let status = child.wait().unwrap();
+        if std::os::unix::process::ExitStatusExt::signal(&status) == Some(9) {
             kills += 1;
         }
-        child.wait().unwrap();
-        first = false;
-        if !needs_resume(&db) {
-            break;
-        }
+        let stored = robots_stored(&db).unwrap();
+        assert!(
+            (at..TINY_ROBOTS).contains(&stored),
+            "attempt {attempt}: {stored} robots after the kill"
+        );
+        assert!(needs_resume(&db));
     }
+    assert_eq!(kills, 3, "every kill met a running process");
+    run_ok(&["resume", "--db", dbs, "--threads", "2"]);
+    assert!(dump(&db) == dump(&reference), "resumed database differs");
+}
+
+#[test]
+fn ctrl_c_exits_130_with_the_resume_hint_and_resume_gives_the_uninterrupted_database() {
+    let dir = tempfile::tempdir().unwrap();
+    let reference = tiny_db(dir.path(), "reference.db", "2");
+    let db = dir.path().join("interrupted.db");
+    let dbs = db.to_str().unwrap();
+    let child = start_and_wait_for_robots(&["run", TINY, "--db", dbs, "--threads", "2"], &db, 10)
+        .expect("the run ended before 10 robots were stored");
+    let sent = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
     assert!(
-        kills >= 1,
-        "the run was never killed: make the waits shorter"
+        err.contains(&format!("lamarck resume --db {dbs}")),
+        "no resume hint: {err}"
     );
-    if needs_resume(&db) {
-        run_ok(&["resume", "--db", dbs, "--threads", "2"]);
-    }
+    assert!(!err.contains("panicked"), "{err}");
+    // Every robot finished before the signal is stored, and the run is not done.
+    let stored = robots_stored(&db).unwrap();
+    assert!((10..TINY_ROBOTS).contains(&stored), "{stored} robots");
+    let status = String::from_utf8_lossy(&run_ok(&["status", "--db", dbs]).stdout).to_string();
+    assert!(status.contains("interrupted"), "{status}");
+    run_ok(&["resume", "--db", dbs, "--threads", "2"]);
+    assert!(!needs_resume(&db));
     assert!(dump(&db) == dump(&reference), "resumed database differs");
 }
 

@@ -89,6 +89,8 @@ fn task_databases_merge_into_the_single_process_database() {
     let again = run_ok(&["run", TINY, "--task-index", "0", "--db", s(&tasks[0])]);
     assert!(again.contains("nothing to do"), "{again}");
     assert!(dump(&tasks[0]) == before);
+    let inputs_before = file_hashes(d, "run-");
+    assert_eq!(inputs_before.len(), 4, "{inputs_before:?}");
     let out = d.join("all.db");
     let mut args = vec!["merge", s(&out)];
     args.extend(tasks.iter().map(|p| s(p)));
@@ -131,6 +133,37 @@ fn task_databases_merge_into_the_single_process_database() {
     );
     assert!(dump(&part) == dump(&whole));
     assert_eq!(ids(&part), ids(&whole));
+    // Six merges later the inputs are byte for byte what the tasks wrote. (Reading them in
+    // WAL mode leaves an empty -wal and a -shm index beside them, as `status` does: SQLite's
+    // read-only connections cannot remove those; the database files are what is compared.)
+    assert_eq!(
+        file_hashes(d, "run-"),
+        inputs_before,
+        "merge changed an input"
+    );
+}
+
+/// (name, hash of the bytes) of every `.db` file in `dir` whose name starts with `prefix`.
+fn file_hashes(dir: &Path, prefix: &str) -> Vec<(String, u64)> {
+    let mut out: Vec<(String, u64)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            let name = p.file_name().unwrap().to_string_lossy();
+            name.starts_with(prefix) && name.ends_with(".db")
+        })
+        .map(|p| {
+            let bytes = std::fs::read(&p).unwrap();
+            let mut h = std::collections::hash_map::DefaultHasher::new();
+            std::hash::Hash::hash(&bytes, &mut h);
+            (
+                p.file_name().unwrap().to_string_lossy().into_owned(),
+                std::hash::Hasher::finish(&h),
+            )
+        })
+        .collect();
+    out.sort();
+    out
 }
 
 /// A scenario of 12 tasks that run in about a tenth of a second each.

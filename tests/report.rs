@@ -275,6 +275,26 @@ fn compare_pairs_conditions_across_databases_with_hand_computed_u() {
     assert_eq!(f[7].parse::<f64>().unwrap(), 3.5);
     assert!((f[8].parse::<f64>().unwrap() - 3.5 / 9.0).abs() < 1e-12);
 
+    // --before compares the before-learning means instead (mean - 1 in the fixture): the
+    // medians move down by 1, the ranks and so U stay.
+    let text = stdout_ok(&["compare", "--csv", "--before", "--db", s(&a), s(&b)]);
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 2, "{text}");
+    let f: Vec<&str> = lines[1].split(',').collect();
+    assert_eq!(
+        (f[1], f[3]),
+        ("bo-darwinian-rugged-c10", "bo-lamarckian-rugged-c10")
+    );
+    assert_eq!((f[2], f[4]), ("1.5", "2.5"), "before-learning medians");
+    assert_eq!((f[5], f[6]), ("3", "3"));
+    assert_eq!(f[7].parse::<f64>().unwrap(), 3.5);
+    // The table form names the conditions and the same medians.
+    let table = stdout_ok(&["compare", "--before", "--db", s(&a), s(&b)]);
+    assert!(
+        table.contains("bo-darwinian-rugged-c10") && table.contains("1.5") && table.contains("2.5"),
+        "{table}"
+    );
+
     // Asking for more generations than the runs have says so; 0 is refused.
     let out = run(&["compare", "--last", "9", "--db", s(&a)]);
     assert!(out.status.success());

@@ -9,6 +9,8 @@ use lamarck::store::{
 };
 use std::path::{Path, PathBuf};
 
+mod common;
+
 const BODY: &str = "00300/01330/11111/01010/01010";
 
 /// Deterministic, varied genes (not all round numbers, so bit-exactness means something).
@@ -393,34 +395,50 @@ async fn another_programs_sqlite_database_is_refused_and_unchanged() {
     );
 }
 
-/// Whether this process can create files in `dir` despite its permissions (root can).
-fn can_write_into(dir: &Path) -> bool {
-    let probe = dir.join(".probe");
-    let ok = std::fs::write(&probe, b"x").is_ok();
-    let _ = std::fs::remove_file(&probe);
-    ok
-}
-
 #[tokio::test]
-async fn a_read_only_directory_gets_a_clear_error() {
+async fn a_read_only_directory_and_a_write_protected_database_get_clear_errors() {
     use std::os::unix::fs::PermissionsExt;
+    const TEST: &str = "a_read_only_directory_and_a_write_protected_database_get_clear_errors";
     let dir = tempfile::tempdir().unwrap();
-    let locked = dir.path().join("locked");
-    std::fs::create_dir(&locked).unwrap();
-    std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o555)).unwrap();
-    // Root ignores permission bits; then use sysfs, where nobody may create files.
-    let target = if can_write_into(&locked) {
-        let sys = Path::new("/sys");
-        assert!(
-            sys.is_dir() && !can_write_into(sys),
-            "running with rights to write anywhere and no read-only directory to test with"
-        );
-        sys.join("lamarck-store-test.db")
+    let volume = dir.path().join("volume");
+    std::fs::create_dir(&volume).unwrap();
+    let file = volume.join("protected.db");
+    Store::open(&file).await.unwrap().close().await;
+    // Root ignores permission bits, so as root the directory and the file are seen through
+    // read-only bind mounts (EROFS, as on a write-protected volume; the file's view sits in a
+    // writable directory, as a chmod 444 file does); anyone else gets permission bits.
+    let views = dir.path().join("views");
+    std::fs::create_dir(&views).unwrap();
+    let (ro_dir, protected, _mounts) = if common::is_root() {
+        let mounts = common::ReadOnlyMount::new(&volume, &dir.path().join("ro")).and_then(|d| {
+            common::ReadOnlyMount::new(&file, &views.join("protected.db")).map(|f| (d, f))
+        });
+        match mounts {
+            Ok((d, f)) => (d.path.clone(), f.path.clone(), Some((f, d))),
+            Err(why) => return common::cannot_set_up(TEST, &why),
+        }
     } else {
-        locked.join("lineage.db")
+        std::fs::set_permissions(&file, std::fs::Permissions::from_mode(0o444)).unwrap();
+        let locked = dir.path().join("locked");
+        std::fs::create_dir(&locked).unwrap();
+        std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o555)).unwrap();
+        (locked, file.clone(), None)
     };
+    assert!(
+        std::fs::write(ro_dir.join("probe"), b"x").is_err(),
+        "the read-only directory is writable"
+    );
+    assert!(
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(&protected)
+            .is_err(),
+        "the protected file is writable"
+    );
+
+    // A new database in a directory nobody may write into.
+    let target = ro_dir.join("lineage.db");
     let err = Store::open(&target).await.unwrap_err();
-    std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o755)).unwrap();
     assert!(matches!(err, StoreError::ReadOnly { .. }), "{err}");
     let msg = err.to_string();
     assert!(
@@ -429,22 +447,20 @@ async fn a_read_only_directory_gets_a_clear_error() {
     );
     assert!(!target.exists());
 
-    // A write-protected database file: SQLite would open it read-only without a word, so
-    // open must find out. Only testable where permission bits bind (not as root).
-    let file = dir.path().join("protected.db");
-    Store::open(&file).await.unwrap().close().await;
-    std::fs::set_permissions(&file, std::fs::Permissions::from_mode(0o444)).unwrap();
-    if !can_write_into_file(&file) {
-        let err = Store::open(&file).await.unwrap_err();
-        assert!(matches!(err, StoreError::ReadOnly { .. }), "{err}");
-        assert!(err.to_string().contains("protected.db"), "{err}");
-        // Reading it is still fine.
-        Store::open_read_only(&file).await.unwrap();
+    // An existing database that cannot be written: SQLite would open it read-only without a
+    // word, so open must find out.
+    let before = std::fs::read(&protected).unwrap();
+    let err = Store::open(&protected).await.unwrap_err();
+    assert!(matches!(err, StoreError::ReadOnly { .. }), "{err}");
+    assert!(err.to_string().contains("protected.db"), "{err}");
+    // Reading it is still fine, and nothing was changed.
+    let reader = Store::open_read_only(&protected).await.unwrap();
+    assert!(reader.runs().await.unwrap().is_empty());
+    reader.close().await;
+    assert!(std::fs::read(&protected).unwrap() == before);
+    if !common::is_root() {
+        std::fs::set_permissions(ro_dir, std::fs::Permissions::from_mode(0o755)).unwrap();
     }
-}
-
-fn can_write_into_file(file: &Path) -> bool {
-    std::fs::OpenOptions::new().append(true).open(file).is_ok()
 }
 
 #[tokio::test]
@@ -874,8 +890,62 @@ async fn a_failing_robot_in_a_batch_does_not_lose_the_others() {
         .map(|s| s.robot.robot.slot)
         .collect();
     assert_eq!(slots, vec![0, 1, 2, 3, 5, 6, 7, 8, 9]);
-    // Dropping every handle also lets the writer finish.
+}
+
+/// Tasks alive on the current runtime (the writer is one of them while it runs).
+fn alive_tasks() -> usize {
+    tokio::runtime::Handle::current()
+        .metrics()
+        .num_alive_tasks()
+}
+
+#[tokio::test]
+async fn dropping_every_handle_commits_what_was_queued_and_ends_the_writer() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(db(&dir, "dropped.db")).await.unwrap();
+    let before = alive_tasks();
+    let handle = LineageStore::spawn(store.clone());
+    assert_eq!(alive_tasks(), before + 1, "the writer task runs");
+    let run_id = handle.create_run(new_run("c", 0)).await.unwrap();
+    handle
+        .insert_generation(generation(run_id, 0))
+        .await
+        .unwrap();
+    // 40 robots queued by tasks holding the only other handles; the original handle is
+    // dropped while they wait, so the writer ends only when the last of them has its answer.
+    let n = 40u32;
+    let mut tasks = tokio::task::JoinSet::new();
+    for slot in 0..n {
+        let h = handle.clone();
+        tasks.spawn(async move {
+            h.insert_robot(
+                robot(run_id, 0, slot, None, f64::from(slot)),
+                own_trials(u64::from(slot), &[1.0, 2.0]),
+            )
+            .await
+        });
+    }
+    let_tasks_send().await;
     drop(handle);
+    while let Some(res) = tasks.join_next().await {
+        assert_eq!(res.unwrap().unwrap().1.len(), 2);
+    }
+    // Every handle is gone: the writer's queue is closed and drained, so its task ends.
+    for _ in 0..1000 {
+        if alive_tasks() == before {
+            break;
+        }
+        tokio::task::yield_now().await;
+    }
+    assert_eq!(alive_tasks(), before, "the writer task did not end");
+    let stored = store.robots(run_id, 0).await.unwrap();
+    assert_eq!(stored.len(), n as usize);
+    assert!(
+        stored
+            .iter()
+            .enumerate()
+            .all(|(i, s)| s.robot.robot.slot == i as u32 && s.trials.len() == 2)
+    );
 }
 
 /// Builds the same content, storing generation 1's robots in the given slot order; with

@@ -114,14 +114,32 @@ mod tests {
     }
 
     #[test]
-    fn a_short_measurement_gives_positive_finite_figures() {
-        let f = measure(1, 3);
-        for v in [
-            f.critic_update_us,
-            f.critic_update_gflops,
-            f.actor_update_us,
-        ] {
-            assert!(v.is_finite() && v > 0.0, "{f:?}");
+    fn the_figures_are_consistent_with_each_other_and_the_flop_count() {
+        let f = measure(3, 4);
+        assert!(
+            f.critic_update_us.is_finite() && f.critic_update_us > 0.0,
+            "{f:?}"
+        );
+        assert!(
+            f.actor_update_us.is_finite() && f.actor_update_us > 0.0,
+            "{f:?}"
+        );
+        // GFLOP/s is the counted work over the measured critic time, nothing else.
+        assert_eq!(
+            f.critic_update_gflops.to_bits(),
+            (critic_update_flops() / (f.critic_update_us * 1e3)).to_bits()
+        );
+        // Thread CPU time is available on Linux, and a single thread cannot use more CPU time
+        // than the wall time it ran for: each block's CPU window encloses its wall window by
+        // two clock reads only (well under 1 µs over 4 steps), so the medians keep that order.
+        if cfg!(target_os = "linux") {
+            for (cpu, wall) in [
+                (f.critic_update_cpu_us, f.critic_update_us),
+                (f.actor_update_cpu_us, f.actor_update_us),
+            ] {
+                let cpu = cpu.expect("thread CPU time on Linux");
+                assert!(cpu > 0.0 && cpu <= wall * 1.01 + 1.0, "{f:?}");
+            }
         }
     }
 }

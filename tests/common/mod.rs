@@ -106,3 +106,87 @@ pub fn is_root() -> bool {
         })
         .unwrap_or(false)
 }
+
+/// Whether this is CI (`CI=true`, which `.ci/run` sets and CI services set themselves).
+pub fn in_ci() -> bool {
+    std::env::var("CI").is_ok_and(|v| v == "true" || v == "1")
+}
+
+/// A check that needs a privileged setup (root, `mount`) which is not available here. In CI
+/// that is a failure: a check that cannot run must not pass silently. Elsewhere the test
+/// returns early and says so on the terminal: the line goes to the process's standard error
+/// directly, past the test harness's output capture, so `cargo test` shows it.
+pub fn cannot_set_up(test: &str, why: &str) {
+    assert!(
+        !in_ci(),
+        "{test}: cannot set up the check in CI (CI=true): {why}"
+    );
+    use std::io::Write;
+    let _ = writeln!(
+        std::io::stderr(),
+        "SKIPPED {test}: {why} (in CI, CI=true, this fails)"
+    );
+}
+
+/// A directory or file seen through a read-only bind mount, so that even root cannot write to
+/// it (EROFS, as on a write-protected volume); unmounted on drop. Needs root.
+pub struct ReadOnlyMount {
+    /// The read-only view.
+    pub path: std::path::PathBuf,
+}
+
+impl ReadOnlyMount {
+    /// Bind-mounts `source` (a directory or a file) read-only at `target`, which is created.
+    pub fn new(source: &Path, target: &Path) -> Result<ReadOnlyMount, String> {
+        if !is_root() {
+            return Err("a read-only bind mount needs root".into());
+        }
+        let made = if source.is_dir() {
+            std::fs::create_dir_all(target)
+        } else {
+            std::fs::File::create(target).map(drop)
+        };
+        made.map_err(|e| format!("{}: {e}", target.display()))?;
+        let mount = |args: &[&str]| -> Result<(), String> {
+            let out = Command::new("mount")
+                .args(args)
+                .output()
+                .map_err(|e| format!("cannot run mount: {e}"))?;
+            if out.status.success() {
+                Ok(())
+            } else {
+                Err(format!(
+                    "mount {}: {}",
+                    args.join(" "),
+                    String::from_utf8_lossy(&out.stderr).trim()
+                ))
+            }
+        };
+        mount(&["--bind", s(source), s(target)])?;
+        let view = ReadOnlyMount {
+            path: target.to_path_buf(),
+        };
+        // Older util-linux ignores `-o ro` on the first bind; the remount always applies it.
+        mount(&["-o", "remount,bind,ro", s(target)])?;
+        let writable = if source.is_dir() {
+            std::fs::write(target.join(".probe"), b"x").is_ok()
+        } else {
+            std::fs::OpenOptions::new()
+                .append(true)
+                .open(target)
+                .is_ok()
+        };
+        if writable {
+            return Err(format!("{} is still writable", target.display()));
+        }
+        Ok(view)
+    }
+}
+
+impl Drop for ReadOnlyMount {
+    fn drop(&mut self) {
+        // Lazily: a connection a failed test left open must not keep the mount (and the
+        // temporary directory under it) alive.
+        let _ = Command::new("umount").arg("-l").arg(&self.path).status();
+    }
+}

@@ -1,0 +1,334 @@
+//! The single-robot and inspection commands through the binary, each checked against what the
+//! library or the database says: `evaluate` prints the episode's fitness bit for bit, `learn`
+//! prints every trial and the best of them, `lineage` prints the stored ancestry chain, and
+//! `run --seed` replaces the master seed every run seed derives from.
+
+use lamarck::body::Body;
+use lamarck::episode::{EpisodeSpec, Goal, evaluate_genome};
+use lamarck::scenario::Scenario;
+use lamarck::terrain::Terrain;
+use rand::RngExt;
+use sqlx::Row;
+use std::path::{Path, PathBuf};
+
+mod common;
+use common::*;
+
+const BODY: &str = "00300/01330/11111/01010/01010";
+
+fn genome(n: usize, seed: u64) -> Vec<f64> {
+    let mut rng = lamarck::seed::rng(seed);
+    (0..n).map(|_| rng.random_range(-1.0..=1.0)).collect()
+}
+
+fn genome_file(dir: &Path, name: &str, g: &[f64]) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, serde_json::to_string(g).unwrap()).unwrap();
+    p
+}
+
+/// The one number `evaluate` prints.
+fn fitness_of(args: &[&str]) -> f64 {
+    let out = stdout_ok(args);
+    let line = out.trim();
+    line.parse()
+        .unwrap_or_else(|e| panic!("lamarck {args:?}: '{line}' is not a number: {e}"))
+}
+
+#[test]
+fn evaluate_prints_the_episode_fitness_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = genome(321, 5);
+    let file = genome_file(dir.path(), "g.json", &g);
+    let body = Body::parse(BODY).unwrap();
+    let spec = |goal, steps| EpisodeSpec {
+        steps,
+        goal,
+        ..EpisodeSpec::default()
+    };
+    let right = fitness_of(&[
+        "evaluate",
+        "--body",
+        BODY,
+        "--genome",
+        s(&file),
+        "--steps",
+        "120",
+    ]);
+    let want = evaluate_genome(&body, &Terrain::Flat, &spec(Goal::Right, 120), &g).unwrap();
+    assert_eq!(right.to_bits(), want.to_bits(), "{right} vs {want}");
+    assert_ne!(right, 0.0, "the robot moved");
+    // Without the sensor the brain does not know the goal: towards -x the same motion
+    // scores exactly minus.
+    let left = fitness_of(&[
+        "evaluate",
+        "--body",
+        BODY,
+        "--genome",
+        s(&file),
+        "--steps",
+        "120",
+        "--goal",
+        "left",
+    ]);
+    assert_eq!(left.to_bits(), (-right).to_bits());
+    // The default episode is SPEC's 500 steps.
+    let full = fitness_of(&["evaluate", "--body", BODY, "--genome", s(&file)]);
+    let want = evaluate_genome(&body, &Terrain::Flat, &spec(Goal::Right, 500), &g).unwrap();
+    assert_eq!(full.to_bits(), want.to_bits());
+    // A random genome is drawn from --seed: the same seed, the same fitness; rugged ground
+    // (also drawn from --seed) is another episode.
+    let random = |seed: &str, terrain: &str| {
+        fitness_of(&[
+            "evaluate",
+            "--body",
+            BODY,
+            "--random-genome",
+            "--seed",
+            seed,
+            "--steps",
+            "100",
+            "--terrain",
+            terrain,
+        ])
+    };
+    assert_eq!(random("3", "flat").to_bits(), random("3", "flat").to_bits());
+    assert_ne!(random("3", "flat"), random("4", "flat"));
+    assert_ne!(random("3", "flat"), random("3", "rugged"));
+
+    // With the sensor a genome has 331 values: a 321-value file is refused, naming both.
+    let t = expect(
+        &["evaluate", "--body", BODY, "--genome", s(&file), "--sensor"],
+        2,
+        &["331"],
+    );
+    assert!(t.contains("321"), "{t}");
+    let g331 = genome_file(dir.path(), "g331.json", &genome(331, 6));
+    let sensed = fitness_of(&[
+        "evaluate",
+        "--body",
+        BODY,
+        "--genome",
+        s(&g331),
+        "--sensor",
+        "--steps",
+        "120",
+    ]);
+    let mut sensor_spec = spec(Goal::Right, 120);
+    sensor_spec.sensor = true;
+    let want = evaluate_genome(&body, &Terrain::Flat, &sensor_spec, &genome(331, 6)).unwrap();
+    assert_eq!(sensed.to_bits(), want.to_bits());
+}
+
+/// (index, kind, fitness as printed) of `learn`'s trial lines, and its best line's (index,
+/// fitness as printed).
+fn learn_output(out: &str) -> (Vec<(usize, String, String)>, (usize, String)) {
+    let mut trials = Vec::new();
+    let mut best = None;
+    for line in out.lines() {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        match f.as_slice() {
+            ["trial", i, kind, fitness] => {
+                trials.push((i.parse().unwrap(), kind.to_string(), fitness.to_string()))
+            }
+            ["best:", "trial", i, "fitness", fitness, ..] => {
+                best = Some((i.parse().unwrap(), fitness.to_string()))
+            }
+            _ => panic!("unexpected line in learn's output: '{line}'\n{out}"),
+        }
+    }
+    (trials, best.expect("a best line"))
+}
+
+#[test]
+fn learn_prints_every_trial_and_the_best_one() {
+    let walker = "00000/00000/03330/01010/01010";
+    for (learner, trials, later) in [("bo", 5, "suggested"), ("rl", 4, "episode")] {
+        let args = [
+            "learn",
+            "--body",
+            walker,
+            "--learner",
+            learner,
+            "--trials",
+            &trials.to_string(),
+            "--steps",
+            "60",
+            "--seed",
+            "2",
+        ];
+        let out = stdout_ok(&args);
+        let (lines, best) = learn_output(&out);
+        assert_eq!(lines.len(), trials, "{out}");
+        for (k, (i, kind, _)) in lines.iter().enumerate() {
+            assert_eq!(*i, k, "{out}");
+            assert_eq!(kind, if k == 0 { "initial" } else { later }, "{out}");
+        }
+        // The best line names a trial with the highest printed fitness, and prints it.
+        let value = |f: &str| f.parse::<f64>().unwrap();
+        let top = lines
+            .iter()
+            .map(|l| value(&l.2))
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(value(&best.1), top, "{out}");
+        assert_eq!(value(&lines[best.0].2), top, "{out}");
+        // Deterministic: the same seed prints the same trials.
+        assert_eq!(learn_output(&stdout_ok(&args)).0, lines);
+    }
+    // BO's trial 0 is the random genome of --seed, as `evaluate --random-genome` runs it.
+    let out = stdout_ok(&[
+        "learn", "--body", walker, "--trials", "2", "--steps", "60", "--seed", "2",
+    ]);
+    let plain = fitness_of(&[
+        "evaluate",
+        "--body",
+        walker,
+        "--random-genome",
+        "--steps",
+        "60",
+        "--seed",
+        "2",
+    ]);
+    assert_eq!(learn_output(&out).0[0].2, format!("{plain:.4}"), "{out}");
+}
+
+#[test]
+fn lineage_prints_the_stored_ancestry_chain() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("tiny.db");
+    // Task 0 of tiny: bo-lamarckian-rugged-c10, run 1, 3 generations.
+    run_ok(&["run", TINY, "--db", s(&db), "--task-index", "0"]);
+    let robot = lamarck::store::ids::robot_id(1, 2, 1);
+    let out = stdout_ok(&["lineage", "--db", s(&db), "--robot", &robot.to_string()]);
+    let mut lines = out.lines();
+    let header: Vec<&str> = lines.next().unwrap().split_whitespace().collect();
+    assert_eq!(
+        header,
+        [
+            "robot",
+            "run",
+            "gen",
+            "slot",
+            "body",
+            "fitness",
+            "before",
+            "inherited",
+            "(improved)"
+        ]
+    );
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split_whitespace().map(str::to_string).collect())
+        .collect();
+    // The chain from the database itself: each robot's parent, its inherited trials and how
+    // many of them beat the parent's trial they copy.
+    let chain: Vec<Vec<String>> = rt().block_on(async {
+        let pool = read_only_pool(&db).await;
+        let mut chain = Vec::new();
+        let mut id = Some(robot);
+        while let Some(r) = id {
+            let row = sqlx::query(
+                "SELECT r.run_id, r.generation, r.slot, r.body, r.fitness, r.before_fitness, \
+                 r.parent_id, \
+                 (SELECT count(*) FROM trials t WHERE t.robot_id = r.id AND t.kind = 'inherited'), \
+                 (SELECT count(*) FROM trials t JOIN trials p ON p.id = t.source_trial_id \
+                  WHERE t.robot_id = r.id AND t.fitness > p.fitness) \
+                 FROM robots r WHERE r.id = ?",
+            )
+            .bind(r)
+            .fetch_one(&pool)
+            .await
+            .unwrap();
+            chain.push(vec![
+                r.to_string(),
+                row.get::<i64, _>(0).to_string(),
+                row.get::<i64, _>(1).to_string(),
+                row.get::<i64, _>(2).to_string(),
+                row.get::<String, _>(3),
+                format!("{:.3}", row.get::<f64, _>(4)),
+                format!("{:.3}", row.get::<f64, _>(5)),
+                row.get::<i64, _>(7).to_string(),
+                format!("({})", row.get::<i64, _>(8)),
+            ]);
+            id = row.get(6);
+        }
+        pool.close().await;
+        chain
+    });
+    assert_eq!(chain.len(), 3, "generations 2, 1, 0");
+    assert_eq!(rows, chain, "{out}");
+    // An id no robot has is an error naming it.
+    let out = run(&["lineage", "--db", s(&db), "--robot", "5"]);
+    assert!(!out.status.success());
+    assert!(text(&out).contains("robot 5"), "{}", text(&out));
+}
+
+/// tiny cut down to 2 generations of 2 robots: 4 runs of a fraction of a second.
+fn micro(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(TINY)
+        .unwrap()
+        .replace("population = 4", "population = 2")
+        .replace("generations = 3", "generations = 2")
+        .replace("steps = 40", "steps = 20");
+    let p = dir.join("micro.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn run_seeds(db: &Path) -> Vec<(String, i64, u64)> {
+    rt().block_on(async {
+        let pool = read_only_pool(db).await;
+        let rows = sqlx::query("SELECT condition, repetition, seed FROM runs ORDER BY id")
+            .fetch_all(&pool)
+            .await
+            .unwrap();
+        pool.close().await;
+        rows.iter()
+            .map(|r| (r.get(0), r.get(1), r.get::<i64, _>(2) as u64))
+            .collect()
+    })
+}
+
+#[test]
+fn run_seed_replaces_the_master_seed_of_every_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = micro(d);
+    let scenario = Scenario::load(&sc).unwrap();
+    let (plain, seeded, again) = (d.join("plain.db"), d.join("seeded.db"), d.join("again.db"));
+    run_ok(&["run", s(&sc), "--db", s(&plain), "--threads", "2"]);
+    run_ok(&[
+        "run",
+        s(&sc),
+        "--db",
+        s(&seeded),
+        "--seed",
+        "99",
+        "--threads",
+        "2",
+    ]);
+    run_ok(&[
+        "run",
+        s(&sc),
+        "--db",
+        s(&again),
+        "--seed",
+        "99",
+        "--threads",
+        "1",
+    ]);
+
+    let with_seed = |master: u64| -> Vec<(String, i64, u64)> {
+        let mut sc = scenario.clone();
+        sc.seed = master;
+        sc.tasks()
+            .iter()
+            .map(|t| (t.condition.name(), t.repetition as i64, t.seed))
+            .collect()
+    };
+    assert_eq!(run_seeds(&plain), with_seed(scenario.seed));
+    assert_eq!(run_seeds(&seeded), with_seed(99));
+    assert_ne!(scenario.seed, 99);
+    // Another master seed is another experiment; the same one is the same database.
+    assert!(dump(&seeded) != dump(&plain));
+    assert!(dump(&seeded) == dump(&again));
+}
