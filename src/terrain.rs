@@ -244,9 +244,8 @@ mod tests {
         for i in FLAT_START..COLUMNS {
             let o = old.steps()[i];
             let mut next = vec![[0.0f64; 16]; 3];
-            for prev in -1i32..=1 {
-                for hi in 0..levels {
-                    let q = p[(prev + 1) as usize][hi];
+            for (prev, row) in (-1i32..=1).zip(&p) {
+                for (hi, &q) in row.iter().enumerate().take(levels) {
                     if q == 0.0 {
                         continue;
                     }

@@ -120,9 +120,11 @@ fn evaluate_prints_the_episode_fitness_bit_for_bit() {
     assert_eq!(sensed.to_bits(), want.to_bits());
 }
 
-/// (index, kind, fitness as printed) of `learn`'s trial lines, and its best line's (index,
-/// fitness as printed).
-fn learn_output(out: &str) -> (Vec<(usize, String, String)>, (usize, String)) {
+/// A trial line of `learn`: index, kind, fitness as printed.
+type TrialLine = (usize, String, String);
+
+/// `learn`'s trial lines, and its best line's (index, fitness as printed).
+fn learn_output(out: &str) -> (Vec<TrialLine>, (usize, String)) {
     let mut trials = Vec::new();
     let mut best = None;
     for line in out.lines() {
