@@ -171,28 +171,104 @@ fn restore_rebuilds_an_interrupted_lifetime_by_re_simulation() {
 /// per lifetime, so the FIFO buffer does wrap) keeps 10 full lifetimes within the test budget.
 const LEARNING_STEPS: usize = 250;
 
+/// One seed's lifetime, evaluated without learning: the start genome's plain-episode fitness,
+/// the mean plain fitness of the start genomes of the last 10 learning episodes (episodes
+/// 39-48; 49 is the final re-run), and the same for a random drift of equal size.
+#[derive(Debug)]
+struct Gains {
+    first: f64,
+    best: f64,
+    unlearned: f64,
+    learned: f64,
+    drifted: f64,
+}
+
+fn lifetime_gains(life: &Lifetime, config: &DdpgConfig, k: u64) -> Gains {
+    let start = random_seed(100 + k);
+    let mut l = learner(config.clone(), life, start.clone(), k);
+    let t = live(&mut l, life);
+    let late = &t[39..49];
+    // The control: each late genome's displacement from the start, gene by gene, with random
+    // signs. It moves the genome exactly as far, gene for gene, in a direction learning did
+    // not choose: parameter drift without learning.
+    let mut rng = seed::rng(seed::derive(k, 1, 0, seed::Purpose::Analysis));
+    let drifted: Vec<Vec<f64>> = late
+        .iter()
+        .map(|g| {
+            g.genome
+                .iter()
+                .zip(&start.genome)
+                .map(|(x, s0)| {
+                    let d = if rng.random_bool(0.5) { x - s0 } else { s0 - x };
+                    (s0 + d).clamp(-1.0, 1.0)
+                })
+                .collect()
+        })
+        .collect();
+    let mean = |v: &mut dyn Iterator<Item = f64>| v.sum::<f64>() / late.len() as f64;
+    Gains {
+        first: t[0].fitness.unwrap(),
+        best: best_of(&t).unwrap().fitness.unwrap(),
+        unlearned: life.evaluate(&start.genome),
+        learned: mean(&mut late.iter().map(|g| life.evaluate(&g.genome))),
+        drifted: mean(&mut drifted.iter().map(|g| life.evaluate(g))),
+    }
+}
+
+/// Mean and standard error of a sample.
+fn mean_se(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
+    (m, (var / n).sqrt())
+}
+
+/// Smallest per-seed gain (voxel lengths) that counts as walking farther. With a learning rate
+/// of 0 the genomes still pass through the actor's f32 parameters, which moves plain fitness
+/// by rounding only (below 1e-15 when measured); learning moves it by 0.01 to 1.
+const MIN_GAIN: f64 = 1e-3;
+
+/// The learning bound, separate from the test so a control can be swapped in: judged on
+/// plain (non-learning) episodes of the genomes, the late genomes walk farther than the start
+/// genome, by more than 0.05 voxel lengths on average and by more than [`MIN_GAIN`] on at least
+/// 7 of 10 seeds. A learning rate of 0 leaves every genome at its start (up to f32 rounding),
+/// which fails both (measured: mean 0.0000, 0 of 10 seeds).
+///
+/// The equal-size random drift is reported, not bounded: drifting away from a start that walks
+/// backwards already gains (regression to the mean), and with 10 seeds learning's margin over
+/// it (+0.19 ± 0.10 when this was written, 6 of 10 seeds) is under 2 standard errors.
+fn check_learning(results: &[Gains]) -> Result<String, String> {
+    let gain: Vec<f64> = results.iter().map(|r| r.learned - r.unlearned).collect();
+    let drift: Vec<f64> = results.iter().map(|r| r.drifted - r.unlearned).collect();
+    let (g, g_se) = mean_se(&gain);
+    let (d, d_se) = mean_se(&drift);
+    let improved = gain.iter().filter(|&&x| x > MIN_GAIN).count();
+    let summary = format!(
+        "late genomes gain {g:.4} ± {g_se:.4} (SE) over the start genome, positive on \
+         {improved} of {n} seeds (by > {MIN_GAIN}); an equal random drift gains {d:.4} ± {d_se:.4}",
+        n = results.len()
+    );
+    if g > 0.05 && improved >= 7 {
+        Ok(summary)
+    } else {
+        Err(summary)
+    }
+}
+
 #[test]
-fn learning_beats_the_first_episode_on_most_seeds() {
+fn learned_genomes_walk_farther_than_the_start_genome() {
     let life = life(LEARNING_STEPS);
+    let config = DdpgConfig::default();
     let seeds: Vec<u64> = (0..10).collect();
-    let results: Vec<(f64, f64, f64)> = std::thread::scope(|s| {
+    let results: Vec<Gains> = std::thread::scope(|s| {
         let handles: Vec<_> = seeds
             .chunks(5)
             .map(|chunk| {
-                let life = &life;
+                let (life, config) = (&life, &config);
                 s.spawn(move || {
                     chunk
                         .iter()
-                        .map(|&k| {
-                            let mut l =
-                                learner(DdpgConfig::default(), life, random_seed(100 + k), k);
-                            let t = live(&mut l, life);
-                            let first = t[0].fitness.unwrap();
-                            let best = best_of(&t).unwrap().fitness.unwrap();
-                            let last10 =
-                                t[39..49].iter().map(|t| t.fitness.unwrap()).sum::<f64>() / 10.0;
-                            (first, best, last10)
-                        })
+                        .map(|&k| lifetime_gains(life, config, k))
                         .collect::<Vec<_>>()
                 })
             })
@@ -203,29 +279,19 @@ fn learning_beats_the_first_episode_on_most_seeds() {
             .collect()
     });
     for (k, r) in results.iter().enumerate() {
-        println!(
-            "seed {k}: first {:.3}, best {:.3}, mean of episodes 40-49 {:.3}",
-            r.0, r.1, r.2
-        );
+        println!("seed {k}: {r:?}");
     }
-    // Without learning every episode repeats the first (see the lr = 0 test), so the best
-    // beats the first on 0 seeds; 10 of 10 are observed (9 of 10 with the first world
-    // version). A seed whose start is already near what lr = 1e-4 Adam steps reach in 49
-    // episodes may stay put, and the physics constants may still be tuned, so the test asks
-    // for a clear majority, 7 of 10.
-    let improved = results.iter().filter(|r| r.1 > r.0).count();
+    match check_learning(&results) {
+        Ok(summary) => println!("{summary}"),
+        Err(summary) => panic!("no learning: {summary}"),
+    }
+    // Kept from the first version of this test: weak alone (any drift passes it), and
+    // check_learning is the bound that matters.
+    let improved = results.iter().filter(|r| r.best > r.first).count();
     println!("best beats first on {improved} of 10 seeds");
     assert!(
         improved >= 7,
-        "best beat the first episode on only {improved} of 10 seeds"
-    );
-    // Learning, not just variation: the late episodes walk farther than the first on average
-    // (observed: +0.28 voxel lengths per episode, late episodes better on 8 of 10 seeds).
-    let gain = results.iter().map(|r| r.2 - r.0).sum::<f64>() / results.len() as f64;
-    println!("mean gain of episodes 40-49 over episode 1: {gain:.3}");
-    assert!(
-        gain > 0.0,
-        "late episodes are worse than the first on average: {gain}"
+        "best beat the first episode on {improved} of 10 seeds"
     );
 }
 
