@@ -200,7 +200,7 @@ fn lineage_prints_the_stored_ancestry_chain() {
     let db = dir.path().join("tiny.db");
     // Task 0 of tiny: bo-lamarckian-rugged-c10, run 1, 3 generations.
     run_ok(&["run", TINY, "--db", s(&db), "--task-index", "0"]);
-    let robot = lamarck::store::ids::robot_id(1, 2, 1);
+    let robot = lamarck::ids::robot_id(1, 2, 1);
     let out = stdout_ok(&["lineage", "--db", s(&db), "--robot", &robot.to_string()]);
     let mut lines = out.lines();
     let header: Vec<&str> = lines.next().unwrap().split_whitespace().collect();
@@ -258,9 +258,9 @@ fn lineage_prints_the_stored_ancestry_chain() {
     });
     assert_eq!(chain.len(), 3, "generations 2, 1, 0");
     assert_eq!(rows, chain, "{out}");
-    // An id no robot has is an error naming it.
+    // An id no robot has is a usage error (exit 2) naming it.
     let out = run(&["lineage", "--db", s(&db), "--robot", "5"]);
-    assert!(!out.status.success());
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out));
     assert!(text(&out).contains("robot 5"), "{}", text(&out));
 }
 
@@ -333,4 +333,35 @@ fn run_seed_replaces_the_master_seed_of_every_run() {
     // Another master seed is another experiment; the same one is the same database.
     assert!(dump(&seeded) != dump(&plain));
     assert!(dump(&seeded) == dump(&again));
+}
+
+/// `lamarck tasks ... | head`: the reader going away is success, not a failure or a panic.
+#[test]
+fn a_closed_pipe_is_success() {
+    use std::io::Read;
+    use std::process::{Command, Stdio};
+    // The paper's six files four times over: about 140 KB, more than a pipe buffers, so the
+    // writer is still writing when the reader has gone.
+    let files: Vec<String> = (0..4)
+        .flat_map(|_| std::fs::read_dir("scenarios/paper").unwrap())
+        .map(|e| e.unwrap().path().display().to_string())
+        .collect();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_lamarck"))
+        .arg("tasks")
+        .args(&files)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdout = child.stdout.take().unwrap();
+    let mut first = [0u8; 100];
+    stdout.read_exact(&mut first).unwrap();
+    drop(stdout);
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out));
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
