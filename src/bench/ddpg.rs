@@ -129,16 +129,13 @@ mod tests {
             f.critic_update_gflops.to_bits(),
             (critic_update_flops() / (f.critic_update_us * 1e3)).to_bits()
         );
-        // Thread CPU time is available on Linux, and a single thread cannot use more CPU time
-        // than the wall time it ran for: each block's CPU window encloses its wall window by
-        // two clock reads only (well under 1 µs over 4 steps), so the medians keep that order.
+        // Thread CPU time is reported on Linux. It is not compared with the wall time: on this
+        // shared VM the guest's per-thread CPU clock ran 2 % ahead of the wall clock under load
+        // (346 µs of CPU in 340 µs of wall time), so such a bound would only measure the host.
         if cfg!(target_os = "linux") {
-            for (cpu, wall) in [
-                (f.critic_update_cpu_us, f.critic_update_us),
-                (f.actor_update_cpu_us, f.actor_update_us),
-            ] {
+            for cpu in [f.critic_update_cpu_us, f.actor_update_cpu_us] {
                 let cpu = cpu.expect("thread CPU time on Linux");
-                assert!(cpu > 0.0 && cpu <= wall * 1.01 + 1.0, "{f:?}");
+                assert!(cpu.is_finite() && cpu > 0.0, "{f:?}");
             }
         }
     }

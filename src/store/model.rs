@@ -118,26 +118,11 @@ impl Store {
     }
 
     /// The run's last finished generation (its statistics stored), `None` before generation
-    /// 0 finishes. Generations finish in order, so every generation before it is finished too
-    /// and `generation + 1` of them are complete.
+    /// 0 finishes; `generation + 1` generations are complete.
     pub async fn last_finished_generation(
         &self,
         run_id: i64,
     ) -> Result<Option<GenerationRow>, StoreError> {
-        let row = sqlx::query(AssertSqlSafe(format!(
-            "SELECT {} FROM generations WHERE run_id = ? AND mean_fitness IS NOT NULL \
-             AND best_fitness IS NOT NULL ORDER BY generation DESC LIMIT 1",
-            super::read::GENERATION_COLUMNS
-        )))
-        .bind(run_id)
-        .fetch_optional(&self.pool)
-        .await
-        .map_err(|e| {
-            self.err(
-                format!("reading the last finished generation of run {run_id}"),
-                e,
-            )
-        })?;
-        row.map(|r| self.generation_row(&r)).transpose()
+        Ok(self.finished_generations(run_id).await?.pop())
     }
 }
