@@ -11,6 +11,11 @@ use rand_chacha::ChaCha8Rng;
 
 const L2: f32 = VOXEL * VOXEL;
 
+/// How far a ball may sink into the terrain (its radius is 10 mm): what the contact parameters (120 Hz, allowed error
+/// 0.5 mm, prediction distance 5 mm) hold it to under random actions, with a margin. Measured
+/// worst over 200 random bodies per terrain: see docs/WORLD.md.
+const MAX_PENETRATION: f32 = 0.005;
+
 fn world(body: &str, terrain: &Terrain, setup: Setup) -> World {
     World::with_setup(
         &Body::parse(body).unwrap(),
@@ -170,7 +175,7 @@ fn stability(terrain: &Terrain, n: usize, seed: u64) {
                 let surface = terrain.height_at((p[0] / VOXEL) as f64) as f32 * VOXEL;
                 let depth = surface - (p[1] - BALL_RADIUS);
                 assert!(
-                    depth <= BALL_RADIUS + 1e-5,
+                    depth <= MAX_PENETRATION,
                     "body {b} {body}: a ball is {depth} m below the surface at step {t}"
                 );
             }
@@ -377,17 +382,23 @@ fn open_loop(body: &Body, table: &[Vec<f32>], original: &Body, mirrored: bool) -
 
 #[test]
 fn a_mirrored_body_with_mirrored_actions_walks_the_other_way() {
-    // Rapier solves constraints sequentially in body order, which is not mirror-symmetric, and
-    // legged contact dynamics amplify the difference: over many open-loop gaits the mirrored
-    // distance typically differs by 20-60 %. This pins one steady, non-chaotic gait.
-    let body = Body::parse("00000/00000/31110/41011/40001").unwrap();
+    // Rapier solves constraints sequentially, which is not mirror-symmetric, and legged contact
+    // dynamics amplify the difference: over random clock-only gaits the mirrored distance
+    // differs by a median of 17 % (`mirror_images_walk_alike_over_many_bodies`). This pins one
+    // steady, non-chaotic gait: a symmetric three-legged body whose actuators run a travelling
+    // wave, which mirrored runs the other way (periods 8 with phase shifts 1.5, 2 and 2.5 all
+    // agree within 9 %). World version 1's pinned gait (body 00000/00000/31110/41011/40001)
+    // moved mostly by creep; without creep it travels 0.06 voxels.
+    let body = Body::parse("00000/00000/04440/01010/01010").unwrap();
     let mirror = body.mirror();
     let n_act = body.actuators().len();
-    // A periodic gait: each actuator a sine shifted by 1 rad, period 4 control steps.
-    let table: Vec<Vec<f32>> = (0..4)
+    // A periodic gait: each actuator a sine shifted by 2 rad, period 8 control steps.
+    let table: Vec<Vec<f32>> = (0..8)
         .map(|k| {
             (0..n_act)
-                .map(|a| 1.1 + 0.5 * (k as f32 * std::f32::consts::FRAC_PI_2 + a as f32).sin())
+                .map(|a| {
+                    1.1 + 0.5 * (k as f32 * std::f32::consts::FRAC_PI_4 + 2.0 * a as f32).sin()
+                })
                 .collect()
         })
         .collect();
@@ -424,6 +435,20 @@ fn a_mirrored_body_with_mirrored_actions_walks_the_other_way() {
         None,
     );
     assert_eq!(fl, -f);
+}
+
+#[test]
+fn mirror_images_walk_alike_over_many_bodies() {
+    // 60 random bodies, each with a random clock-only controller, against their mirror images
+    // with the goal mirrored (docs/WORLD.md: median and p90 of the relative difference over
+    // 100 bodies). Sequential Gauss-Seidel is not mirror-symmetric, so the two differ; a
+    // handedness bug (say, friction or a sensor sign favouring +x) would push the median to 1
+    // or beyond.
+    let bodies = lamarck::world::validity::random_bodies(60, 2719);
+    let f = lamarck::world::validity::mirror(&bodies, 2720);
+    assert!(f.episodes >= 15, "too few moving episodes: {f:?}");
+    assert!(f.median_rel < 0.35, "{f:?}");
+    assert!(f.p90_rel < 1.5, "{f:?}");
 }
 
 #[test]

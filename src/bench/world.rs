@@ -4,6 +4,9 @@
 //!
 //! Everything is seeded, so two runs time the same work; the figures still vary with machine
 //! load, which is why they are reported, never asserted.
+//!
+//! It also reports the world's validity figures (docs/WORLD.md): creep of constant actions,
+//! mirror handedness and landscape roughness, over random bodies drawn from seeds no test uses.
 
 use crate::body::Body;
 use crate::brain::{Brain, param_count};
@@ -11,6 +14,7 @@ use crate::episode::{self, EpisodeSpec};
 use crate::seed;
 use crate::terrain::{RuggedProfile, Terrain};
 use crate::world::World;
+use crate::world::validity::{self, CreepFigures, LandscapeFigures, MirrorFigures};
 use rand::RngExt;
 use serde::Serialize;
 use std::time::Instant;
@@ -19,6 +23,14 @@ use std::time::Instant;
 pub const FILLED_BODY: &str = "13241/24132/31423/42314/14243";
 /// Seed of the rugged profile, genomes, actions and random bodies.
 pub const SEED: u64 = 2026;
+/// Seed of the creep measure's bodies.
+pub const CREEP_SEED: u64 = 1010;
+/// Seed of the mirror and landscape measures' bodies.
+pub const CONTROLLER_BODY_SEED: u64 = 1011;
+/// Seed of the mirror measure's clock-only controllers.
+pub const MIRROR_SEED: u64 = 1012;
+/// Seeds of the landscape measure's genomes and noise.
+pub const LANDSCAPE_SEEDS: [u64; 2] = [1013, 1014];
 
 /// Timings of one configuration.
 #[derive(Clone, Debug, Serialize, PartialEq)]
@@ -34,6 +46,12 @@ pub struct StepFigures {
 pub struct WorldFigures {
     /// Filled 5×5 body on flat ground.
     pub flat_filled: StepFigures,
+    /// Creep of constant actions (random bodies × 3 actions, 500 steps, flat ground).
+    pub creep: CreepFigures,
+    /// Mirror handedness of clock-only controllers.
+    pub mirror: MirrorFigures,
+    /// Landscape roughness: rank correlations at σ = 0.01, 0.1, 0.3.
+    pub landscape: LandscapeFigures,
     /// The same body on a rugged profile.
     pub rugged_filled: StepFigures,
     /// Mean over random valid bodies on the rugged profile.
@@ -72,8 +90,8 @@ fn time_body(body: &Body, terrain: &Terrain, rng: &mut rand_chacha::ChaCha8Rng) 
     }
 }
 
-/// Measures the three configurations; `random_bodies` is how many random bodies the last
-/// figure averages (100 in `lamarck bench`).
+/// Measures the three configurations and the validity figures; `random_bodies` is how many
+/// random bodies the last timing and each validity figure use (100 in `lamarck bench`).
 pub fn figures(random_bodies: usize) -> WorldFigures {
     let mut rng = seed::rng(SEED);
     let filled = Body::parse(FILLED_BODY).expect("FILLED_BODY is valid");
@@ -93,8 +111,12 @@ pub fn figures(random_bodies: usize) -> WorldFigures {
         sum.episode_ms += f.episode_ms;
     }
     let n = random_bodies.max(1) as f64;
+    let controlled = validity::random_bodies(random_bodies, CONTROLLER_BODY_SEED);
     WorldFigures {
         flat_filled,
+        creep: validity::creep(&validity::random_bodies(random_bodies, CREEP_SEED)),
+        mirror: validity::mirror(&controlled, MIRROR_SEED),
+        landscape: validity::landscape(&controlled, &LANDSCAPE_SEEDS),
         rugged_filled,
         rugged_random: StepFigures {
             step_us: sum.step_us / n,
@@ -114,14 +136,34 @@ mod tests {
     fn print_figures() {
         let f = figures(100);
         println!("{}", serde_json::to_string_pretty(&f).unwrap());
-        assert!(f.rugged_filled.step_us > 0.0);
     }
 
     #[test]
-    fn figures_are_positive_for_a_small_run() {
-        let f = figures(1);
-        for s in [&f.flat_filled, &f.rugged_filled, &f.rugged_random] {
-            assert!(s.step_us > 0.0 && s.episode_ms > 0.0, "{f:?}");
+    fn validity_figures_are_those_of_the_documented_seeds_and_within_bounds() {
+        let f = figures(4);
+        // The bench's figures are the validity measures of its seeds, not some other sample.
+        let bodies = validity::random_bodies(4, CREEP_SEED);
+        assert_eq!(f.creep, validity::creep(&bodies));
+        let controlled = validity::random_bodies(4, CONTROLLER_BODY_SEED);
+        assert_eq!(
+            f.landscape.per_seed,
+            LANDSCAPE_SEEDS
+                .map(|s| validity::landscape_correlations(&controlled, s))
+                .to_vec()
+        );
+        // Creep of these four bodies: world version 1 had a median of 0.76 and a maximum of
+        // 3.2 voxels here; see tests/world_validity.rs for the bound on a larger set.
+        assert!(f.creep.median_voxels < 0.1, "{:?}", f.creep);
+        assert!(f.creep.max_voxels < 0.5, "{:?}", f.creep);
+        assert!(f.creep.p90_voxels <= f.creep.max_voxels);
+        let json = serde_json::to_value(&f).unwrap();
+        for key in ["median_voxels", "p90_voxels", "max_voxels"] {
+            assert!(json["creep"][key].is_number(), "world.creep.{key}: {json}");
         }
+        for key in ["sigma_0_01", "sigma_0_1", "sigma_0_3"] {
+            assert!(json["landscape"][key].is_number(), "world.landscape.{key}");
+        }
+        assert!(json["mirror"].get("median_rel").is_some());
+        assert!(json["mirror"].get("p90_rel").is_some());
     }
 }

@@ -22,6 +22,14 @@
 //! - Contacts are stiffer than rapier's defaults (120 Hz, damping ratio 5, small allowed error
 //!   and prediction distance): with the defaults balls sank 5-7 mm. CCD stays on: without it
 //!   fast corners went 2-3 cm into the ground before their contact was found.
+//! - Each substep is one pass of two projected Gauss-Seidel sweeps with friction, and no
+//!   unbiased "relax" pass ([`PGS_ITERATIONS`], [`STABILIZATION_ITERATIONS`]). Rapier's default
+//!   solves friction only in the relax pass, after positions have been integrated with the
+//!   velocities of the biased pass, in which the springs push corners along the ground with no
+//!   friction resisting: every substep each loaded foot slid a little, in a direction set by the
+//!   body's shape, and a robot holding a constant action crept at up to 1.6 voxels/s. The relax
+//!   pass also re-applied every spring impulse, which kept a resting rigid block vibrating at
+//!   2-3 cm/s forever. docs/WORLD.md has the measurements of every suspect.
 //!
 //! Where the time goes (callgrind, filled 5×5 body on rugged ground, 0.44 M instructions per
 //! step): almost all inside rapier, mostly building and solving the 110 scalar spring-joint
@@ -31,6 +39,7 @@
 
 pub mod ground;
 pub mod lattice;
+pub mod validity;
 
 use crate::body::{Body, GRID, Voxel};
 use crate::terrain::Terrain;
@@ -60,6 +69,22 @@ const AREA_GUARD_STIFFNESS: f32 = 6.0e5;
 /// stability over 1200 random bodies per terrain (minimum voxel area 0.15 L² either way);
 /// 3 also keeps free fall within about 1 % of ½gt² (semi-implicit Euler per substep).
 pub const SOLVER_ITERATIONS: usize = 3;
+/// Projected Gauss-Seidel sweeps per substep (`num_internal_pgs_iterations`), friction
+/// included in each. Two instead of rapier's one cost what the dropped relax pass saved (0.44 M
+/// instructions per step for the filled 5×5 body on rugged ground, as before) and halve the time
+/// a dropped body takes to come to rest (a rigid 3×3 block: 78 steps with one sweep, 42 with
+/// two).
+pub const PGS_ITERATIONS: usize = 2;
+/// Unbiased relax passes per substep (`num_internal_stabilization_iterations`): none, see the
+/// module doc (friction must act in the same pass as the springs, or feet slide).
+pub const STABILIZATION_ITERATIONS: usize = 0;
+/// Version of the world's physics. Bump it whenever a change to the world changes any
+/// trajectory (constants, solver settings, joint or collider set-up, rapier's version): stored
+/// results are only comparable between runs of one world version.
+///
+/// Version 1 was the world before issue 10 (friction only in the relax pass; constant actions
+/// crept). Version 2 solves friction with the springs and has no relax pass.
+pub const WORLD_VERSION: u32 = 2;
 /// Period of the time signal inputs, in steps.
 pub const CLOCK_PERIOD: usize = 25;
 
@@ -147,6 +172,8 @@ impl World {
         let ip = &mut physics.integration_parameters;
         ip.dt = DT;
         ip.num_solver_iterations = SOLVER_ITERATIONS;
+        ip.num_internal_pgs_iterations = PGS_ITERATIONS;
+        ip.num_internal_stabilization_iterations = STABILIZATION_ITERATIONS;
         // Stiffer contacts than rapier's defaults: with them balls sank 5-7 mm, most of a
         // ball's radius.
         ip.static_contact_softness = SpringCoefficients::new(120.0, 5.0);

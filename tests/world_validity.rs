@@ -1,0 +1,368 @@
+//! Validity of the world (issue 10, docs/WORLD.md): a robot holding a constant action does not
+//! travel once it has settled into its pose, dropped bodies come to rest, and the measures the
+//! bench reports are what they say.
+//!
+//! The ignored tests at the end are the measurement tools behind docs/WORLD.md (see
+//! scripts/world/); they print figures and assert nothing.
+
+use lamarck::body::Body;
+use lamarck::terrain::Terrain;
+use lamarck::world::validity;
+use lamarck::world::{Setup, World, WorldParams};
+
+/// The body of issue 10: at u = 1.33 it crept -7.82 voxels in 500 steps in world version 1.
+const ISSUE_BODY: &str = "11042/24301/23002/40413/23130";
+
+#[test]
+fn constant_actions_do_not_creep_once_settled() {
+    // 20 random bodies x 3 constant actions. World version 1 on these: total travel median
+    // 0.85 and max 4.9 voxels; late travel (steps 250-500) median 0.30, max 2.7.
+    let bodies = validity::random_bodies(20, 2718);
+    let f = validity::creep(&bodies);
+    assert!(f.late_median_voxels < 0.02, "{f:?}");
+    assert!(f.late_max_voxels < 0.25, "{f:?}");
+    // Total travel includes bodies that lean or topple at the start (real motion).
+    assert!(f.median_voxels < 0.35, "{f:?}");
+}
+
+#[test]
+fn the_issue_body_holds_still() {
+    let b = Body::parse(ISSUE_BODY).unwrap();
+    for t in validity::constant_action_travel(&b, 500) {
+        assert!(t.total.abs() < 0.3, "{t:?}");
+        assert!(t.late.abs() < 0.03, "{t:?}");
+    }
+}
+
+/// Step after which every corner of `body`, dropped from one voxel height at u = 1, stays slower
+/// than 1 mm/s for the rest of 600 steps.
+fn steps_to_rest(body: &str) -> usize {
+    let mut w = World::with_setup(
+        &Body::parse(body).unwrap(),
+        &Terrain::Flat,
+        &WorldParams::default(),
+        &Setup {
+            lift: lamarck::world::VOXEL,
+            ..Setup::default()
+        },
+    );
+    w.set_actions(&vec![1.0; w.actuator_count()]);
+    let mut at_rest_from = 0;
+    for t in 1..=600 {
+        w.step();
+        let fastest = w
+            .corner_velocities()
+            .iter()
+            .map(|v| v[0].hypot(v[1]))
+            .fold(0.0f32, f32::max);
+        if fastest >= 1e-3 {
+            at_rest_from = t + 1;
+        }
+    }
+    at_rest_from
+}
+
+#[test]
+fn dropped_blocks_come_to_rest() {
+    // A rigid 3x3 block (one actuator on top, as every body needs one) and a filled rigid 5x5
+    // body; world version 1 never brought either below 1 mm/s (their corners kept vibrating
+    // at 2-4 cm/s).
+    for body in [
+        "00300/01110/01110/01110/00000",
+        "11111/11111/11311/11111/11111",
+    ] {
+        let t = steps_to_rest(body);
+        assert!(t <= 200, "{body} came to rest only after step {t}");
+    }
+    // The bench's mixed filled body has soft voxels, whose slow modes take longer to die out
+    // (208 steps measured; docs/WORLD.md).
+    let t = steps_to_rest(lamarck::bench::world::FILLED_BODY);
+    assert!(
+        t <= 300,
+        "the mixed 5x5 body came to rest only after step {t}"
+    );
+}
+
+#[test]
+#[ignore]
+fn print_creep() {
+    let n: usize = std::env::var("N")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(100);
+    let bodies = validity::random_bodies(n, 1010);
+    let t = std::time::Instant::now();
+    let f = validity::creep(&bodies);
+    println!("creep {f:?} in {:.1}s", t.elapsed().as_secs_f64());
+    let b = Body::parse(ISSUE_BODY).unwrap();
+    for steps in [50, 100, 200, 500] {
+        println!(
+            "issue body {steps}: {:?}",
+            validity::constant_action_travel(&b, steps)
+        );
+    }
+}
+
+#[test]
+#[ignore]
+fn print_worst_creep() {
+    use lamarck::brain::Brain;
+    use lamarck::episode::{self, EpisodeSpec};
+    use lamarck::terrain::Terrain;
+    let n: usize = std::env::var("N")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(100);
+    let bodies = validity::random_bodies(n, 1010);
+    let mut rows = Vec::new();
+    for b in &bodies {
+        let biases: Vec<f64> = match std::env::var("BIASES") {
+            Ok(v) => v.split(',').map(|x| x.parse().unwrap()).collect(),
+            Err(_) => validity::CONSTANT_BIASES.to_vec(),
+        };
+        for bias in biases {
+            let mut brain =
+                Brain::decode(&validity::constant_genome(bias), lamarck::brain::INPUTS).unwrap();
+            let mut xs = Vec::new();
+            let mut vmax = Vec::new();
+            let mut obs = |w: &lamarck::world::World| {
+                xs.push(w.mean_x() / 0.1);
+                let v = w
+                    .corner_velocities()
+                    .iter()
+                    .map(|v| v[0].hypot(v[1]))
+                    .fold(0.0f32, f32::max);
+                vmax.push(v);
+            };
+            episode::run(
+                b,
+                &Terrain::Flat,
+                &EpisodeSpec::default(),
+                &mut brain,
+                Some(&mut obs),
+            );
+            let d = |t: usize| xs[t] - xs[0];
+            rows.push((
+                d(500).abs(),
+                b.to_string(),
+                bias,
+                d(50),
+                d(100),
+                d(250),
+                d(500),
+                vmax[100],
+                vmax[250],
+                vmax[500],
+            ));
+        }
+    }
+    rows.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let over = rows.iter().filter(|r| r.0 > 0.3).count();
+    let moving = rows.iter().filter(|r| r.9 > 0.001).count();
+    println!(
+        "{} episodes: {over} travel > 0.3 voxels, {moving} have a corner faster than 1 mm/s at step 500",
+        rows.len()
+    );
+    let mut late: Vec<f64> = rows.iter().map(|r| (r.6 - r.5).abs()).collect();
+    late.sort_by(f64::total_cmp);
+    println!(
+        "late travel (250..500): median {:.4} p90 {:.4} max {:.4}; {} over 0.05",
+        late[late.len() / 2],
+        late[late.len() * 9 / 10],
+        late[late.len() - 1],
+        late.iter().filter(|&&d| d > 0.05).count()
+    );
+    if std::env::var("SORT_LATE").is_ok() {
+        rows.sort_by(|a, b| (b.6 - b.5).abs().total_cmp(&(a.6 - a.5).abs()));
+    }
+    let top: usize = std::env::var("TOP")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(12);
+    for r in rows.iter().take(top) {
+        println!(
+            "{} bias {:+} d50 {:+.3} d100 {:+.3} d250 {:+.3} d500 {:+.3} vmax100 {:.4} vmax250 {:.4} vmax500 {:.4}",
+            r.1, r.2, r.3, r.4, r.5, r.6, r.7, r.8, r.9
+        );
+    }
+}
+
+#[test]
+#[ignore]
+fn print_settle() {
+    use lamarck::terrain::Terrain;
+    use lamarck::world::{Setup, World, WorldParams};
+    for body in [
+        "00300/01110/01110/01110/00000",
+        "13241/24132/31423/42314/14243",
+        "11111/11111/11311/11111/11111",
+    ] {
+        let mut w = World::with_setup(
+            &Body::parse(body).unwrap(),
+            &Terrain::Flat,
+            &WorldParams::default(),
+            &Setup {
+                lift: 0.1,
+                ..Setup::default()
+            },
+        );
+        w.set_actions(&vec![1.0; w.actuator_count()]);
+        let x0 = w.mean_x();
+        let mut line = String::new();
+        let mut settled_at = 0;
+        for t in 1..=600 {
+            w.step();
+            let vm = w
+                .corner_velocities()
+                .iter()
+                .map(|v| v[0].hypot(v[1]))
+                .fold(0.0f32, f32::max);
+            if vm >= 1e-3 {
+                settled_at = t + 1;
+            }
+            if t % 50 == 0 {
+                let v = w.corner_velocities();
+                let vx = v.iter().map(|v| v[0].abs()).fold(0.0f32, f32::max);
+                let vy = v.iter().map(|v| v[1].abs()).fold(0.0f32, f32::max);
+                line += &format!(" t{t}: {:.1e}/{:.1e}", vx, vy);
+            }
+        }
+        let depth = w
+            .corner_clearances()
+            .iter()
+            .map(|&c| lamarck::world::BALL_RADIUS - c)
+            .fold(f32::MIN, f32::max);
+        println!(
+            "{body} settled at {settled_at} dx {:+.2e} vox, depth {:.2e} m;{line}",
+            (w.mean_x() - x0) / 0.1,
+            depth
+        );
+    }
+}
+
+#[test]
+#[ignore]
+fn print_mirror_landscape() {
+    let n: usize = std::env::var("N")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(100);
+    let bodies = validity::random_bodies(n, 1011);
+    let t = std::time::Instant::now();
+    println!("mirror {:?}", validity::mirror(&bodies, 1012));
+    println!(
+        "landscape {:?} in {:.1}s",
+        validity::landscape(&bodies, &[1013, 1014]),
+        t.elapsed().as_secs_f64()
+    );
+}
+
+#[test]
+#[ignore]
+fn print_trace() {
+    use lamarck::brain::Brain;
+    use lamarck::episode::{self, EpisodeSpec};
+    use lamarck::terrain::Terrain;
+    let body = Body::parse(&std::env::var("BODY").unwrap()).unwrap();
+    let bias: f64 = std::env::var("BIAS").unwrap().parse().unwrap();
+    let mut brain =
+        Brain::decode(&validity::constant_genome(bias), lamarck::brain::INPUTS).unwrap();
+    let mut t = 0;
+    let mut x0 = None;
+    let mut obs = |w: &lamarck::world::World| {
+        let x = w.mean_x() / 0.1;
+        let x0 = *x0.get_or_insert(x);
+        if t % 10 == 0 {
+            let v = w.corner_velocities();
+            let (iv, vm) = v
+                .iter()
+                .enumerate()
+                .map(|(i, v)| (i, v[0].hypot(v[1])))
+                .fold((0, 0.0f32), |a, b| if b.1 > a.1 { b } else { a });
+            let amin = w.voxel_areas().iter().fold(f32::MAX, |a, &b| a.min(b)) / 0.01;
+            let clear = w.corner_clearances();
+            let touching = clear
+                .iter()
+                .filter(|&&c| c < lamarck::world::BALL_RADIUS + 0.002)
+                .count();
+            println!(
+                "t{t:4} dx {:+.4} y {:.4} vmax {vm:.4} at corner {:?} p {:?} amin {amin:.3} touching {touching}",
+                x - x0,
+                w.mean_y() / 0.1,
+                w.corner_grid_points()[iv],
+                w.corner_positions()[iv]
+            );
+        }
+        t += 1;
+    };
+    episode::run(
+        &body,
+        &Terrain::Flat,
+        &EpisodeSpec::default(),
+        &mut brain,
+        Some(&mut obs),
+    );
+}
+
+#[test]
+#[ignore]
+fn print_penetration() {
+    use lamarck::terrain::{RuggedProfile, Terrain};
+    use lamarck::world::{BALL_RADIUS, VOXEL, World, WorldParams};
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+    let rugged = Terrain::Rugged(RuggedProfile::random(&mut rng));
+    for (terrain, seed) in [(Terrain::Flat, 11u64), (rugged, 13)] {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut worst = 0.0f32;
+        let mut min_area = f32::MAX;
+        for _ in 0..200 {
+            let body = Body::random(&mut rng);
+            let mut w = World::new(&body, &terrain, &WorldParams::default());
+            let mut actions = vec![1.0; w.actuator_count()];
+            for t in 0..500 {
+                if t % 5 == 0 {
+                    for a in actions.iter_mut() {
+                        *a = rng.random_range(0.6..1.6);
+                    }
+                    w.set_actions(&actions);
+                }
+                w.step();
+                for p in w.corner_positions() {
+                    let surface = terrain.height_at((p[0] / VOXEL) as f64) as f32 * VOXEL;
+                    worst = worst.max(surface - (p[1] - BALL_RADIUS));
+                }
+                min_area = w.voxel_areas().into_iter().fold(min_area, f32::min);
+            }
+        }
+        println!(
+            "penetration: worst {worst:.5} m, min area {:.3} L^2",
+            min_area / (VOXEL * VOXEL)
+        );
+    }
+}
+
+/// Steps the bench's filled body on the bench's rugged profile; run under
+/// `valgrind --tool=callgrind` to compare instruction counts per step on a loaded machine.
+#[test]
+#[ignore]
+fn step_filled_body_on_rugged_ground() {
+    use lamarck::terrain::{RuggedProfile, Terrain};
+    use lamarck::world::{World, WorldParams};
+    use rand::RngExt;
+    let mut rng = lamarck::seed::rng(lamarck::bench::world::SEED);
+    let rugged = Terrain::Rugged(RuggedProfile::random(&mut rng));
+    let body = Body::parse(lamarck::bench::world::FILLED_BODY).unwrap();
+    let mut w = World::new(&body, &rugged, &WorldParams::default());
+    let mut actions = vec![1.0; w.actuator_count()];
+    for t in 0..500 {
+        if t % 5 == 0 {
+            for a in actions.iter_mut() {
+                *a = rng.random_range(0.6..1.6);
+            }
+            w.set_actions(&actions);
+        }
+        w.step();
+    }
+    println!("{}", w.mean_x());
+}
