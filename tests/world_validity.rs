@@ -16,7 +16,9 @@ const ISSUE_BODY: &str = "11042/24301/23002/40413/23130";
 #[test]
 fn constant_actions_do_not_creep_once_settled() {
     // 20 random bodies x 3 constant actions. World version 1 on these: total travel median
-    // 0.85 and max 4.9 voxels; late travel (steps 250-500) median 0.30, max 2.7.
+    // 0.85 and max 5.77 voxels, late travel (steps 250-500) median 0.40 and max 2.85; version
+    // 2: total median 0.16 and max 3.31, late median 0.0023 and max 0.21 (the world is
+    // deterministic, so these are exact for this build of rapier).
     let bodies = validity::random_bodies(20, 2718);
     let f = validity::creep(&bodies);
     assert!(f.late_median_voxels < 0.02, "{f:?}");
@@ -365,4 +367,14 @@ fn step_filled_body_on_rugged_ground() {
         w.step();
     }
     println!("{}", w.mean_x());
+}
+
+#[test]
+#[ignore]
+fn print_bodies() {
+    let seed: u64 = std::env::var("SEED").unwrap().parse().unwrap();
+    let n: usize = std::env::var("N").unwrap().parse().unwrap();
+    for b in validity::random_bodies(n, seed) {
+        println!("body {b}");
+    }
 }

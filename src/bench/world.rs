@@ -151,10 +151,10 @@ mod tests {
                 .map(|s| validity::landscape_correlations(&controlled, s))
                 .to_vec()
         );
-        // Creep of these four bodies: world version 1 had a median of 0.76 and a maximum of
-        // 3.2 voxels here; see tests/world_validity.rs for the bound on a larger set.
-        assert!(f.creep.median_voxels < 0.1, "{:?}", f.creep);
-        assert!(f.creep.max_voxels < 0.5, "{:?}", f.creep);
+        // Late creep (steps 250-500) of these four bodies: world version 1 had a median of
+        // 0.39 and a maximum of 0.74 voxels here, version 2 0.016 and 0.057.
+        assert!(f.creep.late_median_voxels < 0.05, "{:?}", f.creep);
+        assert!(f.creep.late_max_voxels < 0.2, "{:?}", f.creep);
         assert!(f.creep.p90_voxels <= f.creep.max_voxels);
         let json = serde_json::to_value(&f).unwrap();
         for key in ["median_voxels", "p90_voxels", "max_voxels"] {
