@@ -4,5 +4,5 @@
 T=${T:?set T to the world_validity test binary}
 N=${N:-40}
 run() { printf '%-40s ' "$*"; env N=$N "$@" $T --ignored --nocapture print_creep 2>&1 | grep -E '^creep|issue body 500' | tr '\n' ' '; echo; }
-run true
+run env BASELINE=1
 for kv in "$@"; do run env $kv; done
