@@ -382,22 +382,23 @@ fn open_loop(body: &Body, table: &[Vec<f32>], original: &Body, mirrored: bool) -
 
 #[test]
 fn a_mirrored_body_with_mirrored_actions_walks_the_other_way() {
-    // Rapier solves constraints sequentially, which is not mirror-symmetric, and legged contact
-    // dynamics amplify the difference: over random clock-only gaits the mirrored distance
-    // differs by a median of 17 % (`mirror_images_walk_alike_over_many_bodies`). This pins one
-    // steady, non-chaotic gait: a symmetric three-legged body whose actuators run a travelling
-    // wave, which mirrored runs the other way (periods 8 with phase shifts 1.5, 2 and 2.5 all
-    // agree within 9 %). World version 1's pinned gait (body 00000/00000/31110/41011/40001)
-    // moved mostly by creep; without creep it travels 0.06 voxels.
-    let body = Body::parse("00000/00000/04440/01010/01010").unwrap();
+    // Rapier solves constraints sequentially; the world inserts springs in a mirror-symmetric
+    // order so that a body and its mirror image are solved alike, but legged contact dynamics
+    // amplify what asymmetry is left: over random clock-only gaits the mirrored distance differs
+    // by a median of 0.6 % and a 90th percentile of 18 %
+    // (`mirror_images_walk_alike_over_many_bodies`). This pins one steady, non-chaotic gait:
+    // with period 12 control steps, phase shifts of 0.5, 0.55 and 0.6 rad all mirror within
+    // 1 %. (World version 1 pinned period 4 and shift 1 rad, a gait that moved mostly by creep:
+    // in version 2 it travels 0.06 voxels.)
+    let body = Body::parse("00000/00000/31110/41011/40001").unwrap();
     let mirror = body.mirror();
     let n_act = body.actuators().len();
-    // A periodic gait: each actuator a sine shifted by 2 rad, period 8 control steps.
-    let table: Vec<Vec<f32>> = (0..8)
+    // A periodic gait: each actuator a sine shifted by 0.55 rad, period 12 control steps.
+    let table: Vec<Vec<f32>> = (0..12)
         .map(|k| {
             (0..n_act)
                 .map(|a| {
-                    1.1 + 0.5 * (k as f32 * std::f32::consts::FRAC_PI_4 + 2.0 * a as f32).sin()
+                    1.1 + 0.5 * (k as f32 * std::f32::consts::TAU / 12.0 + 0.55 * a as f32).sin()
                 })
                 .collect()
         })
@@ -419,7 +420,7 @@ fn a_mirrored_body_with_mirrored_actions_walks_the_other_way() {
     );
     assert!(f.abs() > 0.5, "the gait moves the body: {f} voxel lengths");
     assert!(
-        (f + g).abs() < 0.1 * f.abs(),
+        (f + g).abs() < 0.05 * f.abs(),
         "original moved {f}, mirror moved {g} voxel lengths"
     );
     // Fitness negates with the goal for the same actions.
@@ -440,15 +441,15 @@ fn a_mirrored_body_with_mirrored_actions_walks_the_other_way() {
 #[test]
 fn mirror_images_walk_alike_over_many_bodies() {
     // 60 random bodies, each with a random clock-only controller, against their mirror images
-    // with the goal mirrored (docs/WORLD.md: median and p90 of the relative difference over
-    // 100 bodies). Sequential Gauss-Seidel is not mirror-symmetric, so the two differ; a
-    // handedness bug (say, friction or a sensor sign favouring +x) would push the median to 1
-    // or beyond.
+    // with the goal mirrored (docs/WORLD.md: over 100 other bodies the median relative
+    // difference is 0.6 % and the 90th percentile 18 %). Here: median 0.04 % and p90 15 % over
+    // 23 moving episodes; with springs inserted row-major (left side first) they were 17 % and
+    // 87 %, which these bounds reject.
     let bodies = lamarck::world::validity::random_bodies(60, 2719);
     let f = lamarck::world::validity::mirror(&bodies, 2720);
     assert!(f.episodes >= 15, "too few moving episodes: {f:?}");
-    assert!(f.median_rel < 0.35, "{f:?}");
-    assert!(f.p90_rel < 1.5, "{f:?}");
+    assert!(f.median_rel < 0.05, "{f:?}");
+    assert!(f.p90_rel < 0.5, "{f:?}");
 }
 
 #[test]

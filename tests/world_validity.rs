@@ -13,17 +13,51 @@ use lamarck::world::{Setup, World, WorldParams};
 /// The body of issue 10: at u = 1.33 it crept -7.82 voxels in 500 steps in world version 1.
 const ISSUE_BODY: &str = "11042/24301/23002/40413/23130";
 
+/// Bodies that stand on a bottom row as wide as they are (or on legs at both ends), so none can
+/// lean or topple: whatever they travel under a constant action is creep.
+const STANDING_BODIES: [&str; 12] = [
+    "00000/00000/00000/33333/11111",
+    "00000/00000/13431/11111/11111",
+    "00000/00300/01410/11111/22222",
+    "00000/00000/44444/22222/11111",
+    "00000/30003/11111/11111/00000",
+    ISSUE_BODY,
+    "11111/13331/14441/13331/11111",
+    "13241/24132/31423/42314/14243",
+    "00000/00000/00000/34343/43434",
+    "00000/02220/23432/21112/11111",
+    "00000/00000/31113/40004/40004",
+    "00000/00000/33333/20002/20002",
+];
+
 #[test]
-fn constant_actions_do_not_creep_once_settled() {
-    // 20 random bodies x 3 constant actions. World version 1 on these: total travel median
-    // 0.85 and max 5.77 voxels, late travel (steps 250-500) median 0.40 and max 2.85; version
-    // 2: total median 0.16 and max 3.31, late median 0.0023 and max 0.21 (the world is
-    // deterministic, so these are exact for this build of rapier).
+fn standing_bodies_holding_a_constant_action_do_not_travel() {
+    // Issue 10's targets, on bodies that cannot fall over: median <= 0.05 and max <= 0.3
+    // voxels over 500 steps. World version 1 on these 36 episodes: median 0.22, max 7.82;
+    // version 2: median 0.0000, max 0.17 (the issue body at u = 1.33, which settles into a
+    // lean in its first 50 steps; its late travel is 0.01).
+    let bodies: Vec<Body> = STANDING_BODIES
+        .iter()
+        .map(|b| Body::parse(b).unwrap())
+        .collect();
+    let f = validity::creep(&bodies);
+    assert!(f.median_voxels <= 0.05, "{f:?}");
+    assert!(f.max_voxels <= 0.3, "{f:?}");
+    assert!(f.late_max_voxels <= 0.05, "{f:?}");
+}
+
+#[test]
+fn random_bodies_do_not_creep_once_settled() {
+    // 20 random bodies x 3 constant actions; about 40 % of random bodies lean or topple at the
+    // start (real motion: they stand on a one-voxel foot or carry an overhang), so the bounds
+    // are on late travel (steps 250-500) and on the median. World version 1 on these: total
+    // median 0.85, late median 0.40 and late p90 1.85 voxels; version 2: 0.17, 0.0029 and
+    // 0.036. The late maximum (0.72) is a body on a one-voxel foot that tips over between
+    // steps 120 and 300.
     let bodies = validity::random_bodies(20, 2718);
     let f = validity::creep(&bodies);
     assert!(f.late_median_voxels < 0.02, "{f:?}");
-    assert!(f.late_max_voxels < 0.25, "{f:?}");
-    // Total travel includes bodies that lean or topple at the start (real motion).
+    assert!(f.late_p90_voxels < 0.1, "{f:?}");
     assert!(f.median_voxels < 0.35, "{f:?}");
 }
 
@@ -32,7 +66,7 @@ fn the_issue_body_holds_still() {
     let b = Body::parse(ISSUE_BODY).unwrap();
     for t in validity::constant_action_travel(&b, 500) {
         assert!(t.total.abs() < 0.3, "{t:?}");
-        assert!(t.late.abs() < 0.03, "{t:?}");
+        assert!(t.late.abs() < 0.02, "{t:?}");
     }
 }
 

@@ -30,6 +30,8 @@
 //!   body's shape, and a robot holding a constant action crept at up to 1.6 voxels/s. The relax
 //!   pass also re-applied every spring impulse, which kept a resting rigid block vibrating at
 //!   2-3 cm/s forever. docs/WORLD.md has the measurements of every suspect.
+//! - Springs are inserted in a mirror-symmetric order (`mirror_symmetric_order`), so a body
+//!   and its mirror image are solved alike.
 //!
 //! Where the time goes (callgrind, filled 5×5 body on rugged ground, 0.44 M instructions per
 //! step): almost all inside rapier, mostly building and solving the 110 scalar spring-joint
@@ -83,7 +85,8 @@ pub const STABILIZATION_ITERATIONS: usize = 0;
 /// results are only comparable between runs of one world version.
 ///
 /// Version 1 was the world before issue 10 (friction only in the relax pass; constant actions
-/// crept). Version 2 solves friction with the springs and has no relax pass.
+/// crept). Version 2 solves friction with the springs, has no relax pass and inserts springs
+/// in a mirror-symmetric order.
 pub const WORLD_VERSION: u32 = 2;
 /// Period of the time signal inputs, in steps.
 pub const CLOCK_PERIOD: usize = 25;
@@ -246,7 +249,9 @@ impl World {
         let mut driven = Vec::new();
         // Effective mass of a spring between two equal corner masses.
         let m_eff = CORNER_MASS / 2.0;
-        for (i, s) in lattice.springs.iter().enumerate() {
+        let order = mirror_symmetric_order(&lattice, min_c, max_c);
+        for i in order {
+            let s = &lattice.springs[i];
             let rest = Lattice::rest_length(s, &actions) * VOXEL;
             let damping = 2.0 * s.damping_ratio * (s.stiffness * m_eff).sqrt();
             let joint = SpringJointBuilder::new(rest, s.stiffness, damping)
@@ -513,6 +518,37 @@ impl World {
             .map(|&[x, y]| self.ground.signed_distance(x, y))
             .collect()
     }
+}
+
+/// The order in which the springs are handed to rapier: outermost columns first (by the
+/// distance of a spring's midpoint from the body's centre column, descending), then top to
+/// bottom, then by kind, then left to right.
+///
+/// Rapier colours constraints greedily in insertion order and sweeps the colours in sequence, so
+/// the order decides which springs are solved first. Row-major order solves the left side of a
+/// body first, and of its mirror image the other side first: the two are solved differently and
+/// walk differently. Keyed by distance from the centre, a spring and its mirror image come next
+/// to each other in both bodies and land in the same colour, where their order does not matter.
+/// Over 100 random bodies with clock-only gaits this cut the median relative difference between
+/// a body and its mirror image from 17 % to 0.6 % and the 90th percentile from 91 % to 18 %
+/// (docs/WORLD.md), at the same cost.
+fn mirror_symmetric_order(lattice: &Lattice, min_c: usize, max_c: usize) -> Vec<usize> {
+    let centre2 = (min_c + max_c + 1) as i64; // twice the centre column
+    let key = |i: usize| {
+        let s = &lattice.springs[i];
+        let (ra, ca) = lattice.points[s.a];
+        let (rb, cb) = lattice.points[s.b];
+        let mid2 = (ca + cb) as i64; // twice the midpoint column
+        (
+            std::cmp::Reverse((mid2 - centre2).abs()),
+            ra + rb,
+            s.kind as u8,
+            mid2,
+        )
+    };
+    let mut order: Vec<usize> = (0..lattice.springs.len()).collect();
+    order.sort_by_key(|&i| key(i));
+    order
 }
 
 /// Area of a quad given as top-left, top-right, bottom-right, bottom-left (y up): positive
