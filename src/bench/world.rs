@@ -152,7 +152,7 @@ mod tests {
                 .to_vec()
         );
         // Late creep (steps 250-500) of these four bodies: world version 1 had a median of
-        // 0.39 and a maximum of 0.74 voxels here, version 2 0.016 and 0.057.
+        // 0.39 and a maximum of 0.74 voxels here, version 2 0.0095 and 0.072.
         assert!(f.creep.late_median_voxels < 0.05, "{:?}", f.creep);
         assert!(f.creep.late_max_voxels < 0.2, "{:?}", f.creep);
         assert!(f.creep.p90_voxels <= f.creep.max_voxels);

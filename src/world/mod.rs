@@ -75,7 +75,7 @@ pub const SOLVER_ITERATIONS: usize = 3;
 /// included in each. Two instead of rapier's one cost what the dropped relax pass saved (0.44 M
 /// instructions per step for the filled 5×5 body on rugged ground, as before) and halve the time
 /// a dropped body takes to come to rest (a rigid 3×3 block: 78 steps with one sweep, 42 with
-/// two).
+/// two, both with row-major spring order).
 pub const PGS_ITERATIONS: usize = 2;
 /// Unbiased relax passes per substep (`num_internal_stabilization_iterations`): none, see the
 /// module doc (friction must act in the same pass as the springs, or feet slide).
