@@ -1,6 +1,8 @@
 #!/bin/sh
 # One summary line per knob setting (each argument is a space-separated list of LMK_*=value),
 # from the ignored print_worst_creep test: how many episodes travel, still move, creep late.
+# The LMK_* knobs existed only in the uncommitted measurement build (docs/WORLD.md lists them);
+# on the committed code every setting prints the same figures.
 T=${T:?set T to the world_validity test binary}
 N=${N:-100}
 for kv in "$@"; do
