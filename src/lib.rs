@@ -3,7 +3,7 @@
 //!
 //! Modules follow the data flow of the study, each owning one concept:
 //! `body` → `terrain` → `world` (rapier2d) → `brain` → `episode` → `learn` (BO, DDPG) →
-//! `evolve` (actors) → `store` (SQLite lineage) ← `scenario`; `report` reads the store.
+//! `evolve` (actors) → `store` (SQLite lineage) ← `scenario`; `report` reads the store and `serve` shows it in a browser.
 #![warn(missing_docs)]
 
 pub mod bench;
@@ -15,6 +15,7 @@ pub mod learn;
 pub mod report;
 pub mod scenario;
 pub mod seed;
+pub mod serve;
 pub mod significance;
 pub mod stats;
 pub mod store;

@@ -276,6 +276,16 @@ enum Command {
         #[arg(long, default_value_t = 405)]
         height: u32,
     },
+    /// Serve a read-only web view of lineage databases (safe while `lamarck run` writes).
+    Serve {
+        /// SQLite database files (repeat --db, or give several after it).
+        #[arg(long, required = true, num_args = 1..)]
+        db: Vec<PathBuf>,
+        /// HOST:PORT to listen on; another address than loopback makes the data readable by
+        /// anyone who can reach it.
+        #[arg(long, default_value = lamarck::serve::DEFAULT_BIND)]
+        bind: String,
+    },
 }
 
 /// A failure with its exit code.
@@ -315,6 +325,12 @@ impl Kind for evolve::EvolveError {
 }
 
 impl Kind for lamarck::report::ReportError {
+    fn is_input(&self) -> bool {
+        self.is_usage()
+    }
+}
+
+impl Kind for lamarck::serve::ServeError {
     fn is_input(&self) -> bool {
         self.is_usage()
     }
@@ -502,6 +518,13 @@ fn dispatch(cli: Cli) -> Result<ExitCode, Failure> {
                 size: (width, height),
             };
             print_report(lamarck::report::replay(&cfg))
+        }
+        Command::Serve { db, bind } => {
+            let cfg = lamarck::serve::ServeConfig { dbs: db, bind };
+            runtime()?
+                .block_on(lamarck::serve::serve(cfg, |line| eprintln!("{line}")))
+                .map_err(failure)?;
+            Ok(ExitCode::SUCCESS)
         }
     }
 }

@@ -124,6 +124,24 @@ pub fn write_chart(chart: &Chart, stem: &Path) -> Result<Vec<PathBuf>, ReportErr
     Ok(vec![svg, png])
 }
 
+/// The chart as SVG text, drawn exactly as [`write_chart`] draws `stem.svg`: what
+/// `lamarck serve` puts inline in its pages, so the browser shows the report's own figures.
+pub fn chart_svg(chart: &Chart) -> Result<String, ReportError> {
+    register_font()?;
+    let (rows, columns) = chart.grid();
+    let size = (LEGEND_W + PANEL_W * columns as u32, PANEL_H * rows as u32);
+    let mut out = String::new();
+    draw(
+        SVGBackend::with_string(&mut out, size).into_drawing_area(),
+        chart,
+    )
+    .map_err(|message| ReportError::Draw {
+        path: PathBuf::from("(inline SVG)"),
+        message,
+    })?;
+    Ok(out)
+}
+
 fn e2s<E: std::fmt::Debug>(e: E) -> String {
     format!("{e:?}")
 }

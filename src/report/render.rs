@@ -448,6 +448,12 @@ fn hex(c: RGBColor) -> String {
 
 /// Writes the scene as one animated SVG (SMIL, discrete frames; see the module doc).
 pub fn write_svg(scene: &Scene, path: &Path) -> Result<(), ReportError> {
+    std::fs::write(path, svg_text(scene)).map_err(ReportError::io(path))
+}
+
+/// The scene as one animated SVG document (what [`write_svg`] writes): `lamarck serve` puts
+/// it inline in the robot page, so the page and the file are the same animation.
+pub fn svg_text(scene: &Scene) -> String {
     let (w, h) = (scene.size.0 as f64, scene.size.1 as f64);
     let ys = scene.camera_ys();
     let n = scene.frames.len();
@@ -600,7 +606,7 @@ pub fn write_svg(scene: &Scene, path: &Path) -> Result<(), ReportError> {
         kx += 19.0 + 8.3 * voxel_name(v).len() as f64 + 18.0;
     }
     let _ = writeln!(s, "</svg>");
-    std::fs::write(path, s).map_err(ReportError::io(path))
+    s
 }
 
 #[cfg(test)]

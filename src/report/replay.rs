@@ -362,6 +362,60 @@ pub fn resimulate(
     }
 }
 
+/// A re-simulated trial whose fitness matched the stored one bit for bit.
+#[derive(Clone, Debug)]
+pub struct Recorded {
+    /// The frames with everything drawn around them.
+    pub scene: Scene,
+    /// The re-simulated fitness (bit-identical to the stored one).
+    pub fitness: f64,
+    /// How the trial was re-simulated.
+    pub method: String,
+}
+
+/// Re-simulates the trial with a frame every `every` steps and checks that it reproduces
+/// the stored fitness exactly ([`ReportError::Mismatch`] if not): the shared core of
+/// `lamarck replay` and `lamarck serve`'s replays, so both apply the same check.
+pub fn record(t: &StoredTrial, every: usize, size: (u32, u32)) -> Result<Recorded, ReportError> {
+    let mut rec = Recorder::new(every, t.life.spec.steps);
+    let (fitness, method) = resimulate(t, &mut |w| rec.observe(w))?;
+    let trial = t.trial();
+    let stored = trial.trial.fitness;
+    if fitness.to_bits() != stored.to_bits() {
+        return Err(ReportError::Mismatch {
+            what: format!(
+                "robot {} trial {} ({})",
+                trial.robot_id,
+                trial.trial.idx,
+                trial.trial.kind.as_str()
+            ),
+            stored,
+            replayed: fitness,
+        });
+    }
+    let scene = Scene {
+        title: format!(
+            "{} · robot {} (run {}, generation {}) · trial {} ({})",
+            t.condition.name(),
+            trial.robot_id,
+            t.run.id,
+            t.generation.generation,
+            trial.trial.idx,
+            trial.trial.kind.as_str()
+        ),
+        terrain: t.life.terrain.clone(),
+        goal: t.life.spec.goal,
+        steps: t.life.spec.steps,
+        frames: rec.frames,
+        size,
+    };
+    Ok(Recorded {
+        scene,
+        fitness,
+        method,
+    })
+}
+
 /// `lamarck replay`: re-simulates the trial, checks its fitness and renders it.
 pub async fn replay(cfg: &ReplayConfig) -> Result<ReplaySummary, ReportError> {
     if cfg.every == Some(0) {
@@ -377,39 +431,13 @@ pub async fn replay(cfg: &ReplayConfig) -> Result<ReplaySummary, ReportError> {
     }
     let t = load_trial(&cfg.db, cfg.robot, cfg.trial).await?;
     let every = cfg.every.unwrap_or(t.life.spec.control_every);
-    let mut rec = Recorder::new(every, t.life.spec.steps);
-    let (fitness, method) = resimulate(&t, &mut |w| rec.observe(w))?;
+    let Recorded {
+        scene,
+        fitness,
+        method,
+    } = record(&t, every, cfg.size)?;
     let trial = t.trial();
     let stored = trial.trial.fitness;
-    let what = format!(
-        "robot {} trial {} ({})",
-        cfg.robot,
-        trial.trial.idx,
-        trial.trial.kind.as_str()
-    );
-    if fitness.to_bits() != stored.to_bits() {
-        return Err(ReportError::Mismatch {
-            what,
-            stored,
-            replayed: fitness,
-        });
-    }
-    let scene = Scene {
-        title: format!(
-            "{} · robot {} (run {}, generation {}) · trial {} ({})",
-            t.condition.name(),
-            cfg.robot,
-            t.run.id,
-            t.generation.generation,
-            trial.trial.idx,
-            trial.trial.kind.as_str()
-        ),
-        terrain: t.life.terrain.clone(),
-        goal: t.life.spec.goal,
-        steps: t.life.spec.steps,
-        frames: rec.frames,
-        size: cfg.size,
-    };
     let files = match &cfg.output {
         ReplayOutput::Gif(p) => {
             write_gif(&scene, p)?;

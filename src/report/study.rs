@@ -465,6 +465,30 @@ fn env_panel(
     ))
 }
 
+/// The chart of one environment's `kind` series (`fitness-ENV` or `before-learning-ENV`),
+/// if it has any: shared by `report`'s files and `serve`'s study page, so both draw the
+/// same figure from the same numbers.
+pub fn environment_chart(
+    series: &[(Condition, Series)],
+    env: &str,
+    example: &Condition,
+    kind: SeriesKind,
+) -> Option<Chart> {
+    let (panel, window) = env_panel(series, env, example, kind, true)?;
+    Some(Chart {
+        notes: notes(kind, window),
+        x_label: X_LABEL.into(),
+        y_label: match kind {
+            SeriesKind::Fitness => Y_FITNESS,
+            SeriesKind::BeforeLearning => Y_BEFORE,
+        }
+        .into(),
+        x_numbers: true,
+        panels: vec![panel],
+        columns: 1,
+    })
+}
+
 /// Writes the figures and CSV of `series` into `out`; returns the files.
 pub fn write_report(
     series: &[(Condition, Series)],
@@ -479,20 +503,12 @@ pub fn write_report(
         }
     }
     for (env, example) in &envs {
-        for (kind, prefix, y_label) in [
-            (SeriesKind::Fitness, "fitness", Y_FITNESS),
-            (SeriesKind::BeforeLearning, "before-learning", Y_BEFORE),
+        for (kind, prefix) in [
+            (SeriesKind::Fitness, "fitness"),
+            (SeriesKind::BeforeLearning, "before-learning"),
         ] {
-            let Some((panel, window)) = env_panel(series, env, example, kind, true) else {
+            let Some(chart) = environment_chart(series, env, example, kind) else {
                 continue;
-            };
-            let chart = Chart {
-                notes: notes(kind, window),
-                x_label: X_LABEL.into(),
-                y_label: y_label.into(),
-                x_numbers: true,
-                panels: vec![panel],
-                columns: 1,
             };
             files.extend(write_chart(&chart, &out.join(format!("{prefix}-{env}")))?);
         }

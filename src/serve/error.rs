@@ -1,0 +1,139 @@
+//! Errors: [`ServeError`] stops the server (it could not start), [`PageError`] is one
+//! request's answer, a page that says what was wrong.
+
+use super::layout;
+use crate::report::ReportError;
+use crate::store::StoreError;
+use axum::http::{StatusCode, Uri};
+use axum::response::{IntoResponse, Response};
+use maud::html;
+use thiserror::Error;
+
+/// Why `lamarck serve` could not start or stopped.
+#[derive(Debug, Error)]
+pub enum ServeError {
+    /// No `--db` was given.
+    #[error("give at least one database: --db FILE (repeat it for several)")]
+    NoDatabase,
+    /// The same file was given twice (its runs would show twice).
+    #[error("--db {0} is given twice; give each database once")]
+    Duplicate(String),
+    /// A database could not be opened read-only.
+    #[error(transparent)]
+    Open(#[from] StoreError),
+    /// The address could not be listened on.
+    #[error("cannot listen on --bind {bind}: {source} (give HOST:PORT, e.g. 127.0.0.1:8080)")]
+    Bind {
+        /// The `--bind` value.
+        bind: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The server failed while running.
+    #[error("the web server failed: {0}")]
+    Serve(std::io::Error),
+}
+
+impl ServeError {
+    /// Whether the error is the user's input (exit code 2) rather than a runtime failure.
+    pub fn is_usage(&self) -> bool {
+        match self {
+            ServeError::NoDatabase | ServeError::Duplicate(_) | ServeError::Bind { .. } => true,
+            ServeError::Open(e) => e.is_usage(),
+            ServeError::Serve(_) => false,
+        }
+    }
+}
+
+/// A request that cannot be answered with the page asked for: the status and a message
+/// naming the value that was wrong and what is valid.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PageError {
+    /// HTTP status (4xx for the request's fault, 500 for the server's).
+    pub status: StatusCode,
+    /// What was wrong, for a person.
+    pub message: String,
+}
+
+impl PageError {
+    /// 400: a malformed value.
+    pub fn bad_request(message: impl Into<String>) -> PageError {
+        PageError {
+            status: StatusCode::BAD_REQUEST,
+            message: message.into(),
+        }
+    }
+
+    /// 404: a well-formed id that names nothing.
+    pub fn not_found(message: impl Into<String>) -> PageError {
+        PageError {
+            status: StatusCode::NOT_FOUND,
+            message: message.into(),
+        }
+    }
+
+    /// 500: the database could not be read as expected.
+    pub fn internal(message: impl Into<String>) -> PageError {
+        PageError {
+            status: StatusCode::INTERNAL_SERVER_ERROR,
+            message: message.into(),
+        }
+    }
+}
+
+impl From<StoreError> for PageError {
+    fn from(e: StoreError) -> PageError {
+        match e {
+            StoreError::NotFound { .. } => PageError::not_found(e.to_string()),
+            _ => PageError::internal(e.to_string()),
+        }
+    }
+}
+
+impl From<ReportError> for PageError {
+    fn from(e: ReportError) -> PageError {
+        if e.is_usage() {
+            PageError::bad_request(e.to_string())
+        } else {
+            PageError::internal(e.to_string())
+        }
+    }
+}
+
+impl From<sqlx::Error> for PageError {
+    fn from(e: sqlx::Error) -> PageError {
+        PageError::internal(format!("reading the database: {e}"))
+    }
+}
+
+impl IntoResponse for PageError {
+    fn into_response(self) -> Response {
+        let title = format!(
+            "{} {}",
+            self.status.as_u16(),
+            self.status.canonical_reason().unwrap_or("error")
+        );
+        let body = html! {
+            h1 { (title) }
+            p.error { (self.message) }
+            p { a href="/" { "Back to the study" } }
+        };
+        (self.status, layout::page(&title, body, false)).into_response()
+    }
+}
+
+/// The fallback for paths that are no route.
+pub async fn not_found(uri: Uri) -> PageError {
+    PageError::not_found(format!(
+        "there is no page at {}; the pages are /, /db/D/run/RUN, /db/D/run/RUN/gen/G, \
+         /db/D/robot/ID and /sql (D is the database's position in --db, from 0)",
+        uri.path()
+    ))
+}
+
+/// Parses a path or query value, or says which value was wrong and what is valid.
+pub fn parse<T: std::str::FromStr>(what: &str, value: &str, valid: &str) -> Result<T, PageError> {
+    value.parse().map_err(|_| {
+        PageError::bad_request(format!("{what} {value:?} is not valid: {what} is {valid}"))
+    })
+}

@@ -1,0 +1,171 @@
+//! Replays in the robot page: a stored trial re-simulated on demand with `lamarck replay`'s
+//! exactness check ([`crate::report::replay::record`]), drawn as the same animated SVG, and
+//! cached by (database, robot, trial).
+//!
+//! A replay costs one episode (BO) or up to a whole RL lifetime, far more than a page, so the
+//! robot page loads it separately (`/db/{d}/robot/{id}/replay/{trial}`, an HTML fragment).
+//! Simulations run in `spawn_blocking` behind a semaphore of half the cores, so a burst of
+//! replay requests queues instead of starving the pages; requests for a replay being
+//! rendered wait for that one rendering rather than starting another.
+
+use super::error::{PageError, parse};
+use super::layout::fit;
+use super::queries;
+use super::robot::robot_id;
+use super::state::AppState;
+use crate::report::ReportError;
+use crate::report::render::svg_text;
+use crate::report::replay::{Recorded, TrialChoice, load_trial, record};
+use axum::extract::{Path, State};
+use maud::{Markup, PreEscaped, html};
+use std::collections::{HashMap, VecDeque};
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use tokio::sync::{OnceCell, Semaphore};
+
+/// Replays kept (each is an SVG of some 100-400 kB).
+const CAPACITY: usize = 64;
+
+/// Pixel size of a replay.
+const SIZE: (u32, u32) = (720, 360);
+
+/// (database index, robot id, trial index).
+pub type Key = (usize, i64, u32);
+
+type Cell = Arc<OnceCell<Arc<String>>>;
+
+/// Rendered replay fragments, the oldest dropped beyond [`CAPACITY`].
+#[derive(Debug)]
+pub struct ReplayCache {
+    permits: Semaphore,
+    entries: Mutex<(HashMap<Key, Cell>, VecDeque<Key>)>,
+}
+
+impl ReplayCache {
+    /// A cache whose renderings run at most `permits` at a time.
+    pub fn new(permits: usize) -> ReplayCache {
+        ReplayCache {
+            permits: Semaphore::new(permits.max(1)),
+            entries: Mutex::new((HashMap::new(), VecDeque::new())),
+        }
+    }
+
+    /// The fragment for `key`, rendering it with `make` unless it is cached or being
+    /// rendered.
+    pub async fn get<F>(&self, key: Key, make: F) -> Arc<String>
+    where
+        F: std::future::Future<Output = String>,
+    {
+        let cell = {
+            let mut guard = self.entries.lock().expect("not poisoned");
+            let (map, order) = &mut *guard;
+            match map.get(&key) {
+                Some(c) => c.clone(),
+                None => {
+                    let c: Cell = Arc::new(OnceCell::new());
+                    map.insert(key, c.clone());
+                    order.push_back(key);
+                    while order.len() > CAPACITY {
+                        if let Some(old) = order.pop_front() {
+                            map.remove(&old);
+                        }
+                    }
+                    c
+                }
+            }
+        };
+        cell.get_or_init(|| async {
+            let _permit = self.permits.acquire().await.expect("never closed");
+            Arc::new(make.await)
+        })
+        .await
+        .clone()
+    }
+
+    /// Whether `key` is rendered and kept.
+    pub fn is_cached(&self, key: &Key) -> bool {
+        let guard = self.entries.lock().expect("not poisoned");
+        guard.0.get(key).is_some_and(|c| c.initialized())
+    }
+}
+
+/// `GET /db/{d}/robot/{id}/replay/{trial}`: `trial` is an index or `best`.
+pub async fn fragment(
+    State(state): State<Arc<AppState>>,
+    Path((d, id, trial)): Path<(String, String, String)>,
+) -> Result<Markup, PageError> {
+    let db = state.db(&d)?;
+    let id = robot_id(&id)?;
+    let trials = queries::trials(&db.pool, id).await?;
+    if queries::robot(&db.pool, id).await?.is_none() {
+        return Err(PageError::not_found(format!(
+            "{} has no robot {id}",
+            db.path.display()
+        )));
+    }
+    let idx = match trial.as_str() {
+        "best" => best_index(&trials)
+            .ok_or_else(|| PageError::not_found(format!("robot {id} has no trials stored")))?,
+        raw => {
+            let n: u32 = parse("trial", raw, "a trial index (trials.idx) or best")?;
+            if !trials.iter().any(|t| t.idx == n) {
+                return Err(PageError::not_found(format!(
+                    "robot {id} has trials 0 to {}, not {n}",
+                    trials.len().saturating_sub(1)
+                )));
+            }
+            n
+        }
+    };
+    let path = db.path.clone();
+    let html = state
+        .replays
+        .get((db.index, id, idx), render(path, id, idx))
+        .await;
+    Ok(html! { (PreEscaped(html.as_str())) })
+}
+
+/// The best trial's index, chosen as the learners choose it (the earliest among equals).
+pub fn best_index(trials: &[queries::TrialLine]) -> Option<u32> {
+    let mut best: Option<&queries::TrialLine> = None;
+    for t in trials {
+        if best.is_none_or(|b| t.fitness > b.fitness) {
+            best = Some(t);
+        }
+    }
+    best.map(|t| t.idx)
+}
+
+/// Re-simulates and draws one trial; failures (a mismatch included) become the fragment's
+/// message, since they are the answer to "does this replay reproduce the database".
+async fn render(db: PathBuf, robot: i64, idx: u32) -> String {
+    let result: Result<(Recorded, f64, String), ReportError> = async {
+        let t = load_trial(&db, robot, TrialChoice::Index(idx)).await?;
+        let stored = t.trial().trial.fitness;
+        let kind = t.trial().trial.kind.as_str().to_string();
+        let every = t.life.spec.control_every;
+        tokio::task::spawn_blocking(move || record(&t, every, SIZE))
+            .await
+            .map_err(|e| ReportError::Data(format!("the replay task failed: {e}")))?
+            .map(|r| (r, stored, kind))
+    }
+    .await;
+    let m = match result {
+        Ok((r, stored, kind)) => html! {
+            div.replay {
+                (PreEscaped(svg_text(&r.scene)))
+                p.ok {
+                    "Exact: trial " (idx) " (" (kind) ") re-simulated to fitness " (format!("{:?}", r.fitness))
+                    ", bit for bit the stored " (format!("{stored:?}")) "."
+                }
+                p.muted { "Re-simulated: " (r.method) " · " (r.scene.frames.len()) " frames · fitness " (fit(r.fitness)) }
+            }
+        },
+        Err(e) => html! {
+            div.replay {
+                p.error { "Replay of trial " (idx) " failed: " (e.to_string()) }
+            }
+        },
+    };
+    m.into_string()
+}
