@@ -553,8 +553,19 @@ async fn serving_never_writes_to_the_database() {
     assert_eq!(std::fs::read(db).unwrap(), before, "the file changed");
 }
 
-/// Starts `lamarck serve` with `args`; returns the child and the address it printed.
-fn start_server(args: &[&str]) -> (std::process::Child, String, Vec<String>) {
+/// A `lamarck serve` process, stopped (killed and waited for) when dropped, so a failing
+/// test leaves no server behind.
+struct Server(std::process::Child);
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Starts `lamarck serve` with `args`; returns it, the address it printed and its lines.
+fn start_server(args: &[&str]) -> (Server, String, Vec<String>) {
     let mut child = lamarck()
         .arg("serve")
         .args(args)
@@ -563,7 +574,9 @@ fn start_server(args: &[&str]) -> (std::process::Child, String, Vec<String>) {
         .spawn()
         .unwrap();
     let mut lines = Vec::new();
-    let mut err = BufReader::new(child.stderr.take().unwrap());
+    let err = child.stderr.take().unwrap();
+    let server = Server(child);
+    let mut err = BufReader::new(err);
     loop {
         let mut line = String::new();
         if err.read_line(&mut line).unwrap() == 0 {
@@ -572,7 +585,7 @@ fn start_server(args: &[&str]) -> (std::process::Child, String, Vec<String>) {
         lines.push(line.trim().to_string());
         if let Some(rest) = line.split("http://").nth(1) {
             let addr = rest.split('/').next().unwrap().to_string();
-            return (child, addr, lines);
+            return (server, addr, lines);
         }
     }
 }
@@ -595,7 +608,7 @@ fn http_get(addr: &str, path: &str) -> (u16, String) {
 #[test]
 fn the_binary_serves_on_loopback_and_warns_when_bound_elsewhere() {
     let db = fixture();
-    let (mut child, addr, lines) = start_server(&["--db", s(db), "--bind", "127.0.0.1:0"]);
+    let (server, addr, lines) = start_server(&["--db", s(db), "--bind", "127.0.0.1:0"]);
     assert!(addr.starts_with("127.0.0.1:"), "{addr}");
     assert!(!lines.iter().any(|l| l.contains("warning")), "{lines:?}");
     let (code, body) = http_get(&addr, "/");
@@ -606,10 +619,9 @@ fn the_binary_serves_on_loopback_and_warns_when_bound_elsewhere() {
     let (code, body) = http_get(&addr, "/db/0/run/42");
     assert_eq!(code, 404);
     assert!(body.contains("has no run 42"));
-    child.kill().unwrap();
-    child.wait().unwrap();
+    drop(server);
 
-    let (mut child, addr, lines) = start_server(&["--db", s(db), "--bind", "0.0.0.0:0"]);
+    let (server, addr, lines) = start_server(&["--db", s(db), "--bind", "0.0.0.0:0"]);
     assert!(
         lines
             .iter()
@@ -619,8 +631,7 @@ fn the_binary_serves_on_loopback_and_warns_when_bound_elsewhere() {
     let port = addr.rsplit(':').next().unwrap();
     let (code, _) = http_get(&format!("127.0.0.1:{port}"), "/");
     assert_eq!(code, 200);
-    child.kill().unwrap();
-    child.wait().unwrap();
+    drop(server);
 }
 
 #[test]
