@@ -169,3 +169,58 @@ async fn render(db: PathBuf, robot: i64, idx: u32) -> String {
     };
     m.into_string()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::time::Duration;
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+    async fn renderings_run_at_most_permits_at_once_and_one_key_renders_once() {
+        let cache = Arc::new(ReplayCache::new(2));
+        let (running, most, made) = (
+            Arc::new(AtomicUsize::new(0)),
+            Arc::new(AtomicUsize::new(0)),
+            Arc::new(AtomicUsize::new(0)),
+        );
+        let mut jobs = Vec::new();
+        // 8 requests: keys 0..4, each asked twice.
+        for i in 0..8u32 {
+            let (cache, running, most, made) =
+                (cache.clone(), running.clone(), most.clone(), made.clone());
+            jobs.push(tokio::spawn(async move {
+                cache
+                    .get((0, 1, i % 4), async move {
+                        let now = running.fetch_add(1, Ordering::SeqCst) + 1;
+                        most.fetch_max(now, Ordering::SeqCst);
+                        made.fetch_add(1, Ordering::SeqCst);
+                        tokio::time::sleep(Duration::from_millis(30)).await;
+                        running.fetch_sub(1, Ordering::SeqCst);
+                        format!("replay {}", i % 4)
+                    })
+                    .await
+            }));
+        }
+        for (i, j) in jobs.into_iter().enumerate() {
+            assert_eq!(*j.await.unwrap(), format!("replay {}", i % 4));
+        }
+        assert_eq!(made.load(Ordering::SeqCst), 4, "each key rendered once");
+        let most = most.load(Ordering::SeqCst);
+        assert!(
+            (1..=2).contains(&most),
+            "{most} renderings at once with two permits"
+        );
+        assert!((0..4).all(|k| cache.is_cached(&(0, 1, k))));
+    }
+
+    #[tokio::test]
+    async fn the_oldest_replays_are_dropped_beyond_the_capacity() {
+        let cache = ReplayCache::new(1);
+        for k in 0..(CAPACITY as u32 + 3) {
+            cache.get((0, 1, k), async { String::new() }).await;
+        }
+        assert!(!cache.is_cached(&(0, 1, 0)) && !cache.is_cached(&(0, 1, 2)));
+        assert!(cache.is_cached(&(0, 1, 3)) && cache.is_cached(&(0, 1, CAPACITY as u32 + 2)));
+    }
+}
