@@ -436,6 +436,21 @@ async fn bad_ids_and_unknown_paths_get_a_4xx_page_that_says_what_was_wrong() {
     )
     .await;
     refused(&app, "/db/0", S::NOT_FOUND, &["there is no page at /db/0"]).await;
+    // Segments and query values that do not decode to UTF-8 get this server's page too.
+    refused(
+        &app,
+        "/db/0/run/%FF",
+        S::BAD_REQUEST,
+        &["the path /db/0/run/%FF is not valid", "lamarck"],
+    )
+    .await;
+    refused(
+        &app,
+        "/db/0/run/1?page=%FF",
+        S::BAD_REQUEST,
+        &["page &quot;", "is not valid"],
+    )
+    .await;
 }
 
 #[tokio::test]

@@ -4,9 +4,12 @@
 use super::layout;
 use crate::report::ReportError;
 use crate::store::StoreError;
+use axum::extract::{FromRequestParts, Path, Query};
+use axum::http::request::Parts;
 use axum::http::{StatusCode, Uri};
 use axum::response::{IntoResponse, Response};
 use maud::html;
+use std::collections::HashMap;
 use thiserror::Error;
 
 /// Why `lamarck serve` could not start or stopped.
@@ -136,4 +139,42 @@ pub fn parse<T: std::str::FromStr>(what: &str, value: &str, valid: &str) -> Resu
     value.parse().map_err(|_| {
         PageError::bad_request(format!("{what} {value:?} is not valid: {what} is {valid}"))
     })
+}
+
+/// The path's `{…}` segments, as [`axum::extract::Path`] reads them, but a segment that is
+/// not valid UTF-8 after percent-decoding gets this server's 400 page, not a bare text.
+pub struct Segments<T>(pub T);
+
+impl<S: Send + Sync, T: serde::de::DeserializeOwned + Send> FromRequestParts<S> for Segments<T> {
+    type Rejection = PageError;
+
+    async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, PageError> {
+        match Path::<T>::from_request_parts(parts, state).await {
+            Ok(Path(t)) => Ok(Segments(t)),
+            Err(e) => Err(PageError::bad_request(format!(
+                "the path {} is not valid: {}",
+                parts.uri.path(),
+                e.body_text()
+            ))),
+        }
+    }
+}
+
+/// The query string as name → value, with this server's 400 page for one that cannot be
+/// decoded.
+pub struct Params(pub HashMap<String, String>);
+
+impl<S: Send + Sync> FromRequestParts<S> for Params {
+    type Rejection = PageError;
+
+    async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, PageError> {
+        match Query::<HashMap<String, String>>::from_request_parts(parts, state).await {
+            Ok(Query(q)) => Ok(Params(q)),
+            Err(e) => Err(PageError::bad_request(format!(
+                "the query string {:?} is not valid: {}",
+                parts.uri.query().unwrap_or_default(),
+                e.body_text()
+            ))),
+        }
+    }
 }

@@ -1,7 +1,7 @@
 //! `/db/{d}/run/{run}/gen/{g}`: one generation: its population as body thumbnails sorted by
 //! fitness (with before-learning fitness and parent), and what selection picked from it.
 
-use super::error::{PageError, parse};
+use super::error::{PageError, Params, Segments, parse};
 use super::layout::{self, fit, fit_opt};
 use super::queries::{self, RobotLine};
 use super::run::{environment, run_id};
@@ -9,9 +9,8 @@ use super::state::AppState;
 use super::thumb;
 use crate::episode::Goal;
 use crate::store::ids::MAX_INDEX;
-use axum::extract::{Path, Query, State};
+use axum::extract::State;
 use maud::{Markup, html};
-use std::collections::HashMap;
 use std::sync::Arc;
 
 /// Robots shown per page (the paper's population is 100).
@@ -20,8 +19,8 @@ pub const ROBOTS_PER_PAGE: usize = 100;
 /// `GET /db/{d}/run/{run}/gen/{g}?page=N`.
 pub async fn page(
     State(state): State<Arc<AppState>>,
-    Path((d, run, g)): Path<(String, String, String)>,
-    Query(q): Query<HashMap<String, String>>,
+    Segments((d, run, g)): Segments<(String, String, String)>,
+    Params(q): Params,
 ) -> Result<Markup, PageError> {
     let db = state.db(&d)?;
     let run_id = run_id(&run)?;

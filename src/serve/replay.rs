@@ -8,7 +8,7 @@
 //! replay requests queues instead of starving the pages; requests for a replay being
 //! rendered wait for that one rendering rather than starting another.
 
-use super::error::{PageError, parse};
+use super::error::{PageError, Segments, parse};
 use super::layout::fit;
 use super::queries;
 use super::robot::robot_id;
@@ -16,7 +16,7 @@ use super::state::AppState;
 use crate::report::ReportError;
 use crate::report::render::svg_text;
 use crate::report::replay::{Recorded, TrialChoice, load_trial, record};
-use axum::extract::{Path, State};
+use axum::extract::State;
 use maud::{Markup, PreEscaped, html};
 use std::collections::{HashMap, VecDeque};
 use std::path::PathBuf;
@@ -92,7 +92,7 @@ impl ReplayCache {
 /// `GET /db/{d}/robot/{id}/replay/{trial}`: `trial` is an index or `best`.
 pub async fn fragment(
     State(state): State<Arc<AppState>>,
-    Path((d, id, trial)): Path<(String, String, String)>,
+    Segments((d, id, trial)): Segments<(String, String, String)>,
 ) -> Result<Markup, PageError> {
     let db = state.db(&d)?;
     let id = robot_id(&id)?;

@@ -3,7 +3,7 @@
 //! it copies, with the fitness there and the gain here); the learning curve; and a replay of
 //! its best trial (or the one asked for with `?trial=N`).
 
-use super::error::{PageError, parse};
+use super::error::{PageError, Params, Segments, parse};
 use super::layout::{self, fit, fit_opt};
 use super::queries::{self, TrialLine};
 use super::replay::best_index;
@@ -12,10 +12,9 @@ use super::thumb;
 use crate::learn::TrialKind;
 use crate::report::chart::{Chart, ChartLine, Dash, LinePoint, Panel, chart_svg};
 use crate::store::ids::{split_robot_id, trial_index};
-use axum::extract::{Path, Query, State};
+use axum::extract::State;
 use maud::{Markup, PreEscaped, html};
 use plotters::style::RGBColor;
-use std::collections::HashMap;
 use std::sync::Arc;
 
 /// Parses a robot id path segment (`robots.id`, which packs run, generation and slot).
@@ -37,8 +36,8 @@ pub fn robot_id(raw: &str) -> Result<i64, PageError> {
 /// `GET /db/{d}/robot/{id}?trial=N`.
 pub async fn page(
     State(state): State<Arc<AppState>>,
-    Path((d, id)): Path<(String, String)>,
-    Query(q): Query<HashMap<String, String>>,
+    Segments((d, id)): Segments<(String, String)>,
+    Params(q): Params,
 ) -> Result<Markup, PageError> {
     let db = state.db(&d)?;
     let id = robot_id(&id)?;

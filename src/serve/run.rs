@@ -1,7 +1,7 @@
 //! `/db/{d}/run/{run}`: one run: the per-generation mean, best and before-learning fitness,
 //! each generation's environment (terrain profile, goal direction, sensor) and links to it.
 
-use super::error::{PageError, parse};
+use super::error::{PageError, Params, Segments, parse};
 use super::layout::{self, fit, fit_opt};
 use super::queries;
 use super::state::AppState;
@@ -10,10 +10,9 @@ use crate::report::chart::{Chart, ChartLine, Dash, LinePoint, Panel, chart_svg};
 use crate::report::study::{condition_label, environment_title};
 use crate::store::RunState;
 use crate::terrain::Terrain;
-use axum::extract::{Path, Query, State};
+use axum::extract::State;
 use maud::{Markup, PreEscaped, html};
 use plotters::style::RGBColor;
-use std::collections::HashMap;
 use std::sync::Arc;
 
 /// Generations listed per page (the paper's runs have 100).
@@ -33,8 +32,8 @@ pub fn run_id(raw: &str) -> Result<i64, PageError> {
 /// `GET /db/{d}/run/{run}?page=N`.
 pub async fn page(
     State(state): State<Arc<AppState>>,
-    Path((d, run)): Path<(String, String)>,
-    Query(q): Query<HashMap<String, String>>,
+    Segments((d, run)): Segments<(String, String)>,
+    Params(q): Params,
 ) -> Result<Markup, PageError> {
     let db = state.db(&d)?;
     let run_id = run_id(&run)?;

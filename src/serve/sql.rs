@@ -10,16 +10,15 @@
 //! - a progress handler stops a query after [`TIME_LIMIT`], and at most [`ROW_LIMIT`] rows
 //!   are read.
 
-use super::error::PageError;
+use super::error::{PageError, Params};
 use super::layout;
 use super::state::AppState;
-use axum::extract::{Query, State};
+use axum::extract::State;
 use axum::response::{IntoResponse, Response};
 use futures_util::TryStreamExt;
 use maud::{Markup, html};
 use sqlx::sqlite::{SqliteConnection, SqliteRow, SqliteValueRef};
 use sqlx::{Column, Executor, Row, TypeInfo, Value, ValueRef};
-use std::collections::HashMap;
 use std::ffi::{CStr, c_char, c_int, c_void};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -350,10 +349,7 @@ fn cell(v: SqliteValueRef<'_>) -> String {
 }
 
 /// `GET /sql?db=D&q=…`: the form, the examples, and the result (or a 400 that says why not).
-pub async fn page(
-    State(state): State<Arc<AppState>>,
-    Query(q): Query<HashMap<String, String>>,
-) -> Response {
+pub async fn page(State(state): State<Arc<AppState>>, Params(q): Params) -> Response {
     let db: usize = match q.get("db").map(|raw| {
         super::error::parse::<usize>(
             "db",
