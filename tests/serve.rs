@@ -607,11 +607,16 @@ fn start_server(args: &[&str]) -> (Server, String, Vec<String>) {
 
 /// One HTTP/1.1 GET over a fresh connection; returns the status code and body.
 fn http_get(addr: &str, path: &str) -> (u16, String) {
+    http_get_host(addr, addr, path)
+}
+
+/// [`http_get`] with the given `Host` header.
+fn http_get_host(addr: &str, host: &str, path: &str) -> (u16, String) {
     let mut c = std::net::TcpStream::connect(addr).unwrap();
     c.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
     write!(
         c,
-        "GET {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n"
+        "GET {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"
     )
     .unwrap();
     let mut out = String::new();
@@ -634,6 +639,11 @@ fn the_binary_serves_on_loopback_and_warns_when_bound_elsewhere() {
     let (code, body) = http_get(&addr, "/db/0/run/42");
     assert_eq!(code, 404);
     assert!(body.contains("has no run 42"));
+    // On loopback, a request naming another host (DNS rebinding) is refused.
+    let (code, body) = http_get_host(&addr, "evil.example", "/");
+    assert_eq!(code, 403, "{body}");
+    assert!(body.contains("DNS rebinding"));
+    assert_eq!(http_get_host(&addr, "localhost", "/").0, 200);
     drop(server);
 
     let (server, addr, lines) = start_server(&["--db", s(db), "--bind", "0.0.0.0:0"]);

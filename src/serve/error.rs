@@ -25,12 +25,12 @@ pub enum ServeError {
     #[error(transparent)]
     Open(#[from] StoreError),
     /// The address could not be listened on.
-    #[error("cannot listen on --bind {bind}: {source} (give HOST:PORT, e.g. 127.0.0.1:8080)")]
+    #[error("cannot listen on --bind {bind}: {cause} (give HOST:PORT, e.g. 127.0.0.1:8080)")]
     Bind {
         /// The `--bind` value.
         bind: String,
-        /// Why.
-        source: std::io::Error,
+        /// Why (in the message, so not also a `source` that would print it twice).
+        cause: std::io::Error,
     },
     /// The server failed while running.
     #[error("the web server failed: {0}")]

@@ -82,9 +82,9 @@ pub async fn serve(cfg: ServeConfig, say: impl Fn(&str)) -> Result<(), ServeErro
     let app = app(&cfg.dbs).await?;
     let listener = tokio::net::TcpListener::bind(&cfg.bind)
         .await
-        .map_err(|source| ServeError::Bind {
+        .map_err(|cause| ServeError::Bind {
             bind: cfg.bind.clone(),
-            source,
+            cause,
         })?;
     let addr = listener.local_addr().map_err(ServeError::Serve)?;
     if !addr.ip().is_loopback() {
@@ -98,10 +98,54 @@ pub async fn serve(cfg: ServeConfig, say: impl Fn(&str)) -> Result<(), ServeErro
         "serving {} database(s) on http://{addr}/ (read-only; Ctrl-C stops)",
         cfg.dbs.len()
     ));
+    let app = if addr.ip().is_loopback() {
+        app.layer(axum::middleware::from_fn(loopback_host_only))
+    } else {
+        app
+    };
     axum::serve(listener, app)
         .with_graceful_shutdown(shutdown())
         .await
         .map_err(ServeError::Serve)
+}
+
+/// On a loopback address, answers only requests whose `Host` is a loopback name or address:
+/// a web page from elsewhere cannot read the study through a DNS name re-pointed at
+/// 127.0.0.1 (DNS rebinding), since its requests carry that name as their `Host`.
+async fn loopback_host_only(
+    req: axum::extract::Request,
+    next: axum::middleware::Next,
+) -> axum::response::Response {
+    use axum::response::IntoResponse;
+    let host = req
+        .headers()
+        .get(axum::http::header::HOST)
+        .and_then(|h| h.to_str().ok())
+        .unwrap_or("");
+    if is_loopback_host(host) {
+        next.run(req).await
+    } else {
+        PageError {
+            status: axum::http::StatusCode::FORBIDDEN,
+            message: format!(
+                "this server listens on loopback and answers only to localhost, 127.0.0.1 or                  [::1], not to Host {host:?} (a guard against DNS rebinding)"
+            ),
+        }
+        .into_response()
+    }
+}
+
+/// Whether a `Host` header value (with or without a port) names this machine's loopback.
+pub fn is_loopback_host(host: &str) -> bool {
+    let name = if let Some(rest) = host.strip_prefix('[') {
+        rest.split(']').next().unwrap_or("")
+    } else {
+        host.rsplit_once(':').map_or(host, |(h, _)| h)
+    };
+    name.eq_ignore_ascii_case("localhost")
+        || name
+            .parse::<std::net::IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback())
 }
 
 /// Resolves on Ctrl-C or SIGTERM.
@@ -123,5 +167,32 @@ async fn shutdown() {
     tokio::select! {
         _ = ctrl_c => {},
         _ = term => {},
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::is_loopback_host;
+
+    #[test]
+    fn only_loopback_hosts_pass_the_rebinding_guard() {
+        for ok in [
+            "127.0.0.1:8080",
+            "localhost:8080",
+            "LOCALHOST",
+            "[::1]:8080",
+            "127.1.2.3",
+        ] {
+            assert!(is_loopback_host(ok), "{ok}");
+        }
+        for bad in [
+            "evil.example",
+            "evil.example:8080",
+            "192.168.1.5:8080",
+            "",
+            "[::2]:80",
+        ] {
+            assert!(!is_loopback_host(bad), "{bad}");
+        }
     }
 }
