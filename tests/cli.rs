@@ -264,18 +264,6 @@ fn lineage_prints_the_stored_ancestry_chain() {
     assert!(text(&out).contains("robot 5"), "{}", text(&out));
 }
 
-/// tiny cut down to 2 generations of 2 robots: 4 runs of a fraction of a second.
-fn micro(dir: &Path) -> PathBuf {
-    let text = std::fs::read_to_string(TINY)
-        .unwrap()
-        .replace("population = 4", "population = 2")
-        .replace("generations = 3", "generations = 2")
-        .replace("steps = 40", "steps = 20");
-    let p = dir.join("micro.toml");
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
 fn run_seeds(db: &Path) -> Vec<(String, i64, u64)> {
     rt().block_on(async {
         let pool = read_only_pool(db).await;

@@ -10,6 +10,7 @@ mod inspect;
 mod progress;
 mod robot;
 mod run;
+mod serve;
 mod tables;
 
 use clap::{Parser, Subcommand};
@@ -62,6 +63,8 @@ enum Command {
     FixedRobots(analysis::FixedRobotsArgs),
     /// Re-simulate a stored trial (checking it reproduces its stored fitness) and render it.
     Replay(analysis::ReplayArgs),
+    /// Serve a read-only web view of lineage databases (safe while `lamarck run` writes).
+    Serve(serve::ServeArgs),
 }
 
 impl Cli {
@@ -83,6 +86,7 @@ impl Cli {
             Command::Report(a) => analysis::report(a),
             Command::FixedRobots(a) => analysis::fixed_robots(a),
             Command::Replay(a) => analysis::replay(a),
+            Command::Serve(a) => serve::serve(a),
         }
     }
 }

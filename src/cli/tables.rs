@@ -7,9 +7,14 @@ use lamarck::store::{Store, StoreError};
 pub async fn status_lines(store: &Store) -> Result<Vec<String>, StoreError> {
     let rows = store.status().await?;
     let mut out = vec![format!(
+        "world version {} (this build: {})",
+        store.world_version().await?,
+        lamarck::world::WORLD_VERSION
+    )];
+    out.push(format!(
         "{:>4}  {:<34} {:>4}  {:<11} {:>11}  {:>8}  {:>10}",
         "run", "condition", "rep", "status", "generations", "robots", "best"
-    )];
+    ));
     for r in rows {
         out.push(format!(
             "{:>4}  {:<34} {:>4}  {:<11} {:>5}/{:<5}  {:>8}  {:>10}",

@@ -93,6 +93,21 @@ pub enum ReportError {
         /// The re-simulated fitness.
         replayed: f64,
     },
+    /// The trial was simulated by another world version, so re-simulating it here cannot
+    /// reproduce it (this is not a mismatch of this world).
+    #[error(
+        "{what} was simulated by world version {stored}; this build simulates world version \
+         {current}, whose trajectories differ, so it cannot be reproduced here: replay it with \
+         the build that made it"
+    )]
+    OtherWorld {
+        /// What was asked for.
+        what: String,
+        /// The database's world version.
+        stored: u32,
+        /// This build's.
+        current: u32,
+    },
     /// A file or folder could not be written.
     #[error("cannot write {path}: {source}")]
     Io {
@@ -116,7 +131,7 @@ impl ReportError {
     pub fn is_usage(&self) -> bool {
         match self {
             ReportError::Open(e) | ReportError::Store(e) => e.is_usage(),
-            ReportError::Usage(_) => true,
+            ReportError::Usage(_) | ReportError::OtherWorld { .. } => true,
             _ => false,
         }
     }

@@ -7,7 +7,7 @@ use super::{GenerationRow, RobotRow, RunRow, Store, StoreError};
 use crate::body::Body;
 use crate::scenario::{Condition, Scenario};
 use crate::terrain::Terrain;
-use sqlx::AssertSqlSafe;
+use sqlx::{AssertSqlSafe, Row};
 
 /// A stored run with its scenario and condition decoded.
 #[derive(Clone, Debug)]
@@ -124,5 +124,32 @@ impl Store {
         run_id: i64,
     ) -> Result<Option<GenerationRow>, StoreError> {
         Ok(self.finished_generations(run_id).await?.pop())
+    }
+}
+
+/// The world version a database's runs were simulated in, kept in SQLite's header
+/// (`PRAGMA user_version`) rather than in a column, so that adding it needed no migration and
+/// databases written before it still open read-only. It is per file, which is per run by
+/// construction: `run`/`resume` refuse to continue a file of another world version and `merge`
+/// refuses to mix versions. A file that never had it set (0) was written by world version 1,
+/// the world before versions were stored.
+impl Store {
+    /// The database's world version (see above).
+    pub async fn world_version(&self) -> Result<u32, StoreError> {
+        let v: i64 = sqlx::query("PRAGMA user_version")
+            .fetch_one(&self.pool)
+            .await
+            .map_err(|e| self.err("reading the world version (PRAGMA user_version)", e))?
+            .get(0);
+        Ok(if v <= 0 { 1 } else { v as u32 })
+    }
+
+    /// Records the world version of a database (a new one, or one being merged into).
+    pub async fn set_world_version(&self, version: u32) -> Result<(), StoreError> {
+        sqlx::query(AssertSqlSafe(format!("PRAGMA user_version = {version}")))
+            .execute(&self.pool)
+            .await
+            .map_err(|e| self.err("recording the world version (PRAGMA user_version)", e))?;
+        Ok(())
     }
 }
