@@ -53,7 +53,9 @@ fn another_world_is_read_but_never_continued_or_replayed() {
     let before = std::fs::read(&old).unwrap();
 
     let status = stdout_ok(&["status", "--db", s(&old)]);
-    assert!(status.starts_with("world version 1 "), "{status}");
+    let lines: Vec<&str> = status.lines().collect();
+    assert!(lines[0].ends_with("world"), "{status}");
+    assert!(lines[1..].iter().all(|l| l.ends_with(" 1")), "{status}");
     stdout_ok(&["export", "--db", s(&old)]);
     expect(
         &["resume", "--db", s(&old)],

@@ -6,18 +6,16 @@ use lamarck::store::{Store, StoreError};
 /// One line per run: condition, repetition, status, generations, best fitness.
 pub async fn status_lines(store: &Store) -> Result<Vec<String>, StoreError> {
     let rows = store.status().await?;
+    // The world version is per file (store::model); a column rather than a line of its own, so
+    // that the table stays one header and one line per run for scripts that read it.
+    let world = store.world_version().await?;
     let mut out = vec![format!(
-        "world version {} (this build: {})",
-        store.world_version().await?,
-        lamarck::world::WORLD_VERSION
+        "{:>4}  {:<34} {:>4}  {:<11} {:>11}  {:>8}  {:>10}  {:>5}",
+        "run", "condition", "rep", "status", "generations", "robots", "best", "world"
     )];
-    out.push(format!(
-        "{:>4}  {:<34} {:>4}  {:<11} {:>11}  {:>8}  {:>10}",
-        "run", "condition", "rep", "status", "generations", "robots", "best"
-    ));
     for r in rows {
         out.push(format!(
-            "{:>4}  {:<34} {:>4}  {:<11} {:>5}/{:<5}  {:>8}  {:>10}",
+            "{:>4}  {:<34} {:>4}  {:<11} {:>5}/{:<5}  {:>8}  {:>10}  {:>5}",
             r.run_id,
             r.condition,
             r.repetition,
@@ -27,7 +25,8 @@ pub async fn status_lines(store: &Store) -> Result<Vec<String>, StoreError> {
             r.robots,
             r.best_fitness
                 .map(|f| format!("{f:.3}"))
-                .unwrap_or_else(|| "-".into())
+                .unwrap_or_else(|| "-".into()),
+            world
         ));
     }
     Ok(out)
