@@ -286,9 +286,22 @@ impl Body {
         Body { cells }
     }
 
-    /// A mutated copy (SPEC §1): one operator from {add, change, delete} applied k ~ U{0..3}
-    /// times, the whole mutation retried until the result is valid. k = 0 returns the body.
+    /// A mutated copy (SPEC §1) with lamarck's default reading, [`BodyMutation::Redraw`].
     pub fn mutate<R: Rng + ?Sized>(&self, rng: &mut R) -> Body {
+        self.mutate_with(BodyMutation::Redraw, rng)
+    }
+
+    /// A mutated copy (SPEC §1): one operator from {add, change, delete} applied k ~ U{0..3}
+    /// times. k = 0 returns the body. What happens when a result would be invalid is the
+    /// `mode` (see [`BodyMutation`]).
+    pub fn mutate_with<R: Rng + ?Sized>(&self, mode: BodyMutation, rng: &mut R) -> Body {
+        match mode {
+            BodyMutation::Redraw => self.mutate_redraw(rng),
+            BodyMutation::RetryEach => self.mutate_retry_each(rng),
+        }
+    }
+
+    fn mutate_redraw<R: Rng + ?Sized>(&self, rng: &mut R) -> Body {
         loop {
             let op = rng.random_range(0..3u8);
             let k = rng.random_range(0..=3usize);
@@ -331,6 +344,89 @@ impl Body {
             }
         }
     }
+
+    /// The authors' reading (`robot/body.py:mutate`): the operator and k are redrawn only when
+    /// the size bound would break (add past [`MAX_VOXELS`], delete below [`MIN_VOXELS`]), and
+    /// each single operation is drawn uniformly from the ones that keep the body valid, which
+    /// is what their per-operation rejection loops sample. Should no single operation be
+    /// valid (their loop would never end), the operator and k are redrawn.
+    fn mutate_retry_each<R: Rng + ?Sized>(&self, rng: &mut R) -> Body {
+        'draw: loop {
+            let u = rng.random::<f64>();
+            let k = rng.random_range(0..=3usize);
+            let size = self.voxel_count();
+            let op = if u < 1.0 / 3.0 {
+                0
+            } else if u < 2.0 / 3.0 {
+                1
+            } else {
+                2
+            };
+            if (op == 0 && size + k > MAX_VOXELS) || (op == 2 && size < MIN_VOXELS + k) {
+                continue;
+            }
+            let mut cells = self.cells;
+            for _ in 0..k {
+                match op {
+                    0 => {
+                        let f = frontier(&cells);
+                        let cell = f[rng.random_range(0..f.len())];
+                        cells[cell] = Voxel::FILLED[rng.random_range(0..4)];
+                    }
+                    1 => {
+                        let mut pairs = Vec::new();
+                        for cell in filled_cells(&cells) {
+                            for v in Voxel::FILLED {
+                                if v == cells[cell] {
+                                    continue;
+                                }
+                                let mut t = cells;
+                                t[cell] = v;
+                                if validate(&t).is_ok() {
+                                    pairs.push((cell, v));
+                                }
+                            }
+                        }
+                        if pairs.is_empty() {
+                            continue 'draw;
+                        }
+                        let (cell, v) = pairs[rng.random_range(0..pairs.len())];
+                        cells[cell] = v;
+                    }
+                    _ => {
+                        let removable: Vec<usize> = filled_cells(&cells)
+                            .into_iter()
+                            .filter(|&cell| {
+                                let mut t = cells;
+                                t[cell] = Voxel::Empty;
+                                validate(&t).is_ok()
+                            })
+                            .collect();
+                        if removable.is_empty() {
+                            continue 'draw;
+                        }
+                        cells[removable[rng.random_range(0..removable.len())]] = Voxel::Empty;
+                    }
+                }
+            }
+            debug_assert!(validate(&cells).is_ok());
+            return Body { cells };
+        }
+    }
+}
+
+/// What body mutation does when a result would be invalid. The paper says only "we try
+/// another mutation".
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BodyMutation {
+    /// Lamarck's reading: apply the whole mutation, then redraw operator and k if the result
+    /// is invalid (so deletions from fragile bodies are often replaced by another operator).
+    #[default]
+    Redraw,
+    /// The authors' code: redraw operator and k only at the size bounds; retry each single
+    /// add, change or delete until it is valid.
+    RetryEach,
 }
 
 fn filled_cells(cells: &[Voxel; CELLS]) -> Vec<usize> {

@@ -53,6 +53,61 @@ pub struct EpisodeSpec {
     pub sensor: bool,
     /// Physical parameters.
     pub world: WorldParams,
+    /// How the sensor inputs are encoded (the paper does not say; the authors' code differs).
+    pub sensing: Sensing,
+}
+
+/// How the direction sensor encodes the goal. The paper only says "a single input that
+/// indicates the goal direction"; lamarck feeds the goal's sign, the authors' code 1 and 0.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DirectionEncoding {
+    /// +1 for +x, -1 for -x (lamarck's default).
+    #[default]
+    PlusMinusOne,
+    /// 1 for +x, 0 for -x (authors' `robot/sensors.py:get_input_from_sensors`).
+    OneZero,
+}
+
+/// Sensor-encoding choices (scenario section `[sensing]`); `Default` is lamarck's reading.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Sensing {
+    /// Direction-sensor values.
+    pub direction_encoding: DirectionEncoding,
+    /// Velocity inputs are `tanh(v / velocity_scale)` with v the mean corner velocity in m/s.
+    /// 1.0 is lamarck's (SPEC) value; the authors' `tanh(v/10)` in voxels per EvoGym second
+    /// is 0.3 m/s in lamarck's units (EvoGym's 500 steps last 1.5 s, lamarck's 5 s).
+    pub velocity_scale: f64,
+}
+
+impl Default for Sensing {
+    fn default() -> Self {
+        Sensing {
+            direction_encoding: DirectionEncoding::PlusMinusOne,
+            velocity_scale: 1.0,
+        }
+    }
+}
+
+/// What [`World::sense`] needs besides the world: the direction-sensor value (none without
+/// the sensor) and the velocity scale.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SenseOptions {
+    /// The direction-sensor input, if the robot has the sensor.
+    pub direction: Option<f32>,
+    /// Velocity inputs are `tanh(v̄ / velocity_scale)`, v̄ in m/s.
+    pub velocity_scale: f32,
+}
+
+impl From<Option<f32>> for SenseOptions {
+    /// A direction value with the default velocity scale.
+    fn from(direction: Option<f32>) -> Self {
+        SenseOptions {
+            direction,
+            velocity_scale: 1.0,
+        }
+    }
 }
 
 impl Default for EpisodeSpec {
@@ -63,6 +118,7 @@ impl Default for EpisodeSpec {
             goal: Goal::Right,
             sensor: false,
             world: WorldParams::default(),
+            sensing: Sensing::default(),
         }
     }
 }
@@ -79,7 +135,21 @@ impl EpisodeSpec {
 
     /// The direction-sensor value handed to [`World::sense`].
     pub fn direction(&self) -> Option<f32> {
-        self.sensor.then(|| self.goal.sign() as f32)
+        self.sensor.then(|| match self.sensing.direction_encoding {
+            DirectionEncoding::PlusMinusOne => self.goal.sign() as f32,
+            DirectionEncoding::OneZero => match self.goal {
+                Goal::Right => 1.0,
+                Goal::Left => 0.0,
+            },
+        })
+    }
+
+    /// The sensing options handed to [`World::sense`].
+    pub fn sense_options(&self) -> SenseOptions {
+        SenseOptions {
+            direction: self.direction(),
+            velocity_scale: self.sensing.velocity_scale as f32,
+        }
     }
 }
 
@@ -126,7 +196,7 @@ pub fn run(
     let mut world = World::new(body, terrain, &spec.world);
     let n_act = world.actuator_count();
     let inputs = spec.inputs();
-    let direction = spec.direction();
+    let sense = spec.sense_options();
     let mut obs = vec![0.0f32; n_act * inputs];
     let mut actions = vec![1.0f32; n_act];
     let x0 = world.mean_x();
@@ -137,7 +207,7 @@ pub fn run(
     }
     for t in 0..spec.steps {
         if t % spec.control_every == 0 {
-            world.sense(direction, &mut obs);
+            world.sense(sense, &mut obs);
             let view = ControlStep {
                 step: t,
                 obs: &obs,
@@ -154,7 +224,7 @@ pub fn run(
             o(&world);
         }
     }
-    world.sense(direction, &mut obs);
+    world.sense(sense, &mut obs);
     let fitness = progress(&world);
     let view = ControlStep {
         step: spec.steps,

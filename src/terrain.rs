@@ -47,9 +47,15 @@ fn allowed(prev: i8, h: i32) -> ([i8; 3], usize) {
 impl RuggedProfile {
     /// Generation 0: a fresh profile.
     pub fn random<R: Rng + ?Sized>(rng: &mut R) -> RuggedProfile {
+        RuggedProfile::random_with(FLAT_START, rng)
+    }
+
+    /// A fresh profile whose first `flat_start` columns are flat (the paper says 10, the
+    /// authors' generator makes 11). `flat_start` must be at least 1.
+    pub fn random_with<R: Rng + ?Sized>(flat_start: usize, rng: &mut R) -> RuggedProfile {
         let mut steps = vec![0i8; COLUMNS];
         let mut h = MIN_HEIGHT;
-        for i in FLAT_START..COLUMNS {
+        for i in flat_start.max(1)..COLUMNS {
             let (opts, n) = allowed(steps[i - 1], h);
             steps[i] = opts[rng.random_range(0..n)];
             h += steps[i] as i32;
@@ -61,9 +67,19 @@ impl RuggedProfile {
     /// still allowed after the (possibly changed) steps before it, else redrawn uniformly from
     /// the allowed ones. `c = 0` copies the profile exactly.
     pub fn changed<R: Rng + ?Sized>(&self, c: f64, rng: &mut R) -> RuggedProfile {
+        self.changed_with(FLAT_START, c, rng)
+    }
+
+    /// [`RuggedProfile::changed`] keeping the first `flat_start` columns flat.
+    pub fn changed_with<R: Rng + ?Sized>(
+        &self,
+        flat_start: usize,
+        c: f64,
+        rng: &mut R,
+    ) -> RuggedProfile {
         let mut steps = vec![0i8; COLUMNS];
         let mut h = MIN_HEIGHT;
-        for i in FLAT_START..COLUMNS {
+        for i in flat_start.max(1)..COLUMNS {
             let (opts, n) = allowed(steps[i - 1], h);
             let old = self.steps[i];
             let still_allowed = opts[..n].contains(&old);

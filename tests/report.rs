@@ -17,16 +17,12 @@ mod common;
 use common::{rt, run, s, stdout_ok};
 
 fn cond(learner: LearnerKind, inheritance: Inheritance, environment: EnvironmentKind) -> Condition {
-    Condition {
-        learner,
-        inheritance,
-        environment,
-        change: if environment == EnvironmentKind::Rugged {
-            0.1
-        } else {
-            0.0
-        },
-    }
+    let change = if environment == EnvironmentKind::Rugged {
+        0.1
+    } else {
+        0.0
+    };
+    Condition::new(learner, inheritance, environment, change)
 }
 
 /// One run of `finished + running` planned generations: `finished` with mean `base + 0.5·g`,

@@ -90,6 +90,21 @@ pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
             s.evolution.generations,
             s.evolution.population
         )])?;
+        let diffs = s.differences_from_paper();
+        if !diffs.is_empty() {
+            let profile = match s.profile {
+                Some(p) => format!(
+                    " (profile {})",
+                    toml::Value::try_from(p)
+                        .map(|v| v.to_string())
+                        .unwrap_or_default()
+                ),
+                None => String::new(),
+            };
+            let mut lines = vec![format!("  differs from the paper's text{profile}:")];
+            lines.extend(diffs.into_iter().map(|d| format!("    {d}")));
+            print_lines(lines)?;
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -30,11 +30,11 @@ pub fn environments(scenario: &Scenario, task: &Task, upto: usize) -> Vec<Enviro
         let env = match c.environment {
             EnvironmentKind::Rugged => {
                 let profile = match out.last() {
-                    None => RuggedProfile::random(&mut rng),
+                    None => RuggedProfile::random_with(scenario.terrain.flat_start, &mut rng),
                     Some(Environment {
                         terrain: Terrain::Rugged(prev),
                         ..
-                    }) => prev.changed(c.change, &mut rng),
+                    }) => prev.changed_with(scenario.terrain.flat_start, c.change, &mut rng),
                     Some(_) => unreachable!("rugged runs only have rugged terrain"),
                 };
                 Environment {

@@ -46,12 +46,12 @@ pub struct RunContext {
 /// The order of one slot of a generation: its body, genome and seeds, from the parents.
 fn order_for(
     ctx: &RunContext,
+    sc: &Scenario,
     generation: usize,
     slot: usize,
     env: &Environment,
     parents: &[Member],
 ) -> (RobotOrder, Option<usize>) {
-    let sc = &ctx.scenario;
     let c = &ctx.task.condition;
     let run_seed = ctx.task.seed;
     let derive = |p| seed::derive(run_seed, generation as u64, slot as u64, p);
@@ -69,7 +69,10 @@ fn order_for(
             &mut seed::rng(derive(Purpose::Selection)),
         );
         let parent = &parents[k];
-        let body = parent.body.mutate(&mut seed::rng(derive(Purpose::Body)));
+        let body = parent.body.mutate_with(
+            sc.evolution.body_mutation,
+            &mut seed::rng(derive(Purpose::Body)),
+        );
         let genome = match c.inheritance {
             Inheritance::Darwinian => Some(mutate_genome(
                 parent
@@ -110,11 +113,12 @@ fn order_for(
 
 /// Runs (or resumes) one run to its last generation, or until cancelled.
 pub async fn supervise(ctx: Arc<RunContext>, progress: Arc<Progress>) -> Result<bool, EvolveError> {
-    let sc = &ctx.scenario;
+    // The scenario as this run's condition sees it (its overrides applied).
+    let sc = Arc::new(ctx.scenario.for_condition(&ctx.task.condition));
     let generations = sc.evolution.generations;
     let population = sc.evolution.population;
     let run_id = ctx.run_id;
-    let envs = environments(&ctx.scenario, &ctx.task, generations - 1);
+    let envs = environments(&sc, &ctx.task, generations - 1);
     let done = ctx.lineage.completed_generations(run_id).await?;
     let mut parents: Vec<Member> = if done > 0 {
         ctx.lineage.members(run_id, done - 1).await?
@@ -140,11 +144,11 @@ pub async fn supervise(ctx: Arc<RunContext>, progress: Arc<Progress>) -> Result<
             if m.is_some() {
                 continue;
             }
-            let (order, parent) = order_for(&ctx, generation, slot, env, &parents);
+            let (order, parent) = order_for(&ctx, &sc, generation, slot, env, &parents);
             orders.push((order.clone(), parent));
             let fut = live(
                 order,
-                ctx.scenario.clone(),
+                sc.clone(),
                 ctx.pool.clone(),
                 ctx.cancel.clone(),
                 progress.trials_done.clone(),

@@ -268,7 +268,10 @@ pub fn resimulate(
 ) -> Result<(f64, String), ReportError> {
     let trial = t.trial();
     let idx = trial.trial.idx;
-    let spec = t.scenario.learner(t.condition.learner);
+    let spec = t
+        .scenario
+        .for_condition(&t.condition)
+        .learner(t.condition.learner);
     let rerun = driver::rerun(
         &spec,
         &t.life,

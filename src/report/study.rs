@@ -661,12 +661,12 @@ mod tests {
 
     #[test]
     fn labels_follow_the_paper() {
-        let c = Condition {
-            learner: LearnerKind::Rl,
-            inheritance: Inheritance::Darwinian,
-            environment: EnvironmentKind::Rugged,
-            change: 0.2,
-        };
+        let c = Condition::new(
+            LearnerKind::Rl,
+            Inheritance::Darwinian,
+            EnvironmentKind::Rugged,
+            0.2,
+        );
         assert_eq!(condition_label(&c), "RL-Darwinian");
         assert_eq!(inheritance_dash(c.inheritance), Dash::Dashed);
         assert!(environment_title(&c).contains("20 %"));

@@ -330,9 +330,15 @@ impl World {
         self.step
     }
 
-    /// Writes every actuator's input vector (SPEC §3), `actuator_count × inputs` row-major;
-    /// `direction` is `Some(±1)` in sensing scenarios (then inputs = 31), else `None` (30).
-    pub fn sense(&self, direction: Option<f32>, out: &mut [f32]) {
+    /// Writes every actuator's input vector (SPEC §3), `actuator_count × inputs` row-major.
+    /// `opts.direction` is `Some(value)` in sensing scenarios (then inputs = 31), else `None`
+    /// (30); a bare `Option<f32>` means the default velocity scale.
+    pub fn sense(&self, opts: impl Into<crate::episode::SenseOptions>, out: &mut [f32]) {
+        let opts: crate::episode::SenseOptions = opts.into();
+        let direction = opts.direction;
+        // The sum of 4 corner velocities over 4·scale is tanh(mean / scale); 4·1.0 is exactly
+        // the historical constant 4.0, so the default stays bit-identical.
+        let vdiv = 4.0 * opts.velocity_scale;
         let inputs = if direction.is_some() {
             crate::brain::INPUTS_WITH_SENSOR
         } else {
@@ -368,8 +374,8 @@ impl World {
                                 vx += vel[i][0];
                                 vy += vel[i][1];
                             }
-                            o[9 + 2 * k] = (vx / 4.0).tanh();
-                            o[10 + 2 * k] = (vy / 4.0).tanh();
+                            o[9 + 2 * k] = (vx / vdiv).tanh();
+                            o[10 + 2 * k] = (vy / vdiv).tanh();
                         }
                         None => {
                             o[k] = 0.0;

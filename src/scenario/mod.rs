@@ -5,7 +5,12 @@
 //! Unknown fields are errors, not silently ignored, because a misspelt field would otherwise run
 //! the default and spoil an experiment. Errors name the file, the line and the field.
 
-use crate::episode::EpisodeSpec;
+mod readings;
+
+pub use readings::{Profile, TerrainConfig};
+
+use crate::body::BodyMutation;
+use crate::episode::{EpisodeSpec, Sensing};
 use crate::learn::LearnerSpec;
 use crate::learn::bo::BoConfig;
 use crate::learn::ddpg::DdpgConfig;
@@ -93,9 +98,53 @@ pub struct Condition {
     /// Rugged only: probability that a terrain step changes between generations, in [0, 1].
     #[serde(default)]
     pub change: f64,
+    /// Tells apart conditions that differ only in their overrides; appended to the name.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    /// Per-condition overrides of the scenario's sections (`[condition.bo]` and so on),
+    /// applied to this condition only; see [`Scenario::for_condition`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub evolution: Option<toml::Table>,
+    /// Override of `[episode]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub episode: Option<toml::Table>,
+    /// Override of `[sensing]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensing: Option<toml::Table>,
+    /// Override of `[terrain]` (rugged conditions only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub terrain: Option<toml::Table>,
+    /// Override of `[bo]` (BO conditions only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bo: Option<toml::Table>,
+    /// Override of `[ddpg]` (RL conditions only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ddpg: Option<toml::Table>,
 }
 
 impl Condition {
+    /// A condition without label or overrides.
+    pub fn new(
+        learner: LearnerKind,
+        inheritance: Inheritance,
+        environment: EnvironmentKind,
+        change: f64,
+    ) -> Condition {
+        Condition {
+            learner,
+            inheritance,
+            environment,
+            change,
+            label: None,
+            evolution: None,
+            episode: None,
+            sensing: None,
+            terrain: None,
+            bo: None,
+            ddpg: None,
+        }
+    }
+
     /// A stable name, e.g. `bo-lamarckian-rugged-c10`, used in the database and reports.
     pub fn name(&self) -> String {
         let l = match self.learner {
@@ -111,7 +160,10 @@ impl Condition {
             EnvironmentKind::Bidirectional => "bidirectional".into(),
             EnvironmentKind::BidirectionalSensor => "bidirectional-sensor".into(),
         };
-        format!("{l}-{i}-{e}")
+        match &self.label {
+            Some(label) => format!("{l}-{i}-{e}+{label}"),
+            None => format!("{l}-{i}-{e}"),
+        }
     }
 
     /// The environment's name without learner and inheritance (how reports group runs).
@@ -140,6 +192,11 @@ pub struct EvolutionConfig {
     pub genome_sigma: f64,
     /// Lamarckian BO: how many of the parent's best trials are inherited (default 8).
     pub inherited_samples: usize,
+    /// What body mutation does with an invalid result (default `redraw`; the authors' code
+    /// `retry-each`). Left out of the canonical text at its default, so existing scenarios
+    /// keep their identity.
+    #[serde(skip_serializing_if = "readings::is_default")]
+    pub body_mutation: BodyMutation,
 }
 
 impl Default for EvolutionConfig {
@@ -150,6 +207,7 @@ impl Default for EvolutionConfig {
             tournament: 4,
             genome_sigma: 0.1,
             inherited_samples: 8,
+            body_mutation: BodyMutation::Redraw,
         }
     }
 }
@@ -188,6 +246,11 @@ fn default_repetitions() -> usize {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
+    /// A reading of the study whose values fill every field the file does not set. Resolved
+    /// at parse time and not part of the canonical text (which holds the resolved values), so
+    /// a scenario's identity is what it runs, whichever way it was written.
+    #[serde(default, skip_serializing)]
+    pub profile: Option<Profile>,
     /// Name, stored with every run.
     pub name: String,
     /// Master seed; every random stream derives from it.
@@ -208,6 +271,12 @@ pub struct Scenario {
     /// DDPG settings.
     #[serde(default)]
     pub ddpg: DdpgConfig,
+    /// Sensor encodings; left out of the canonical text at the default.
+    #[serde(default, skip_serializing_if = "readings::is_default")]
+    pub sensing: Sensing,
+    /// Terrain generator settings; left out of the canonical text at the default.
+    #[serde(default, skip_serializing_if = "readings::is_default")]
+    pub terrain: TerrainConfig,
     /// The conditions, as `[[condition]]` tables.
     #[serde(rename = "condition", default)]
     pub conditions: Vec<Condition>,
@@ -263,11 +332,19 @@ impl Scenario {
 
     /// Parses and validates scenario text; `origin` names it in errors.
     pub fn parse(text: &str, origin: &str) -> Result<Scenario, ScenarioError> {
-        let s: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+        let parse_error = |e: toml::de::Error| ScenarioError::Parse {
             path: origin.to_string(),
             message: e.to_string().trim_end().to_string(),
-        })?;
+        };
+        // Parsed as written first, so type and name errors carry toml's line and column.
+        let mut s: Scenario = toml::from_str(text).map_err(parse_error)?;
+        if let Some(profile) = s.profile {
+            let mut table: toml::Table = toml::from_str(text).map_err(parse_error)?;
+            profile.fill(&mut table);
+            s = table.try_into().map_err(parse_error)?;
+        }
         s.validate(text, origin)?;
+        readings::validate_overrides(&s, text, origin)?;
         Ok(s)
     }
 
@@ -352,6 +429,7 @@ impl Scenario {
                 format!("trials and episodes must be at most {MAX_TRIALS}"),
             ));
         }
+        readings::validate_sections(self).map_err(|(t, k, m)| err(t, k, m))?;
         if self.conditions.is_empty() {
             return Err(err(
                 "",
@@ -380,7 +458,10 @@ impl Scenario {
                 return Err(err(
                     "condition",
                     "learner",
-                    format!("condition {} appears twice", c.name()),
+                    format!(
+                        "condition {} appears twice (give one a `label` if they differ in their overrides)",
+                        c.name()
+                    ),
                 ));
             }
         }
@@ -421,16 +502,18 @@ impl Scenario {
         crate::seed::mix(crate::seed::mix(self.seed ^ stable_hash(&family)) ^ repetition as u64)
     }
 
-    /// The episode settings for a condition and goal.
+    /// The episode settings for a condition (with its overrides) and goal.
     pub fn episode_spec(&self, c: &Condition, goal: crate::episode::Goal) -> EpisodeSpec {
+        let s = self.for_condition(c);
         EpisodeSpec {
-            steps: self.episode.steps,
-            control_every: self.episode.control_every,
+            steps: s.episode.steps,
+            control_every: s.episode.control_every,
             goal,
             sensor: c.sensor(),
             world: WorldParams {
-                friction: self.episode.friction as f32,
+                friction: s.episode.friction as f32,
             },
+            sensing: s.sensing.clone(),
         }
     }
 

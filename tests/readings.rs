@@ -1,0 +1,330 @@
+//! The two readings of the study (issue 11): each reading field changes what it should and
+//! nothing else, the `authors-code` profile resolves as documented, and a condition's
+//! overrides apply to that condition only.
+
+use lamarck::body::{Body, BodyMutation, MIN_VOXELS};
+use lamarck::brain::INPUTS;
+use lamarck::episode::{DirectionEncoding, EpisodeSpec, Goal, SenseOptions, Sensing};
+use lamarck::evolve::lineage::{canonical_text, scenario_hash};
+use lamarck::scenario::Scenario;
+use lamarck::seed;
+use lamarck::terrain::{RuggedProfile, Terrain};
+use lamarck::world::{World, WorldParams};
+
+const BASE: &str = r#"
+name = "r"
+repetitions = 1
+
+[evolution]
+population = 4
+generations = 2
+
+[[condition]]
+learner = "bo"
+inheritance = "darwinian"
+environment = "rugged"
+change = 0.1
+
+[[condition]]
+learner = "rl"
+inheritance = "lamarckian"
+environment = "bidirectional-sensor"
+"#;
+
+fn parse(text: &str) -> Scenario {
+    Scenario::parse(text, "r.toml").unwrap()
+}
+
+#[test]
+fn velocity_scale_changes_only_the_velocity_inputs_by_the_tanh_law() {
+    let body = Body::parse("00000/00000/03330/04340/11111").unwrap();
+    let mut w = World::new(&body, &Terrain::Flat, &WorldParams::default());
+    let n = w.actuator_count();
+    w.set_actions(&vec![1.6; n]);
+    for _ in 0..7 {
+        w.step();
+    }
+    let mut a = vec![0.0f32; n * INPUTS];
+    let mut b = vec![0.0f32; n * INPUTS];
+    w.sense(None, &mut a);
+    w.sense(
+        SenseOptions {
+            direction: None,
+            velocity_scale: 0.3,
+        },
+        &mut b,
+    );
+    let mut moved = 0;
+    for (i, (&x, &y)) in a.iter().zip(&b).enumerate() {
+        let k = i % INPUTS;
+        if (9..27).contains(&k) {
+            // tanh(v/1) against tanh(v/0.3): same sign, atanh scales by 1/0.3.
+            if x.abs() > 1e-4 && x.abs() < 0.2 {
+                moved += 1;
+                let ratio = y.atanh() / x.atanh();
+                assert!((ratio - 1.0 / 0.3).abs() < 0.02, "input {i}: {x} vs {y}");
+            }
+        } else {
+            assert_eq!(x, y, "input {i} is not a velocity and must not change");
+        }
+    }
+    assert!(moved > 0, "the test body should be moving");
+}
+
+#[test]
+fn direction_encoding_sets_the_sensor_values() {
+    let spec = |goal, direction_encoding| EpisodeSpec {
+        goal,
+        sensor: true,
+        sensing: Sensing {
+            direction_encoding,
+            ..Sensing::default()
+        },
+        ..EpisodeSpec::default()
+    };
+    use DirectionEncoding::*;
+    assert_eq!(spec(Goal::Right, PlusMinusOne).direction(), Some(1.0));
+    assert_eq!(spec(Goal::Left, PlusMinusOne).direction(), Some(-1.0));
+    assert_eq!(spec(Goal::Right, OneZero).direction(), Some(1.0));
+    assert_eq!(spec(Goal::Left, OneZero).direction(), Some(0.0));
+    let no_sensor = EpisodeSpec {
+        sensor: false,
+        ..spec(Goal::Left, OneZero)
+    };
+    assert_eq!(no_sensor.direction(), None);
+    // The velocity scale reaches the world with the direction.
+    let o = spec(Goal::Left, OneZero).sense_options();
+    assert_eq!((o.direction, o.velocity_scale), (Some(0.0), 1.0));
+}
+
+#[test]
+fn flat_start_keeps_that_many_columns_flat_and_the_default_stream_unchanged() {
+    let mut eleven_started_rugged = 0;
+    for s in 0..300 {
+        let p = RuggedProfile::random_with(11, &mut seed::rng(s));
+        assert!(p.steps()[..11].iter().all(|&x| x == 0));
+        assert!(p.check().is_ok());
+        let q = p.changed_with(11, 0.4, &mut seed::rng(s + 1000));
+        assert!(q.steps()[..11].iter().all(|&x| x == 0));
+        // Default: the same stream as before the field existed.
+        let d = RuggedProfile::random(&mut seed::rng(s));
+        assert_eq!(d, RuggedProfile::random_with(10, &mut seed::rng(s)));
+        if d.steps()[10] != 0 {
+            eleven_started_rugged += 1;
+        }
+    }
+    assert!(eleven_started_rugged > 50, "{eleven_started_rugged}");
+}
+
+/// Voxel-count change of each mutation: −3..=3 → index 0..7.
+fn size_changes(body: &Body, mode: BodyMutation, n: usize) -> [f64; 7] {
+    let mut rng = seed::rng(42);
+    let mut h = [0.0; 7];
+    for _ in 0..n {
+        let m = body.mutate_with(mode, &mut rng);
+        assert!(Body::from_cells(*m.cells()).is_ok());
+        let d = m.voxel_count() as i64 - body.voxel_count() as i64;
+        h[(d + 3) as usize] += 1.0 / n as f64;
+    }
+    h
+}
+
+#[test]
+fn retry_each_body_mutation_keeps_operator_and_count_uniform_on_a_fragile_body() {
+    // A chain with one actuator at a tip: many single deletions are invalid.
+    let fragile = Body::parse("30000/10000/11111/00001/00011").unwrap();
+    assert!(fragile.voxel_count() >= MIN_VOXELS + 3);
+    let n = 24_000;
+    let retry = size_changes(&fragile, BodyMutation::RetryEach, n);
+    // Authors: op and k uniform (size bounds are far): P(Δ = ±k) = 1/12, P(0) = 1/2.
+    let se = (1.0f64 / 12.0 * (11.0 / 12.0) / n as f64).sqrt();
+    for (i, p) in retry.iter().enumerate() {
+        let want = if i == 3 { 0.5 } else { 1.0 / 12.0 };
+        assert!(
+            (p - want).abs() < 5.0 * se.max(0.003),
+            "Δ={}: {p}",
+            i as i64 - 3
+        );
+    }
+    // Lamarck's default rejects whole multi-voxel deletions from this body more often.
+    let redraw = size_changes(&fragile, BodyMutation::Redraw, n);
+    assert!(
+        redraw[0] < retry[0] - 10.0 * se,
+        "Δ=-3: redraw {} retry {}",
+        redraw[0],
+        retry[0]
+    );
+    // The default is the historical `mutate`, draw for draw.
+    let (mut a, mut b) = (seed::rng(7), seed::rng(7));
+    for _ in 0..200 {
+        assert_eq!(
+            fragile.mutate(&mut a),
+            fragile.mutate_with(BodyMutation::Redraw, &mut b)
+        );
+    }
+}
+
+#[test]
+fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
+    let s = parse(&format!("profile = \"authors-code\"\n{BASE}"));
+    assert_eq!(s.bo.length_scale, 20.0);
+    assert_eq!(s.evolution.genome_sigma, 0.2);
+    assert_eq!(s.evolution.body_mutation, BodyMutation::RetryEach);
+    assert_eq!(s.sensing.direction_encoding, DirectionEncoding::OneZero);
+    assert_eq!(s.sensing.velocity_scale, 0.3);
+    assert_eq!(s.terrain.flat_start, 11);
+    // Nothing else moves.
+    let plain = parse(BASE);
+    assert_eq!(s.evolution.population, plain.evolution.population);
+    assert_eq!(s.bo.kappa, plain.bo.kappa);
+    assert_eq!(s.ddpg, plain.ddpg);
+    assert_eq!(s.episode, plain.episode);
+
+    let explicit = BASE.replace(
+        "generations = 2\n",
+        "generations = 2\ngenome_sigma = 0.15\n\n[sensing]\nvelocity_scale = 1.0\n",
+    );
+    let e = parse(&format!("profile = \"authors-code\"\n{explicit}"));
+    assert_eq!(e.evolution.genome_sigma, 0.15);
+    assert_eq!(e.sensing.velocity_scale, 1.0);
+    assert_eq!(e.sensing.direction_encoding, DirectionEncoding::OneZero);
+    assert_eq!(e.bo.length_scale, 20.0);
+
+    // The canonical text holds the resolved values, not the profile: writing them out by
+    // hand is the same scenario.
+    let by_hand = BASE.replace(
+        "generations = 2\n",
+        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\n\n[terrain]\nflat_start = 11\n",
+    );
+    assert_eq!(canonical_text(&s), canonical_text(&parse(&by_hand)));
+    assert!(!canonical_text(&s).contains("profile"));
+    let again = parse(&canonical_text(&s));
+    assert_eq!(canonical_text(&again), canonical_text(&s));
+}
+
+#[test]
+fn a_scenario_without_profile_keeps_its_canonical_text() {
+    let plain = parse(BASE);
+    let paper = parse(&format!("profile = \"paper-text\"\n{BASE}"));
+    assert_eq!(scenario_hash(&plain), scenario_hash(&paper));
+    let text = canonical_text(&plain);
+    for new in [
+        "sensing",
+        "terrain",
+        "body_mutation",
+        "label",
+        "flat_start",
+        "[condition.",
+    ] {
+        assert!(!text.contains(new), "{new} appears in\n{text}");
+    }
+    assert!(
+        plain
+            .differences_from_paper()
+            .iter()
+            .all(|d| d.starts_with("evolution."))
+    );
+}
+
+#[test]
+fn an_override_applies_to_its_condition_only() {
+    let text = format!(
+        "{BASE}label = \"one-zero\"\n[condition.sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\n[condition.ddpg]\nepisodes = 7\n\n[[condition]]\nlearner = \"bo\"\ninheritance = \"darwinian\"\nenvironment = \"rugged\"\nchange = 0.1\nlabel = \"flat11\"\n[condition.terrain]\nflat_start = 11\n[condition.evolution]\ngenome_sigma = 0.2\n[condition.bo]\nlength_scale = 20.0\n"
+    );
+    let s = parse(&text);
+    let (bo, rl, bo2) = (&s.conditions[0], &s.conditions[1], &s.conditions[2]);
+    assert_eq!(rl.name(), "rl-lamarckian-bidirectional-sensor+one-zero");
+    assert_eq!(bo2.name(), "bo-darwinian-rugged-c10+flat11");
+    let (fb, fr, fb2) = (
+        s.for_condition(bo),
+        s.for_condition(rl),
+        s.for_condition(bo2),
+    );
+    assert_eq!(fb, s);
+    assert_eq!(fr.ddpg.episodes, 7);
+    assert_eq!(fr.sensing.velocity_scale, 0.3);
+    assert_eq!(fr.bo, s.bo);
+    assert_eq!(fb2.terrain.flat_start, 11);
+    assert_eq!(fb2.evolution.genome_sigma, 0.2);
+    assert_eq!(fb2.bo.length_scale, 20.0);
+    assert_eq!(fb2.sensing, s.sensing);
+    assert_eq!(s.bo.length_scale, 10.0);
+    assert_eq!(s.episode_spec(rl, Goal::Left).direction(), Some(0.0));
+    assert_eq!(s.episode_spec(bo, Goal::Left).sensing, Sensing::default());
+    // Paired terrains: the label does not change the environment seed.
+    assert_eq!(s.environment_seed(bo, 0), s.environment_seed(bo2, 0));
+    assert_ne!(s.run_seed(bo, 0), s.run_seed(bo2, 0));
+    // The overrides survive the canonical text.
+    let again = parse(&canonical_text(&s));
+    assert_eq!(again.conditions, s.conditions);
+    let d = s.differences_from_paper();
+    assert!(
+        d.iter().any(|l| l
+            == "condition bo-darwinian-rugged-c10+flat11: bo.length_scale = 20.0 (scenario: 10.0)"),
+        "{d:#?}"
+    );
+}
+
+#[test]
+fn a_misplaced_or_misspelt_override_names_file_line_and_field() {
+    let ddpg_on_bo = BASE.replace(
+        "change = 0.1\n",
+        "change = 0.1\n[condition.ddpg]\nepisodes = 3\n",
+    );
+    let e = Scenario::parse(&ddpg_on_bo, "o.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("o.toml:15") && e.contains("condition.ddpg.episodes"),
+        "{e}"
+    );
+    assert!(e.contains("RL conditions only"), "{e}");
+    let typo = BASE.replace(
+        "change = 0.1\n",
+        "change = 0.1\n[condition.bo]\nlength_scal = 3.0\n",
+    );
+    let e = Scenario::parse(&typo, "t.toml").unwrap_err().to_string();
+    assert!(
+        e.contains("t.toml:15") && e.contains("condition.bo.length_scal"),
+        "{e}"
+    );
+    let range = BASE.replace(
+        "change = 0.1\n",
+        "change = 0.1\n[condition.bo]\nlength_scale = -3.0\n",
+    );
+    let e = Scenario::parse(&range, "n.toml").unwrap_err().to_string();
+    assert!(
+        e.contains("n.toml:15") && e.contains("condition.bo.length_scale"),
+        "{e}"
+    );
+    let terrain_on_flat = format!("{BASE}[condition.terrain]\nflat_start = 11\n");
+    let e = Scenario::parse(&terrain_on_flat, "f.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("f.toml:20") && e.contains("rugged conditions only"),
+        "{e}"
+    );
+    let e = Scenario::parse(
+        &format!("{BASE}[condition.evolution]\npopulation = 3\n"),
+        "p.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("condition.evolution.population"), "{e}");
+    let e = Scenario::parse(&format!("profile = \"paper\"\n{BASE}"), "q.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("q.toml") && e.contains("authors-code"), "{e}");
+    let e = Scenario::parse(
+        &BASE.replacen(
+            "[[condition]]",
+            "[sensing]\nvelocity_scale = 0.0\n\n[[condition]]",
+            1,
+        ),
+        "v.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("sensing.velocity_scale"), "{e}");
+}
