@@ -328,3 +328,71 @@ fn a_misplaced_or_misspelt_override_names_file_line_and_field() {
     .to_string();
     assert!(e.contains("sensing.velocity_scale"), "{e}");
 }
+
+mod common;
+
+/// Runs a scenario text into a fresh database and returns its per-generation export.
+fn run_export(dir: &std::path::Path, name: &str, text: &str) -> String {
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    let db = dir.join(format!("{name}.db"));
+    common::run_ok(&[
+        "run",
+        common::s(&path),
+        "--db",
+        common::s(&db),
+        "--threads",
+        "1",
+    ]);
+    common::stdout_ok(&["export", "--db", common::s(&db)])
+}
+
+const SMALL: &str = r#"
+name = "e2e"
+seed = 3
+repetitions = 1
+
+[evolution]
+population = 3
+generations = 2
+
+[episode]
+steps = 30
+
+[bo]
+trials = 4
+candidates = 200
+"#;
+
+const COND: &str = r#"
+[[condition]]
+learner = "bo"
+inheritance = "darwinian"
+environment = "rugged"
+change = 0.2
+label = "x"
+"#;
+
+#[test]
+fn an_override_and_a_profile_reach_the_run_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    // A condition override of every reading gives the same run as the same values set at the
+    // top level (same condition name, so the same seeds): the override reaches the run.
+    let values = "[condition.bo]\nlength_scale = 20.0\n[condition.evolution]\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n[condition.sensing]\nvelocity_scale = 0.3\n[condition.terrain]\nflat_start = 11\n";
+    let overridden = run_export(dir.path(), "over", &format!("{SMALL}{COND}{values}"));
+    let top = run_export(
+        dir.path(),
+        "top",
+        &format!("profile = \"authors-code\"\n{SMALL}{COND}"),
+    );
+    let plain = run_export(dir.path(), "plain", &format!("{SMALL}{COND}"));
+    assert_eq!(overridden, top);
+    assert_ne!(overridden, plain, "the readings must change the run");
+    let check = common::stdout_ok(&["check", common::s(&dir.path().join("over.toml"))]);
+    assert!(
+        check.contains(
+            "condition bo-darwinian-rugged-c20+x: terrain.flat_start = 11 (scenario: 10)"
+        ),
+        "{check}"
+    );
+}
