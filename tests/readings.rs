@@ -312,6 +312,16 @@ fn a_misplaced_or_misspelt_override_names_file_line_and_field() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("condition.evolution.population"), "{e}");
+    let e = Scenario::parse(
+        &BASE.replacen("change = 0.1", "change = 0.1\nlabel = \"a b\"", 1),
+        "l.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("l.toml:14") && e.contains("condition.label"),
+        "{e}"
+    );
     let e = Scenario::parse(&format!("profile = \"paper\"\n{BASE}"), "q.toml")
         .unwrap_err()
         .to_string();

@@ -164,7 +164,11 @@ fn condition_line(text: &str, index: usize, section: &str, key: &str) -> usize {
     let mut seen = 0usize;
     let mut header = None;
     let mut current = String::new();
-    let want = format!("condition.{section}");
+    let want = if section.is_empty() {
+        "condition".to_string()
+    } else {
+        format!("condition.{section}")
+    };
     for (i, raw) in text.lines().enumerate() {
         let line = raw.trim();
         if line.starts_with("[[condition]]") {
