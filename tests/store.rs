@@ -930,12 +930,12 @@ async fn dropping_every_handle_commits_what_was_queued_and_ends_the_writer() {
     while let Some(res) = tasks.join_next().await {
         assert_eq!(res.unwrap().unwrap().1.len(), 2);
     }
-    // Every handle is gone: the writer's queue is closed and drained, so its task ends.
-    for _ in 0..1000 {
-        if alive_tasks() == before {
-            break;
-        }
-        tokio::task::yield_now().await;
+    // Every handle is gone: the writer's queue is closed and drained, so its task ends. It
+    // may still be closing its transaction on a loaded machine (1000 yields were not always
+    // enough), so it gets a generous deadline: the property is that it ends, not how fast.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    while alive_tasks() != before && std::time::Instant::now() < deadline {
+        tokio::time::sleep(std::time::Duration::from_millis(10)).await;
     }
     assert_eq!(alive_tasks(), before, "the writer task did not end");
     let stored = store.robots(run_id, 0).await.unwrap();
