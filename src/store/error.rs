@@ -144,6 +144,38 @@ pub enum StoreError {
         /// The database path.
         path: PathBuf,
     },
+    /// Another process holds the writer lock: a second `run` or `resume` of the same file.
+    /// Refused before anything is written, so the first writer is not disturbed.
+    #[error(
+        "{path}: another lamarck process ({holder}) is writing this database (it holds the \
+         lock on {lock}); only one `run` or `resume` may write a database at a time: wait for \
+         it to finish, or stop it (Ctrl-C or SIGTERM; it stores every finished robot) and then \
+         `lamarck resume --db {path}`. Reading it meanwhile (status, lineage, export, report, \
+         serve) is fine"
+    )]
+    Locked {
+        /// The database path.
+        path: PathBuf,
+        /// The lock file.
+        lock: PathBuf,
+        /// Who holds it, as its lock file says ("pid 123 on host node7").
+        holder: String,
+    },
+    /// The writer lock could not be taken for a reason other than another holder (a
+    /// filesystem without `flock` support, for one).
+    #[error(
+        "{path}: cannot take the writer lock on {lock}: {source}; put the database on a \
+         filesystem that supports file locks (node-local disk does; see docs/cluster.md)"
+    )]
+    LockFailed {
+        /// The database path.
+        path: PathBuf,
+        /// The lock file.
+        lock: PathBuf,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
     /// Reading the file header failed.
     #[error("{path}: {source}")]
     Io {
@@ -194,6 +226,7 @@ impl StoreError {
                 | StoreError::OlderSchema { .. }
                 | StoreError::NotFound { .. }
                 | StoreError::BadValue { .. }
+                | StoreError::Locked { .. }
         )
     }
 }

@@ -24,6 +24,7 @@
 mod dump;
 mod error;
 pub mod genome;
+mod lock;
 pub mod merge;
 mod model;
 mod query;
@@ -33,6 +34,7 @@ mod write;
 mod writer;
 
 pub use error::StoreError;
+pub use lock::lock_path;
 pub use model::Run;
 pub use query::write_generation_stats_csv;
 pub use rows::*;
@@ -47,7 +49,7 @@ use sqlx::sqlite::{
 };
 use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 /// The schema migrations, embedded at compile time.
@@ -68,6 +70,9 @@ const MAX_CONNECTIONS: u32 = 4;
 pub struct Store {
     pool: SqlitePool,
     path: Arc<PathBuf>,
+    /// The writer lock of a store opened for writing, shared by its clones and released by
+    /// [`Store::close`] (or when the last clone is dropped, or the process dies).
+    lock: Option<Arc<Mutex<Option<lock::WriterLock>>>>,
 }
 
 impl Store {
@@ -78,6 +83,10 @@ impl Store {
     /// that it is a lamarck store, without migrations newer than this build's, and that it
     /// passes `PRAGMA quick_check` (resume is about to build on it): a database failing any
     /// of these is left unchanged too.
+    ///
+    /// Only one process may have a database open this way: the first takes an exclusive lock
+    /// on `PATH.lock` (see [`lock_path`]) before anything is written or scanned, and any other
+    /// gets [`StoreError::Locked`] at once. Readers ([`Store::open_read_only`]) never take it.
     pub async fn open(path: impl AsRef<Path>) -> Result<Store, StoreError> {
         let path = path.as_ref().to_path_buf();
         let exists = check_file(&path)?;
@@ -94,6 +103,7 @@ impl Store {
                 });
             }
         }
+        let lock = lock::WriterLock::acquire(&path)?;
         if exists && std::fs::metadata(&path).is_ok_and(|m| m.len() > 0) {
             // Inspect through a read-only connection first: a foreign, newer or corrupted
             // database is reported without a single byte written to it (switching to WAL
@@ -118,6 +128,7 @@ impl Store {
         let store = Store {
             pool,
             path: Arc::new(path),
+            lock: Some(Arc::new(Mutex::new(Some(lock)))),
         };
         MIGRATOR
             .run(&store.pool)
@@ -160,6 +171,7 @@ impl Store {
         Ok(Store {
             pool,
             path: Arc::new(path),
+            lock: None,
         })
     }
 
@@ -196,6 +208,10 @@ impl Store {
     /// store, the writer task's included, cannot be used afterwards.
     pub async fn close(&self) {
         self.pool.close().await;
+        if let Some(lock) = &self.lock {
+            // After the pool: the next writer must not start before the WAL is folded in.
+            lock.lock().unwrap_or_else(|p| p.into_inner()).take();
+        }
     }
 
     /// Wraps an sqlx error with this store's path and what was being done.

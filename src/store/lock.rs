@@ -1,0 +1,123 @@
+//! One writer per database: an exclusive OS advisory lock on a file beside it.
+//!
+//! Why a lock file (`DB.lock`) and not the database itself: SQLite takes POSIX (`fcntl`)
+//! locks on the database and its `-shm` file, and on NFS Linux emulates `flock` with the same
+//! `fcntl` locks, so a `flock` on the database would collide with SQLite's own. Why `flock`:
+//! the kernel drops it when the holding process dies, SIGKILL included, so a crash leaves
+//! nothing stale to clean up, and `resume` can start at once. The file itself is left in
+//! place (it only holds the last writer's pid and host, for the message a refused writer
+//! prints): removing it on exit would race with a writer that has just opened it.
+//! Readers never take the lock; SQLite's WAL keeps them consistent beside the writer.
+
+use super::StoreError;
+use std::fs::{File, OpenOptions, TryLockError};
+use std::io::{Read, Seek, Write};
+use std::path::{Path, PathBuf};
+
+/// The held lock; dropping it (or the process ending) releases it.
+#[derive(Debug)]
+pub(crate) struct WriterLock {
+    _file: File,
+}
+
+/// The lock file's path for a database: the database path with `.lock` appended.
+pub fn lock_path(db: &Path) -> PathBuf {
+    let mut p = db.as_os_str().to_owned();
+    p.push(".lock");
+    PathBuf::from(p)
+}
+
+impl WriterLock {
+    /// Takes the lock for `db` without waiting. Another process holding it gives
+    /// [`StoreError::Locked`], naming it by the pid and host it wrote into the lock file.
+    pub(crate) fn acquire(db: &Path) -> Result<WriterLock, StoreError> {
+        let lock = lock_path(db);
+        let failed = |source: std::io::Error| StoreError::LockFailed {
+            path: db.to_path_buf(),
+            lock: lock.clone(),
+            source,
+        };
+        let mut file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&lock)
+            .map_err(|e| match e.kind() {
+                std::io::ErrorKind::PermissionDenied | std::io::ErrorKind::ReadOnlyFilesystem => {
+                    StoreError::ReadOnly {
+                        path: db.to_path_buf(),
+                        detail: format!("creating the writer lock file {}: {e}", lock.display()),
+                    }
+                }
+                _ => failed(e),
+            })?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(TryLockError::WouldBlock) => {
+                let mut text = String::new();
+                let _ = file.read_to_string(&mut text);
+                return Err(StoreError::Locked {
+                    path: db.to_path_buf(),
+                    lock,
+                    holder: holder(&text),
+                });
+            }
+            Err(TryLockError::Error(e)) => return Err(failed(e)),
+        }
+        let who = format!("pid {} host {}\n", std::process::id(), hostname());
+        file.set_len(0)
+            .and_then(|()| file.rewind())
+            .and_then(|()| file.write_all(who.as_bytes()))
+            .and_then(|()| file.flush())
+            .map_err(failed)?;
+        Ok(WriterLock { _file: file })
+    }
+}
+
+/// "pid 123 on host node7" from the lock file's "pid 123 host node7" line, or a note that
+/// the holder has not written it yet (it takes the lock first, then writes).
+fn holder(text: &str) -> String {
+    let words: Vec<&str> = text.split_whitespace().collect();
+    match words.as_slice() {
+        ["pid", pid, "host", host, ..] => format!("pid {pid} on host {host}"),
+        _ => "pid and host not yet recorded".to_string(),
+    }
+}
+
+/// This machine's name, for telling nodes apart on a shared filesystem.
+fn hostname() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .map(|h| h.trim().to_string())
+        .filter(|h| !h.is_empty())
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .unwrap_or_else(|| "unknown".to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_second_lock_on_the_same_database_is_refused_and_names_the_holder() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("x.db");
+        let first = WriterLock::acquire(&db).unwrap();
+        let err = WriterLock::acquire(&db).unwrap_err();
+        assert!(err.is_usage(), "{err}");
+        let msg = err.to_string();
+        assert!(
+            msg.contains(&format!("pid {}", std::process::id())) && msg.contains("x.db"),
+            "{msg}"
+        );
+        drop(first);
+        WriterLock::acquire(&db).expect("released when dropped");
+    }
+
+    #[test]
+    fn the_holder_line_is_parsed_or_reported_unknown() {
+        assert_eq!(holder("pid 12 host n7\n"), "pid 12 on host n7");
+        assert_eq!(holder(""), "pid and host not yet recorded");
+    }
+}

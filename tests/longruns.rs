@@ -1,0 +1,99 @@
+//! Long runs: one writer per database.
+
+mod common;
+use common::*;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Stdio};
+use std::time::{Duration, Instant};
+
+/// tiny.toml with more generations, so a run lasts long enough to be overlapped.
+fn longer_tiny(dir: &Path, generations: usize) -> PathBuf {
+    let text = std::fs::read_to_string(TINY)
+        .unwrap()
+        .replace("generations = 3", &format!("generations = {generations}"));
+    let p = dir.join("longer.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn spawn(args: &[&str]) -> Child {
+    lamarck()
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Waits until the writer has stored at least one robot (so it is past opening and writing).
+fn wait_for_a_robot(db: &Path, first: &mut Child) {
+    let t0 = Instant::now();
+    loop {
+        assert!(
+            first.try_wait().unwrap().is_none(),
+            "the first run ended before a second could overlap it"
+        );
+        let out = run(&["status", "--db", s(db)]);
+        if out.status.success() && String::from_utf8_lossy(&out.stdout).lines().count() > 1 {
+            return;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(120), "no run row appeared");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn a_second_writer_is_refused_at_once_and_the_first_finishes_as_if_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = longer_tiny(d, 8);
+    let reference = d.join("reference.db");
+    run_ok(&["run", s(&sc), "--db", s(&reference), "--threads", "2"]);
+
+    let db = d.join("c.db");
+    let mut first = spawn(&["run", s(&sc), "--db", s(&db), "--threads", "2"]);
+    wait_for_a_robot(&db, &mut first);
+    // Both writing commands are refused, naming the database, the holder and what to do.
+    let pid = format!("pid {}", first.id());
+    for args in [
+        vec!["run", s(&sc), "--db", s(&db), "--threads", "2"],
+        vec!["resume", "--db", s(&db), "--threads", "2"],
+    ] {
+        let t = expect(
+            &args,
+            2,
+            &[s(&db), "another lamarck process", &pid, "lamarck resume --db"],
+        );
+        assert!(!t.contains("panicked"), "{t}");
+    }
+    // Readers do not need the lock.
+    run_ok(&["status", "--db", s(&db)]);
+    let out = first.wait_with_output().unwrap();
+    assert!(out.status.success(), "the first run: {}", text(&out));
+    assert!(dump(&db) == dump(&reference), "the first run's database differs");
+}
+
+#[test]
+fn a_run_killed_by_sigkill_resumes_at_once_without_a_stale_lock() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = longer_tiny(d, 6);
+    let reference = d.join("reference.db");
+    run_ok(&["run", s(&sc), "--db", s(&reference), "--threads", "2"]);
+
+    let db = d.join("k.db");
+    let mut first = spawn(&["run", s(&sc), "--db", s(&db), "--threads", "2"]);
+    wait_for_a_robot(&db, &mut first);
+    first.kill().unwrap(); // SIGKILL
+    let status = first.wait().unwrap();
+    assert_eq!(
+        std::os::unix::process::ExitStatusExt::signal(&status),
+        Some(9)
+    );
+    assert!(
+        lamarck::store::lock_path(&db).exists(),
+        "the lock file stays"
+    );
+    run_ok(&["resume", "--db", s(&db), "--threads", "2"]);
+    assert!(dump(&db) == dump(&reference), "the resumed database differs");
+}
