@@ -97,3 +97,54 @@ fn a_run_killed_by_sigkill_resumes_at_once_without_a_stale_lock() {
     run_ok(&["resume", "--db", s(&db), "--threads", "2"]);
     assert!(dump(&db) == dump(&reference), "the resumed database differs");
 }
+
+/// A database's page size, read through a read-only connection.
+fn page_size(db: &Path) -> i64 {
+    rt().block_on(async {
+        let pool = read_only_pool(db).await;
+        let n: i64 = sqlx::query_scalar("PRAGMA page_size")
+            .fetch_one(&pool)
+            .await
+            .unwrap();
+        pool.close().await;
+        n
+    })
+}
+
+#[test]
+fn new_databases_get_16_kb_pages_and_old_4_kb_ones_still_open_and_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let new = d.join("new.db");
+    run_ok(&["run", TINY, "--db", s(&new), "--threads", "2"]);
+    assert_eq!(page_size(&new), i64::from(lamarck::store::PAGE_SIZE));
+    assert_eq!(lamarck::store::PAGE_SIZE, 16384);
+
+    // An old database: the same rows, rewritten with 4 KB pages, as earlier versions made.
+    let old = d.join("old.db");
+    std::fs::copy(&new, &old).unwrap();
+    rt().block_on(async {
+        use sqlx::{ConnectOptions, Connection};
+        let mut c = sqlx::sqlite::SqliteConnectOptions::new()
+            .filename(&old)
+            .connect()
+            .await
+            .unwrap();
+        for q in [
+            "PRAGMA journal_mode = DELETE",
+            "PRAGMA page_size = 4096",
+            "VACUUM",
+            "PRAGMA journal_mode = WAL",
+        ] {
+            sqlx::query(q).execute(&mut c).await.unwrap();
+        }
+        c.close().await.unwrap();
+    });
+    assert_eq!(page_size(&old), 4096);
+    // Opened for writing (run finds everything finished) and read: it keeps its pages and rows.
+    let t = run_ok(&["run", TINY, "--db", s(&old), "--threads", "2"]);
+    assert!(t.contains("nothing to do"), "{t}");
+    run_ok(&["status", "--db", s(&old)]);
+    assert_eq!(page_size(&old), 4096);
+    assert!(dump(&old) == dump(&new), "the 4 KB copy's rows differ");
+}

@@ -62,6 +62,12 @@ const SQLITE_HEADER: &[u8; 16] = b"SQLite format 3\0";
 /// a `status` reader and the writer may overlap on a busy disk; failing is never better.
 const BUSY_TIMEOUT: Duration = Duration::from_secs(30);
 
+/// The page size of new databases (existing ones keep theirs). SQLite's default 4 KB fits only
+/// one 2 568-byte genome BLOB per page, wasting about a third of the file; the measurements
+/// behind this value are in docs/schema.md. It must be set before the first table is created
+/// and before WAL is enabled, which sqlx's connect options do (they send `page_size` first).
+pub const PAGE_SIZE: u32 = 16384;
+
 /// Connections per pool: one writer at a time anyway (SQLite), a few readers in WAL mode.
 const MAX_CONNECTIONS: u32 = 4;
 
@@ -120,6 +126,7 @@ impl Store {
         let options = SqliteConnectOptions::new()
             .filename(&path)
             .create_if_missing(true)
+            .page_size(PAGE_SIZE)
             .journal_mode(SqliteJournalMode::Wal)
             .synchronous(SqliteSynchronous::Normal)
             .foreign_keys(true)
