@@ -1,11 +1,23 @@
-//! The progress line of `run` and `resume`: on a terminal, one line rewritten twice a second;
-//! otherwise (a SLURM job's log) a plain line every 30 s.
+//! The progress of `run` and `resume`: on a terminal, an indicatif bar redrawn a few times a
+//! second; otherwise (a SLURM job's log) a plain line every 30 s. Both show the robots done,
+//! the runs finished, the trial rate and an ETA in days, hours and minutes.
+//!
+//! The ETA comes from the *recent* rate (robots finished over the last few minutes), not from
+//! the average since start: a resumed run skips stored robots in its first seconds, and a
+//! long run's rate changes as its runs finish, so an all-time average misleads. indicatif's
+//! own `{eta}` would count skipped robots as throughput, so the ETA is computed here and
+//! shown in the bar's message.
 
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lamarck::evolve::Progress;
+use std::collections::VecDeque;
 use std::io::IsTerminal;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
+
+/// How far back the rate behind the ETA looks.
+const RATE_WINDOW: Duration = Duration::from_secs(300);
 
 /// Shows progress until `cancel` is set (or the task is aborted).
 pub async fn show(p: Arc<Progress>, cancel: Arc<AtomicBool>) {
@@ -15,35 +27,134 @@ pub async fn show(p: Arc<Progress>, cancel: Arc<AtomicBool>) {
     } else {
         Duration::from_secs(30)
     };
+    let bar = tty.then(|| {
+        let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::stderr());
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{elapsed_precise} [{wide_bar:.cyan/blue}] {pos}/{len} robots | {msg}",
+            )
+            .expect("a valid progress template")
+            .progress_chars("=> "),
+        );
+        bar
+    });
     let t0 = Instant::now();
+    let mut rate = Rate::default();
+    rate.record(t0, 0, 0);
     loop {
         tokio::time::sleep(every).await;
         if cancel.load(Ordering::Relaxed) {
+            if let Some(bar) = &bar {
+                bar.abandon();
+            }
             return;
         }
         let done = p.robots_done.load(Ordering::Relaxed);
         let skipped = p.robots_skipped.load(Ordering::Relaxed);
         let total = p.robots_total.load(Ordering::Relaxed);
         let trials = p.trials_done.load(Ordering::Relaxed);
-        let secs = t0.elapsed().as_secs_f64();
+        let now = Instant::now();
+        rate.record(now, done, trials);
         let left = total.saturating_sub(done + skipped);
-        let eta = if done > 0 {
-            format!("{:.0} s", secs / done as f64 * left as f64)
-        } else {
-            "?".into()
-        };
-        let line = format!(
-            "generations done {} | robots {}/{} | {:.1} trials/s | ETA {}",
-            p.generations_done.load(Ordering::Relaxed),
-            done + skipped,
-            total,
-            trials as f64 / secs.max(1e-9),
-            eta
+        let eta = rate
+            .robots_per_sec()
+            .map(|r| format_eta(left as f64 / r))
+            .unwrap_or_else(|| "?".into());
+        let fields = format!(
+            "runs {}/{} finished | {:.1} trials/s | ETA {eta}",
+            p.runs_finished.load(Ordering::Relaxed),
+            p.runs_total.load(Ordering::Relaxed),
+            rate.trials_per_sec().unwrap_or(0.0),
         );
-        if tty {
-            eprint!("\r{line}   ");
-        } else {
-            eprintln!("{line}");
+        match &bar {
+            Some(bar) => {
+                bar.set_length(total);
+                bar.set_position(done + skipped);
+                bar.set_message(fields);
+            }
+            None => eprintln!(
+                "[{}] robots {}/{total} | {fields}",
+                format_eta(t0.elapsed().as_secs_f64()),
+                done + skipped
+            ),
         }
+    }
+}
+
+/// Samples of (time, robots done, trials done) over the last [`RATE_WINDOW`].
+#[derive(Default)]
+struct Rate {
+    samples: VecDeque<(Instant, u64, u64)>,
+}
+
+impl Rate {
+    fn record(&mut self, at: Instant, robots: u64, trials: u64) {
+        self.samples.push_back((at, robots, trials));
+        while self.samples.len() > 2
+            && at.duration_since(self.samples[0].0) > RATE_WINDOW
+        {
+            self.samples.pop_front();
+        }
+    }
+
+    /// Robots per second over the window, once at least one robot finished in it.
+    fn robots_per_sec(&self) -> Option<f64> {
+        let (first, last) = (self.samples.front()?, self.samples.back()?);
+        let secs = last.0.duration_since(first.0).as_secs_f64();
+        (last.1 > first.1 && secs > 0.0).then(|| (last.1 - first.1) as f64 / secs)
+    }
+
+    fn trials_per_sec(&self) -> Option<f64> {
+        let (first, last) = (self.samples.front()?, self.samples.back()?);
+        let secs = last.0.duration_since(first.0).as_secs_f64();
+        (secs > 0.0).then(|| (last.2 - first.2) as f64 / secs)
+    }
+}
+
+/// Seconds as "6 d 2 h 13 min", "2 h 05 min", "4 min 10 s" or "12 s".
+fn format_eta(secs: f64) -> String {
+    if !secs.is_finite() {
+        return "?".into();
+    }
+    let s = secs.round().max(0.0) as u64;
+    let (d, h, m, sec) = (s / 86_400, s / 3600 % 24, s / 60 % 60, s % 60);
+    if d > 0 {
+        format!("{d} d {h} h {m:02} min")
+    } else if h > 0 {
+        format!("{h} h {m:02} min")
+    } else if m > 0 {
+        format!("{m} min {sec:02} s")
+    } else {
+        format!("{sec} s")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_eta_reads_in_days_hours_and_minutes() {
+        assert_eq!(format_eta(12.4), "12 s");
+        assert_eq!(format_eta(250.0), "4 min 10 s");
+        assert_eq!(format_eta(2.0 * 3600.0 + 5.0 * 60.0), "2 h 05 min");
+        assert_eq!(format_eta(503_339.0), "5 d 19 h 48 min");
+        assert_eq!(format_eta(f64::INFINITY), "?");
+    }
+
+    #[test]
+    fn the_rate_is_that_of_the_recent_window_only() {
+        let t0 = Instant::now();
+        let mut r = Rate::default();
+        assert_eq!(r.robots_per_sec(), None);
+        // Fast at first (100 robots in 10 s), then 1 robot/s for 10 minutes.
+        r.record(t0, 0, 0);
+        r.record(t0 + Duration::from_secs(10), 100, 1000);
+        for i in 1..=600 {
+            r.record(t0 + Duration::from_secs(10 + i), 100 + i, 1000 + 10 * i);
+        }
+        let rate = r.robots_per_sec().unwrap();
+        assert!((rate - 1.0).abs() < 1e-9, "{rate}");
+        assert!((r.trials_per_sec().unwrap() - 10.0).abs() < 1e-9);
     }
 }

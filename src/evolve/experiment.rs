@@ -33,7 +33,9 @@ pub async fn run_tasks(
     let lifetimes = Arc::new(Semaphore::new(2 * pool.threads()));
     let mut contexts = Vec::new();
     for task in tasks {
+        progress.runs_total.fetch_add(1, Ordering::Relaxed);
         let Some(run_id) = lineage.open_run(&scenario, &task).await? else {
+            progress.runs_finished.fetch_add(1, Ordering::Relaxed);
             continue; // finished already
         };
         progress.robots_total.fetch_add(
@@ -72,7 +74,9 @@ pub async fn run_tasks(
             _ => crate::store::RunState::Interrupted,
         };
         match r {
-            Ok(true) => {}
+            Ok(true) => {
+                progress.runs_finished.fetch_add(1, Ordering::Relaxed);
+            }
             Ok(false) => outcome = Outcome::Interrupted,
             Err(e) => {
                 // Stop the other runs between trials; what they finished stays stored.

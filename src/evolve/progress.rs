@@ -16,6 +16,10 @@ pub struct Progress {
     pub generations_done: AtomicU64,
     /// Robots of the whole experiment.
     pub robots_total: AtomicU64,
+    /// Runs asked for (finished ones included).
+    pub runs_total: AtomicU64,
+    /// Runs finished, in this process or before it (found finished in the store).
+    pub runs_finished: AtomicU64,
     /// Nanoseconds spent in compute jobs, summed over threads.
     pub compute_ns: Arc<AtomicU64>,
 }
