@@ -125,12 +125,16 @@ async fn drive(
             let trials = progress.trials_done.load(Ordering::Relaxed);
             let secs = t0.elapsed().as_secs_f64();
             print_lines([format!(
-                "finished {n_tasks} run(s) of {} in {:.1} s: {} robots, {} trials ({:.1} trials/s) on {threads} thread(s)",
+                "finished {n_tasks} run(s) of {} in {:.1} s: {} robots, {} trials ({:.1} trials/s) on {threads} thread(s), {:.0} % busy",
                 scenario.name,
                 secs,
                 progress.robots_done.load(Ordering::Relaxed),
                 trials,
-                trials as f64 / secs.max(1e-9)
+                trials as f64 / secs.max(1e-9),
+                // Thread utilisation: time inside compute jobs over threads × wall time.
+                100.0 * progress.compute_ns.load(Ordering::Relaxed) as f64
+                    / 1e9
+                    / (threads as f64 * secs.max(1e-9))
             )])?;
             print_lines(summary?)?;
             print_lines([format!("database: {}", db.display())])?;
