@@ -37,7 +37,10 @@ fn wait_for_a_robot(db: &Path, first: &mut Child) {
         if out.status.success() && String::from_utf8_lossy(&out.stdout).lines().count() > 1 {
             return;
         }
-        assert!(t0.elapsed() < Duration::from_secs(120), "no run row appeared");
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "no run row appeared"
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
 }
@@ -62,7 +65,12 @@ fn a_second_writer_is_refused_at_once_and_the_first_finishes_as_if_alone() {
         let t = expect(
             &args,
             2,
-            &[s(&db), "another lamarck process", &pid, "lamarck resume --db"],
+            &[
+                s(&db),
+                "another lamarck process",
+                &pid,
+                "lamarck resume --db",
+            ],
         );
         assert!(!t.contains("panicked"), "{t}");
     }
@@ -70,7 +78,10 @@ fn a_second_writer_is_refused_at_once_and_the_first_finishes_as_if_alone() {
     run_ok(&["status", "--db", s(&db)]);
     let out = first.wait_with_output().unwrap();
     assert!(out.status.success(), "the first run: {}", text(&out));
-    assert!(dump(&db) == dump(&reference), "the first run's database differs");
+    assert!(
+        dump(&db) == dump(&reference),
+        "the first run's database differs"
+    );
 }
 
 #[test]
@@ -95,7 +106,10 @@ fn a_run_killed_by_sigkill_resumes_at_once_without_a_stale_lock() {
         "the lock file stays"
     );
     run_ok(&["resume", "--db", s(&db), "--threads", "2"]);
-    assert!(dump(&db) == dump(&reference), "the resumed database differs");
+    assert!(
+        dump(&db) == dump(&reference),
+        "the resumed database differs"
+    );
 }
 
 /// A database's page size, read through a read-only connection.

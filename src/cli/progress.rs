@@ -90,9 +90,7 @@ struct Rate {
 impl Rate {
     fn record(&mut self, at: Instant, robots: u64, trials: u64) {
         self.samples.push_back((at, robots, trials));
-        while self.samples.len() > 2
-            && at.duration_since(self.samples[0].0) > RATE_WINDOW
-        {
+        while self.samples.len() > 2 && at.duration_since(self.samples[0].0) > RATE_WINDOW {
             self.samples.pop_front();
         }
     }

@@ -5,11 +5,11 @@ use super::error::EvolveError;
 use super::lineage::Lineage;
 use super::pool::ComputePool;
 use super::progress::Progress;
+use super::schedule::PrioritySemaphore;
 use super::supervisor::{self, RunContext};
 use crate::scenario::{Scenario, Task};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use tokio::sync::Semaphore;
 
 /// How an experiment ended.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -30,7 +30,8 @@ pub async fn run_tasks(
     progress: Arc<Progress>,
 ) -> Result<Outcome, EvolveError> {
     let pool = ComputePool::new(threads, progress.compute_ns.clone());
-    let lifetimes = Arc::new(Semaphore::new(2 * pool.threads()));
+    // Lowest run ids first, so runs finish in order (see `schedule`).
+    let lifetimes = PrioritySemaphore::new(2 * pool.threads());
     let mut contexts = Vec::new();
     for task in tasks {
         progress.runs_total.fetch_add(1, Ordering::Relaxed);

@@ -11,6 +11,7 @@ mod member;
 pub mod pool;
 mod progress;
 pub mod robot;
+pub mod schedule;
 pub mod selection;
 pub mod supervisor;
 

@@ -15,6 +15,7 @@ use super::member::Member;
 use super::pool::ComputePool;
 use super::progress::Progress;
 use super::robot::{RobotOrder, RobotReport, live};
+use super::schedule::PrioritySemaphore;
 use super::selection::tournament;
 use crate::body::Body;
 use crate::learn::Lifetime;
@@ -22,7 +23,6 @@ use crate::scenario::{Inheritance, Scenario, Task};
 use crate::seed::{self, Purpose};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use tokio::sync::Semaphore;
 use tokio::task::JoinSet;
 
 /// What one run's supervisor works with.
@@ -37,8 +37,8 @@ pub struct RunContext {
     pub lineage: Lineage,
     /// Where CPU work runs.
     pub pool: ComputePool,
-    /// Robots in flight across the process.
-    pub lifetimes: Arc<Semaphore>,
+    /// Robots in flight across the process; the lowest run ids are served first.
+    pub lifetimes: Arc<PrioritySemaphore>,
     /// Set by Ctrl-C / SIGTERM: stop between trials.
     pub cancel: Arc<AtomicBool>,
 }
@@ -153,7 +153,7 @@ pub async fn supervise(ctx: Arc<RunContext>, progress: Arc<Progress>) -> Result<
             actors.spawn(async move {
                 // Bound the robots in flight so robots finish (and are stored) steadily,
                 // which keeps the work lost to an interruption small.
-                let _permit = lifetimes.acquire_owned().await.expect("never closed");
+                let _permit = lifetimes.acquire(run_id).await;
                 (slot, fut.await)
             });
         }
