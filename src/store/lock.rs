@@ -50,6 +50,10 @@ impl WriterLock {
                         detail: format!("creating the writer lock file {}: {e}", lock.display()),
                     }
                 }
+                std::io::ErrorKind::StorageFull => StoreError::DiskFull {
+                    path: db.to_path_buf(),
+                    what: format!("creating the writer lock file {}", lock.display()),
+                },
                 _ => failed(e),
             })?;
         match file.try_lock() {
@@ -65,12 +69,14 @@ impl WriterLock {
             }
             Err(TryLockError::Error(e)) => return Err(failed(e)),
         }
+        // Best effort: the lock is held either way, and a full disk is better reported by
+        // SQLite's first write (as `DiskFull`) than as a lock failure.
         let who = format!("pid {} host {}\n", std::process::id(), hostname());
-        file.set_len(0)
+        let _ = file
+            .set_len(0)
             .and_then(|()| file.rewind())
             .and_then(|()| file.write_all(who.as_bytes()))
-            .and_then(|()| file.flush())
-            .map_err(failed)?;
+            .and_then(|()| file.flush());
         Ok(WriterLock { _file: file })
     }
 }
