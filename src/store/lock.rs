@@ -43,18 +43,17 @@ impl WriterLock {
             .create(true)
             .truncate(false)
             .open(&lock)
+            // A file that cannot be created beside the database (a read-only directory or
+            // filesystem, `/proc`) means the database could not be written there either.
             .map_err(|e| match e.kind() {
-                std::io::ErrorKind::PermissionDenied | std::io::ErrorKind::ReadOnlyFilesystem => {
-                    StoreError::ReadOnly {
-                        path: db.to_path_buf(),
-                        detail: format!("creating the writer lock file {}: {e}", lock.display()),
-                    }
-                }
                 std::io::ErrorKind::StorageFull => StoreError::DiskFull {
                     path: db.to_path_buf(),
                     what: format!("creating the writer lock file {}", lock.display()),
                 },
-                _ => failed(e),
+                _ => StoreError::ReadOnly {
+                    path: db.to_path_buf(),
+                    detail: format!("creating the writer lock file {}: {e}", lock.display()),
+                },
             })?;
         match file.try_lock() {
             Ok(()) => {}
