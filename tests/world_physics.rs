@@ -11,6 +11,11 @@ use rand_chacha::ChaCha8Rng;
 
 const L2: f32 = VOXEL * VOXEL;
 
+/// How far a ball may sink into the terrain (its radius is 10 mm): what the contact parameters (120 Hz, allowed error
+/// 0.5 mm, prediction distance 5 mm) hold it to under random actions, with a margin. Measured
+/// worst over 200 random bodies per terrain: see docs/WORLD.md.
+const MAX_PENETRATION: f32 = 0.005;
+
 fn world(body: &str, terrain: &Terrain, setup: Setup) -> World {
     World::with_setup(
         &Body::parse(body).unwrap(),
@@ -170,7 +175,7 @@ fn stability(terrain: &Terrain, n: usize, seed: u64) {
                 let surface = terrain.height_at((p[0] / VOXEL) as f64) as f32 * VOXEL;
                 let depth = surface - (p[1] - BALL_RADIUS);
                 assert!(
-                    depth <= BALL_RADIUS + 1e-5,
+                    depth <= MAX_PENETRATION,
                     "body {b} {body}: a ball is {depth} m below the surface at step {t}"
                 );
             }
@@ -377,17 +382,24 @@ fn open_loop(body: &Body, table: &[Vec<f32>], original: &Body, mirrored: bool) -
 
 #[test]
 fn a_mirrored_body_with_mirrored_actions_walks_the_other_way() {
-    // Rapier solves constraints sequentially in body order, which is not mirror-symmetric, and
-    // legged contact dynamics amplify the difference: over many open-loop gaits the mirrored
-    // distance typically differs by 20-60 %. This pins one steady, non-chaotic gait.
+    // Rapier solves constraints sequentially; the world inserts springs in a mirror-symmetric
+    // order so that a body and its mirror image are solved alike, but legged contact dynamics
+    // amplify what asymmetry is left: over random clock-only gaits the mirrored distance differs
+    // by a median of 0.6 % and a 90th percentile of 18 %
+    // (`mirror_images_walk_alike_over_many_bodies`). This pins one steady, non-chaotic gait:
+    // with period 12 control steps, phase shifts of 0.5, 0.55 and 0.6 rad all mirror within
+    // 1 %. (World version 1 pinned period 4 and shift 1 rad, a gait that moved mostly by creep:
+    // in version 2 it travels 0.06 voxels.)
     let body = Body::parse("00000/00000/31110/41011/40001").unwrap();
     let mirror = body.mirror();
     let n_act = body.actuators().len();
-    // A periodic gait: each actuator a sine shifted by 1 rad, period 4 control steps.
-    let table: Vec<Vec<f32>> = (0..4)
+    // A periodic gait: each actuator a sine shifted by 0.55 rad, period 12 control steps.
+    let table: Vec<Vec<f32>> = (0..12)
         .map(|k| {
             (0..n_act)
-                .map(|a| 1.1 + 0.5 * (k as f32 * std::f32::consts::FRAC_PI_2 + a as f32).sin())
+                .map(|a| {
+                    1.1 + 0.5 * (k as f32 * std::f32::consts::TAU / 12.0 + 0.55 * a as f32).sin()
+                })
                 .collect()
         })
         .collect();
@@ -408,7 +420,7 @@ fn a_mirrored_body_with_mirrored_actions_walks_the_other_way() {
     );
     assert!(f.abs() > 0.5, "the gait moves the body: {f} voxel lengths");
     assert!(
-        (f + g).abs() < 0.1 * f.abs(),
+        (f + g).abs() < 0.05 * f.abs(),
         "original moved {f}, mirror moved {g} voxel lengths"
     );
     // Fitness negates with the goal for the same actions.
@@ -424,6 +436,20 @@ fn a_mirrored_body_with_mirrored_actions_walks_the_other_way() {
         None,
     );
     assert_eq!(fl, -f);
+}
+
+#[test]
+fn mirror_images_walk_alike_over_many_bodies() {
+    // 60 random bodies, each with a random clock-only controller, against their mirror images
+    // with the goal mirrored (docs/WORLD.md: over 100 other bodies the median relative
+    // difference is 0.6 % and the 90th percentile 18 %). Here: median 0.04 % and p90 15 % over
+    // 23 moving episodes; with springs inserted row-major (left side first) they were 17 % and
+    // 87 %, which these bounds reject.
+    let bodies = lamarck::world::validity::random_bodies(60, 2719);
+    let f = lamarck::world::validity::mirror(&bodies, 2720);
+    assert!(f.episodes >= 15, "too few moving episodes: {f:?}");
+    assert!(f.median_rel < 0.05, "{f:?}");
+    assert!(f.p90_rel < 0.5, "{f:?}");
 }
 
 #[test]

@@ -15,6 +15,7 @@ use lamarck::evolve::EvolveError;
 use lamarck::learn::driver::LearnError;
 use lamarck::report::ReportError;
 use lamarck::scenario::ScenarioError;
+use lamarck::serve::ServeError;
 use lamarck::store::StoreError;
 use lamarck::store::merge::MergeError;
 use std::error::Error;
@@ -69,6 +70,8 @@ pub fn classify(e: &anyhow::Error) -> Exit {
         } else if let Some(s) = cause.downcast_ref::<EvolveError>() {
             Some(s.is_usage())
         } else if let Some(s) = cause.downcast_ref::<ReportError>() {
+            Some(s.is_usage())
+        } else if let Some(s) = cause.downcast_ref::<ServeError>() {
             Some(s.is_usage())
         } else {
             cause.downcast_ref::<MergeError>().map(|m| m.is_refusal())

@@ -11,6 +11,22 @@ pub enum EvolveError {
     /// The database holds something this scenario cannot continue.
     #[error("{0}")]
     Mismatch(String),
+    /// The database's runs were simulated in another world version: continuing them here
+    /// would mix two worlds in one run.
+    #[error(
+        "{path}: its runs were simulated by world version {stored}, but this build simulates \
+         world version {current}; continuing them would mix two worlds in one run. Resume it \
+         with the build that wrote it, or run the scenario into a new database (reading \
+         commands still work on this one)"
+    )]
+    OtherWorld {
+        /// The database.
+        path: std::path::PathBuf,
+        /// Its world version.
+        stored: u32,
+        /// This build's.
+        current: u32,
+    },
     /// A robot actor panicked.
     #[error("a robot actor failed: {0}")]
     Actor(String),
@@ -23,7 +39,7 @@ impl EvolveError {
     pub fn is_usage(&self) -> bool {
         match self {
             EvolveError::Store(e) => e.is_usage(),
-            EvolveError::Mismatch(_) => true,
+            EvolveError::Mismatch(_) | EvolveError::OtherWorld { .. } => true,
             EvolveError::Actor(_) => false,
         }
     }

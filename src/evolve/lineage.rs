@@ -47,9 +47,24 @@ pub struct Lineage {
 }
 
 impl Lineage {
-    /// Opens (creating if missing) a database for running.
+    /// Opens (creating if missing) a database for running: a new one is marked with this
+    /// build's world version, an existing one must have it.
     pub async fn open(path: &Path) -> Result<Lineage, EvolveError> {
         let store = Store::open(path).await?;
+        let current = crate::world::WORLD_VERSION;
+        if store.runs().await?.is_empty() {
+            store.set_world_version(current).await?;
+        } else {
+            let stored = store.world_version().await?;
+            if stored != current {
+                store.close().await;
+                return Err(EvolveError::OtherWorld {
+                    path: path.to_path_buf(),
+                    stored,
+                    current,
+                });
+            }
+        }
         let writer = Some(crate::store::LineageStore::spawn(store.clone()));
         Ok(Lineage { store, writer })
     }

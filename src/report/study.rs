@@ -456,6 +456,30 @@ fn env_panel(
     ))
 }
 
+/// The chart of one environment's `kind` series (`fitness-ENV` or `before-learning-ENV`),
+/// if it has any: shared by `report`'s files and `serve`'s study page, so both draw the
+/// same figure from the same numbers.
+pub fn environment_chart(
+    series: &[(Condition, Series)],
+    env: &str,
+    example: &Condition,
+    kind: SeriesKind,
+) -> Option<Chart> {
+    let (panel, window) = env_panel(series, env, example, kind, true)?;
+    Some(Chart {
+        notes: notes(kind, window),
+        x_label: X_LABEL.into(),
+        y_label: match kind {
+            SeriesKind::Fitness => Y_FITNESS,
+            SeriesKind::BeforeLearning => Y_BEFORE,
+        }
+        .into(),
+        x_numbers: true,
+        panels: vec![panel],
+        columns: 1,
+    })
+}
+
 /// Writes the figures and CSV of `series` into `out`; returns the files.
 pub fn write_report(
     series: &[(Condition, Series)],
@@ -470,20 +494,12 @@ pub fn write_report(
         }
     }
     for (env, example) in &envs {
-        for (kind, prefix, y_label) in [
-            (SeriesKind::Fitness, "fitness", Y_FITNESS),
-            (SeriesKind::BeforeLearning, "before-learning", Y_BEFORE),
+        for (kind, prefix) in [
+            (SeriesKind::Fitness, "fitness"),
+            (SeriesKind::BeforeLearning, "before-learning"),
         ] {
-            let Some((panel, window)) = env_panel(series, env, example, kind, true) else {
+            let Some(chart) = environment_chart(series, env, example, kind) else {
                 continue;
-            };
-            let chart = Chart {
-                notes: notes(kind, window),
-                x_label: X_LABEL.into(),
-                y_label: y_label.into(),
-                x_numbers: true,
-                panels: vec![panel],
-                columns: 1,
             };
             files.extend(write_chart(&chart, &out.join(format!("{prefix}-{env}")))?);
         }
@@ -661,12 +677,12 @@ mod tests {
 
     #[test]
     fn labels_follow_the_paper() {
-        let c = Condition {
-            learner: LearnerKind::Rl,
-            inheritance: Inheritance::Darwinian,
-            environment: EnvironmentKind::Rugged,
-            change: 0.2,
-        };
+        let c = Condition::new(
+            LearnerKind::Rl,
+            Inheritance::Darwinian,
+            EnvironmentKind::Rugged,
+            0.2,
+        );
         assert_eq!(condition_label(&c), "RL-Darwinian");
         assert_eq!(inheritance_dash(c.inheritance), Dash::Dashed);
         assert!(environment_title(&c).contains("20 %"));

@@ -206,6 +206,8 @@ impl fmt::Display for MergeReport {
 /// One database taking part in a merge, as read in the planning phase.
 struct Source {
     path: PathBuf,
+    /// The world version its runs were simulated in.
+    world: u32,
     runs: Vec<RunRow>,
     status: Vec<RunStatus>,
 }
@@ -241,6 +243,7 @@ impl Source {
             }
             Ok(Source {
                 path: path.to_path_buf(),
+                world: store.world_version().await?,
                 runs: store.runs().await?,
                 status: store.status().await?,
             })
@@ -426,6 +429,12 @@ pub async fn merge(out: &Path, inputs: &[PathBuf]) -> Result<MergeReport, MergeE
     } else {
         let temp = TempDb::beside(out, "new");
         let counts = build(&temp.path, &plan).await.map_err(write)?;
+        if let Some(world) = sources.iter().find(|s| !s.runs.is_empty()).map(|s| s.world) {
+            let store = Store::open(&temp.path).await.map_err(write)?;
+            let r = store.set_world_version(world).await;
+            store.close().await;
+            r.map_err(write)?;
+        }
         temp.rename_to(out).map_err(write)?;
         counts
     };
@@ -455,6 +464,16 @@ fn check_scenarios(existing: Option<&Source>, sources: &[Source]) -> Result<(), 
                         r.id,
                         r.run.scenario_name,
                         r.run.scenario_hash
+                    )));
+                }
+                Some((fs, _)) if fs.world != s.world => {
+                    return Err(MergeError::Refused(format!(
+                        "refusing to merge runs of different world versions: {} was simulated \
+                         by world version {}, {} by world version {}",
+                        fs.path.display(),
+                        fs.world,
+                        s.path.display(),
+                        s.world
                     )));
                 }
                 Some(_) => {}

@@ -7,7 +7,7 @@ use super::{GenerationRow, RobotRow, RunRow, Store, StoreError};
 use crate::body::Body;
 use crate::scenario::{Condition, Scenario};
 use crate::terrain::Terrain;
-use sqlx::AssertSqlSafe;
+use sqlx::{AssertSqlSafe, Row};
 
 /// A stored run with its scenario and condition decoded.
 #[derive(Clone, Debug)]
@@ -118,26 +118,38 @@ impl Store {
     }
 
     /// The run's last finished generation (its statistics stored), `None` before generation
-    /// 0 finishes. Generations finish in order, so every generation before it is finished too
-    /// and `generation + 1` of them are complete.
+    /// 0 finishes; `generation + 1` generations are complete.
     pub async fn last_finished_generation(
         &self,
         run_id: i64,
     ) -> Result<Option<GenerationRow>, StoreError> {
-        let row = sqlx::query(AssertSqlSafe(format!(
-            "SELECT {} FROM generations WHERE run_id = ? AND mean_fitness IS NOT NULL \
-             AND best_fitness IS NOT NULL ORDER BY generation DESC LIMIT 1",
-            super::read::GENERATION_COLUMNS
-        )))
-        .bind(run_id)
-        .fetch_optional(&self.pool)
-        .await
-        .map_err(|e| {
-            self.err(
-                format!("reading the last finished generation of run {run_id}"),
-                e,
-            )
-        })?;
-        row.map(|r| self.generation_row(&r)).transpose()
+        Ok(self.finished_generations(run_id).await?.pop())
+    }
+}
+
+/// The world version a database's runs were simulated in, kept in SQLite's header
+/// (`PRAGMA user_version`) rather than in a column, so that adding it needed no migration and
+/// databases written before it still open read-only. It is per file, which is per run by
+/// construction: `run`/`resume` refuse to continue a file of another world version and `merge`
+/// refuses to mix versions. A file that never had it set (0) was written by world version 1,
+/// the world before versions were stored.
+impl Store {
+    /// The database's world version (see above).
+    pub async fn world_version(&self) -> Result<u32, StoreError> {
+        let v: i64 = sqlx::query("PRAGMA user_version")
+            .fetch_one(&self.pool)
+            .await
+            .map_err(|e| self.err("reading the world version (PRAGMA user_version)", e))?
+            .get(0);
+        Ok(if v <= 0 { 1 } else { v as u32 })
+    }
+
+    /// Records the world version of a database (a new one, or one being merged into).
+    pub async fn set_world_version(&self, version: u32) -> Result<(), StoreError> {
+        sqlx::query(AssertSqlSafe(format!("PRAGMA user_version = {version}")))
+            .execute(&self.pool)
+            .await
+            .map_err(|e| self.err("recording the world version (PRAGMA user_version)", e))?;
+        Ok(())
     }
 }

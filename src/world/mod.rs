@@ -22,6 +22,16 @@
 //! - Contacts are stiffer than rapier's defaults (120 Hz, damping ratio 5, small allowed error
 //!   and prediction distance): with the defaults balls sank 5-7 mm. CCD stays on: without it
 //!   fast corners went 2-3 cm into the ground before their contact was found.
+//! - Each substep is one pass of two projected Gauss-Seidel sweeps with friction, and no
+//!   unbiased "relax" pass ([`PGS_ITERATIONS`], [`STABILIZATION_ITERATIONS`]). Rapier's default
+//!   solves friction only in the relax pass, after positions have been integrated with the
+//!   velocities of the biased pass, in which the springs push corners along the ground with no
+//!   friction resisting: every substep each loaded foot slid a little, in a direction set by the
+//!   body's shape, and a robot holding a constant action crept at up to 1.6 voxels/s. The relax
+//!   pass also re-applied every spring impulse, which kept a resting rigid block vibrating at
+//!   2-3 cm/s forever. docs/WORLD.md has the measurements of every suspect.
+//! - Springs are inserted in a mirror-symmetric order (`mirror_symmetric_order`), so a body
+//!   and its mirror image are solved alike.
 //!
 //! Where the time goes (callgrind, filled 5×5 body on rugged ground, 0.44 M instructions per
 //! step): almost all inside rapier, mostly building and solving the 110 scalar spring-joint
@@ -31,6 +41,7 @@
 
 pub mod ground;
 pub mod lattice;
+pub mod validity;
 
 use crate::body::{Body, GRID, Voxel};
 use crate::terrain::Terrain;
@@ -60,6 +71,23 @@ const AREA_GUARD_STIFFNESS: f32 = 6.0e5;
 /// stability over 1200 random bodies per terrain (minimum voxel area 0.15 L² either way);
 /// 3 also keeps free fall within about 1 % of ½gt² (semi-implicit Euler per substep).
 pub const SOLVER_ITERATIONS: usize = 3;
+/// Projected Gauss-Seidel sweeps per substep (`num_internal_pgs_iterations`), friction
+/// included in each. Two instead of rapier's one cost what the dropped relax pass saved (0.44 M
+/// instructions per step for the filled 5×5 body on rugged ground, as before) and halve the time
+/// a dropped body takes to come to rest (a rigid 3×3 block: 78 steps with one sweep, 42 with
+/// two, both with row-major spring order).
+pub const PGS_ITERATIONS: usize = 2;
+/// Unbiased relax passes per substep (`num_internal_stabilization_iterations`): none, see the
+/// module doc (friction must act in the same pass as the springs, or feet slide).
+pub const STABILIZATION_ITERATIONS: usize = 0;
+/// Version of the world's physics. Bump it whenever a change to the world changes any
+/// trajectory (constants, solver settings, joint or collider set-up, rapier's version): stored
+/// results are only comparable between runs of one world version.
+///
+/// Version 1 was the world before issue 10 (friction only in the relax pass; constant actions
+/// crept). Version 2 solves friction with the springs, has no relax pass and inserts springs
+/// in a mirror-symmetric order.
+pub const WORLD_VERSION: u32 = 2;
 /// Period of the time signal inputs, in steps.
 pub const CLOCK_PERIOD: usize = 25;
 
@@ -147,6 +175,8 @@ impl World {
         let ip = &mut physics.integration_parameters;
         ip.dt = DT;
         ip.num_solver_iterations = SOLVER_ITERATIONS;
+        ip.num_internal_pgs_iterations = PGS_ITERATIONS;
+        ip.num_internal_stabilization_iterations = STABILIZATION_ITERATIONS;
         // Stiffer contacts than rapier's defaults: with them balls sank 5-7 mm, most of a
         // ball's radius.
         ip.static_contact_softness = SpringCoefficients::new(120.0, 5.0);
@@ -219,7 +249,9 @@ impl World {
         let mut driven = Vec::new();
         // Effective mass of a spring between two equal corner masses.
         let m_eff = CORNER_MASS / 2.0;
-        for (i, s) in lattice.springs.iter().enumerate() {
+        let order = mirror_symmetric_order(&lattice, min_c, max_c);
+        for i in order {
+            let s = &lattice.springs[i];
             let rest = Lattice::rest_length(s, &actions) * VOXEL;
             let damping = 2.0 * s.damping_ratio * (s.stiffness * m_eff).sqrt();
             let joint = SpringJointBuilder::new(rest, s.stiffness, damping)
@@ -330,9 +362,15 @@ impl World {
         self.step
     }
 
-    /// Writes every actuator's input vector (SPEC §3), `actuator_count × inputs` row-major;
-    /// `direction` is `Some(±1)` in sensing scenarios (then inputs = 31), else `None` (30).
-    pub fn sense(&self, direction: Option<f32>, out: &mut [f32]) {
+    /// Writes every actuator's input vector (SPEC §3), `actuator_count × inputs` row-major.
+    /// `opts.direction` is `Some(value)` in sensing scenarios (then inputs = 31), else `None`
+    /// (30); a bare `Option<f32>` means the default velocity scale.
+    pub fn sense(&self, opts: impl Into<crate::episode::SenseOptions>, out: &mut [f32]) {
+        let opts: crate::episode::SenseOptions = opts.into();
+        let direction = opts.direction;
+        // The sum of 4 corner velocities over 4·scale is tanh(mean / scale); 4·1.0 is exactly
+        // the historical constant 4.0, so the default stays bit-identical.
+        let vdiv = 4.0 * opts.velocity_scale;
         let inputs = if direction.is_some() {
             crate::brain::INPUTS_WITH_SENSOR
         } else {
@@ -368,8 +406,8 @@ impl World {
                                 vx += vel[i][0];
                                 vy += vel[i][1];
                             }
-                            o[9 + 2 * k] = (vx / 4.0).tanh();
-                            o[10 + 2 * k] = (vy / 4.0).tanh();
+                            o[9 + 2 * k] = (vx / vdiv).tanh();
+                            o[10 + 2 * k] = (vy / vdiv).tanh();
                         }
                         None => {
                             o[k] = 0.0;
@@ -486,6 +524,37 @@ impl World {
             .map(|&[x, y]| self.ground.signed_distance(x, y))
             .collect()
     }
+}
+
+/// The order in which the springs are handed to rapier: outermost columns first (by the
+/// distance of a spring's midpoint from the body's centre column, descending), then top to
+/// bottom, then by kind, then left to right.
+///
+/// Rapier colours constraints greedily in insertion order and sweeps the colours in sequence, so
+/// the order decides which springs are solved first. Row-major order solves the left side of a
+/// body first, and of its mirror image the other side first: the two are solved differently and
+/// walk differently. Keyed by distance from the centre, a spring and its mirror image come next
+/// to each other in both bodies and land in the same colour, where their order does not matter.
+/// Over 100 random bodies with clock-only gaits this cut the median relative difference between
+/// a body and its mirror image from 17 % to 0.6 % and the 90th percentile from 91 % to 18 %
+/// (docs/WORLD.md), at the same cost.
+fn mirror_symmetric_order(lattice: &Lattice, min_c: usize, max_c: usize) -> Vec<usize> {
+    let centre2 = (min_c + max_c + 1) as i64; // twice the centre column
+    let key = |i: usize| {
+        let s = &lattice.springs[i];
+        let (ra, ca) = lattice.points[s.a];
+        let (rb, cb) = lattice.points[s.b];
+        let mid2 = (ca + cb) as i64; // twice the midpoint column
+        (
+            std::cmp::Reverse((mid2 - centre2).abs()),
+            ra + rb,
+            s.kind as u8,
+            mid2,
+        )
+    };
+    let mut order: Vec<usize> = (0..lattice.springs.len()).collect();
+    order.sort_by_key(|&i| key(i));
+    order
 }
 
 /// Area of a quad given as top-left, top-right, bottom-right, bottom-left (y up): positive

@@ -190,3 +190,16 @@ impl Drop for ReadOnlyMount {
         let _ = Command::new("umount").arg("-l").arg(&self.path).status();
     }
 }
+
+/// tiny cut down to 2 generations of 2 robots (4 runs of a fraction of a second), written into
+/// `dir`.
+pub fn micro(dir: &Path) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(TINY)
+        .unwrap()
+        .replace("population = 4", "population = 2")
+        .replace("generations = 3", "generations = 2")
+        .replace("steps = 40", "steps = 20");
+    let p = dir.join("micro.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
