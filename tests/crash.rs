@@ -68,16 +68,6 @@ fn finished(db: &Path, runs: usize) -> bool {
         && t.lines().skip(1).all(|l| l.contains("finished"))
 }
 
-/// tiny.toml with more generations, so that 20 interruptions fall inside one run.
-fn longer_tiny(dir: &Path, generations: usize) -> PathBuf {
-    let text = std::fs::read_to_string(TINY)
-        .unwrap()
-        .replace("generations = 3", &format!("generations = {generations}"));
-    let p = dir.join("longer.toml");
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
 fn has_schema(db: &Path) -> bool {
     run(&["status", "--db", s(db)]).status.success()
 }

@@ -2,19 +2,9 @@
 
 mod common;
 use common::*;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
-
-/// tiny.toml with more generations, so a run lasts long enough to be overlapped.
-fn longer_tiny(dir: &Path, generations: usize) -> PathBuf {
-    let text = std::fs::read_to_string(TINY)
-        .unwrap()
-        .replace("generations = 3", &format!("generations = {generations}"));
-    let p = dir.join("longer.toml");
-    std::fs::write(&p, text).unwrap();
-    p
-}
 
 fn spawn(args: &[&str]) -> Child {
     lamarck()

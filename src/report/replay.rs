@@ -318,14 +318,17 @@ pub struct Recorded {
 /// `lamarck replay` and `lamarck serve`'s replays, so both apply the same check.
 pub fn record(t: &StoredTrial, every: usize, size: (u32, u32)) -> Result<Recorded, ReportError> {
     let trial = t.trial();
+    let what = || {
+        format!(
+            "robot {} trial {} ({})",
+            trial.robot_id,
+            trial.trial.idx,
+            trial.trial.kind.as_str()
+        )
+    };
     if t.world != crate::world::WORLD_VERSION {
         return Err(ReportError::OtherWorld {
-            what: format!(
-                "robot {} trial {} ({})",
-                trial.robot_id,
-                trial.trial.idx,
-                trial.trial.kind.as_str()
-            ),
+            what: what(),
             stored: t.world,
             current: crate::world::WORLD_VERSION,
         });
@@ -335,12 +338,7 @@ pub fn record(t: &StoredTrial, every: usize, size: (u32, u32)) -> Result<Recorde
     let stored = trial.trial.fitness;
     if fitness.to_bits() != stored.to_bits() {
         return Err(ReportError::Mismatch {
-            what: format!(
-                "robot {} trial {} ({})",
-                trial.robot_id,
-                trial.trial.idx,
-                trial.trial.kind.as_str()
-            ),
+            what: what(),
             stored,
             replayed: fitness,
         });

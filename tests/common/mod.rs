@@ -203,3 +203,14 @@ pub fn micro(dir: &Path) -> std::path::PathBuf {
     std::fs::write(&p, text).unwrap();
     p
 }
+
+/// tiny.toml with `generations` generations, written into `dir`: a run long enough to be
+/// interrupted or overlapped.
+pub fn longer_tiny(dir: &Path, generations: usize) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(TINY)
+        .unwrap()
+        .replace("generations = 3", &format!("generations = {generations}"));
+    let p = dir.join("longer.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
