@@ -5,7 +5,7 @@ use lamarck::bench;
 use lamarck::body::Body;
 use lamarck::brain::{INPUTS, param_count};
 use lamarck::episode::EpisodeSpec;
-use lamarck::learn::ddpg::{DdpgConfig, DdpgError, DdpgLearner};
+use lamarck::learn::ddpg::{Agent, DdpgConfig, DdpgError, DdpgLearner};
 use lamarck::learn::{Learner, Lifetime, Seed, Trial, TrialKind, best_of, live};
 use lamarck::seed;
 use lamarck::terrain::Terrain;
@@ -167,9 +167,93 @@ fn restore_rebuilds_an_interrupted_lifetime_by_re_simulation() {
     );
 }
 
-/// Steps per learning episode in the learning test: 250 (50 transitions per episode, 2 450
-/// per lifetime, so the FIFO buffer does wrap) keeps 10 full lifetimes within the test budget.
-const LEARNING_STEPS: usize = 250;
+/// Transitions of one paper lifetime: 49 learning episodes of 100 control steps.
+const LIFETIME_TRANSITIONS: usize = 4900;
+
+/// The action every actuator should learn in [`bandit_error`]'s task.
+const BANDIT_TARGET: f32 = 0.8;
+
+/// DDPG on a task whose answer is known, so learning can be told from drift: every control
+/// step shows the agent a fresh random observation (3 actuators, the brain's 30 inputs each),
+/// and the reward is `−Σ (a_i − 0.8)²`, the same for every state. The next state is the next
+/// random observation, so the critic must learn `Q(s, a) ≈ r(a) + γ V` from the agent's own
+/// actions alone (no exploration noise, as in the paper). Returns the actions' mean squared
+/// distance from 0.8 on 200 fixed probe observations before and after one lifetime of
+/// transitions, with the paper's settings apart from `config`.
+fn bandit_error(config: &DdpgConfig, k: u64) -> (f32, f32) {
+    const N_ACT: usize = 3;
+    let mut rng = seed::rng(seed::derive(1000 + k, 0, 0, seed::Purpose::Analysis));
+    let start: Vec<f64> = (0..param_count(INPUTS))
+        .map(|_| rng.random_range(-1.0..1.0))
+        .collect();
+    let mut agent = Agent::new(config, N_ACT, INPUTS, &start, k);
+    let mut obs = || -> Vec<f32> {
+        (0..N_ACT * INPUTS)
+            .map(|_| rng.random_range(-1.0f32..1.0))
+            .collect()
+    };
+    let probes: Vec<Vec<f32>> = (0..200).map(|_| obs()).collect();
+    let mut a = [0.0f32; N_ACT];
+    let error = |agent: &mut Agent, a: &mut [f32]| {
+        let mut e = 0.0;
+        for p in &probes {
+            agent.act(p, a);
+            e += a.iter().map(|x| (x - BANDIT_TARGET).powi(2)).sum::<f32>();
+        }
+        e / (probes.len() * N_ACT) as f32
+    };
+    let before = error(&mut agent, &mut a);
+    let mut s = obs();
+    for _ in 0..LIFETIME_TRANSITIONS {
+        agent.act(&s, &mut a);
+        let r = -a.iter().map(|x| (x - BANDIT_TARGET).powi(2)).sum::<f32>();
+        let s2 = obs();
+        agent.observe(&s, &a, r, &s2);
+        s = s2;
+    }
+    (before, error(&mut agent, &mut a))
+}
+
+/// Pins that the DDPG agent learns, with the paper's settings and a lifetime's transitions:
+/// on 4 seeds the mean action error falls to under a third of its start, and below 0.1 on
+/// every seed (measured: from 0.12-0.36 to 0.034-0.043, a ratio of 0.10-0.30; the floor near
+/// 0.035 is the spread of actions across random observations). The control with a learning rate of 0, run through
+/// the same loop, leaves every action where it was (ratio exactly 1), so it fails both bounds.
+/// Without a critic that fits the rewards, or an actor step that climbs the critic's action
+/// gradient in the right direction, the error would not fall.
+#[test]
+fn the_agent_learns_a_task_with_a_known_answer_and_a_zero_learning_rate_does_not() {
+    let config = DdpgConfig::default();
+    let results: Vec<(f32, f32)> = std::thread::scope(|s| {
+        let hs: Vec<_> = (0..2u64)
+            .map(|half| {
+                let config = &config;
+                s.spawn(move || {
+                    (0..2u64)
+                        .map(|i| bandit_error(config, 2 * i + half))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        hs.into_iter().flat_map(|h| h.join().unwrap()).collect()
+    });
+    let before: f32 = results.iter().map(|r| r.0).sum::<f32>() / results.len() as f32;
+    let after: f32 = results.iter().map(|r| r.1).sum::<f32>() / results.len() as f32;
+    assert!(
+        after < before / 3.0 && results.iter().all(|r| r.1 < 0.1),
+        "no learning: action error {before:.4} -> {after:.4} ({results:?})"
+    );
+    let control = DdpgConfig {
+        lr: 0.0,
+        ..DdpgConfig::default()
+    };
+    let (b, a) = bandit_error(&control, 1);
+    assert_eq!(
+        a.to_bits(),
+        b.to_bits(),
+        "lr = 0 must leave the actor unchanged"
+    );
+}
 
 /// One seed's lifetime, evaluated without learning: the start genome's plain-episode fitness,
 /// the mean plain fitness of the start genomes of the last 10 learning episodes (episodes
@@ -230,13 +314,11 @@ const MIN_GAIN: f64 = 1e-3;
 
 /// The learning bound, separate from the test so a control can be swapped in: judged on
 /// plain (non-learning) episodes of the genomes, the late genomes walk farther than the start
-/// genome, by more than 0.05 voxel lengths on average and by more than [`MIN_GAIN`] on at least
-/// 7 of 10 seeds. A learning rate of 0 leaves every genome at its start (up to f32 rounding),
-/// which fails both (measured: mean 0.0000, 0 of 10 seeds).
-///
-/// The equal-size random drift is reported, not bounded: drifting away from a start that walks
-/// backwards already gains (regression to the mean), and with 10 seeds learning's margin over
-/// it (+0.19 ± 0.10 when this was written, 6 of 10 seeds) is under 2 standard errors.
+/// genome, by more than 0.3 voxel lengths on average and by more than [`MIN_GAIN`] on at least
+/// 7 of 10 seeds, and on average farther than an equal-size random drift of the start genome.
+/// A learning rate of 0 leaves every genome at its start (up to f32 rounding), which fails all
+/// three (gain 0.0000, 0 of 10 seeds). Measured at [`WORLD_TEST_LR`]: +0.944 ± 0.463 (SE), 8 of
+/// 10 seeds, against a drift's −0.219 ± 0.140.
 fn check_learning(results: &[Gains]) -> Result<String, String> {
     let gain: Vec<f64> = results.iter().map(|r| r.learned - r.unlearned).collect();
     let drift: Vec<f64> = results.iter().map(|r| r.drifted - r.unlearned).collect();
@@ -248,29 +330,37 @@ fn check_learning(results: &[Gains]) -> Result<String, String> {
          {improved} of {n} seeds (by > {MIN_GAIN}); an equal random drift gains {d:.4} ± {d_se:.4}",
         n = results.len()
     );
-    if g > 0.05 && improved >= 7 {
+    if g > 0.3 && improved >= 7 && g > d {
         Ok(summary)
     } else {
         Err(summary)
     }
 }
 
-/// Ignored since world version 2: it passed in world version 1 (late genomes +0.281 ± 0.128
-/// over the start genome, 8 of 10 seeds) and fails in version 2 (−0.012 ± 0.077, 7 of 10; with
-/// 500-step episodes +0.093 ± 0.233, 5 of 10), so the learning it measured on this walker was
-/// mostly the creep that version 2 removed. An open problem, not a fixed test: run it with
-/// `cargo test --release --test ddpg_learning learned_genomes -- --ignored --nocapture`.
-#[test]
-#[ignore = "fails since world version 2: DDPG's measured gain on this walker came from creep (see doc)"]
-fn learned_genomes_walk_farther_than_the_start_genome() {
-    let life = life(LEARNING_STEPS);
-    let config = DdpgConfig::default();
+/// The learning rate of the world-level learning test: 10× the paper's 1e-4.
+///
+/// In world version 2 the paper's rate does not move this walker's plain fitness measurably
+/// within one 50-episode lifetime (late genomes −0.012 ± 0.077 over the start genome with
+/// 250-step episodes on seeds 0-9; with 500: +0.093 ± 0.233 on seeds 0-9 and +0.451 ± 0.346
+/// on seeds 10-19; see
+/// [`print_gain_at_the_paper_learning_rate`]); in world version 1 it did (+0.281 ± 0.128), but
+/// that gain was mostly creep, which version 2 removed. At 1e-3 the walker learns: +0.94 ± 0.46
+/// on seeds 0-9 (8 of 10 positive) and +2.34 ± 0.54 on seeds 10-19 (10 of 10), 500-step
+/// episodes. That the agent learns at the paper's own rate is pinned by
+/// [`the_agent_learns_a_task_with_a_known_answer_and_a_zero_learning_rate_does_not`].
+const WORLD_TEST_LR: f64 = 1e-3;
+
+/// Steps per episode of the world-level learning test: the paper's 500 (100 transitions per
+/// episode, 4 900 per lifetime, so the 2 000-transition FIFO buffer wraps).
+const WORLD_TEST_STEPS: usize = 500;
+
+/// Lifetimes of seeds 0-9 in parallel on two threads.
+fn gains_of_ten_seeds(life: &Lifetime, config: &DdpgConfig) -> Vec<Gains> {
     let seeds: Vec<u64> = (0..10).collect();
-    let results: Vec<Gains> = std::thread::scope(|s| {
+    std::thread::scope(|s| {
         let handles: Vec<_> = seeds
             .chunks(5)
             .map(|chunk| {
-                let (life, config) = (&life, &config);
                 s.spawn(move || {
                     chunk
                         .iter()
@@ -283,7 +373,21 @@ fn learned_genomes_walk_farther_than_the_start_genome() {
             .into_iter()
             .flat_map(|h| h.join().unwrap())
             .collect()
-    });
+    })
+}
+
+/// DDPG learns to walk in the real world: judged on plain episodes, the start genomes of the
+/// last 10 learning episodes walk farther than the start genome ([`check_learning`]), on
+/// 10 seeds, at [`WORLD_TEST_LR`]. A learning rate of 0 leaves every genome where it started
+/// and fails the bound (gain exactly 0, 0 of 10 seeds: `with_a_zero_learning_rate_...`).
+#[test]
+fn learned_genomes_walk_farther_than_the_start_genome() {
+    let life = life(WORLD_TEST_STEPS);
+    let config = DdpgConfig {
+        lr: WORLD_TEST_LR,
+        ..DdpgConfig::default()
+    };
+    let results = gains_of_ten_seeds(&life, &config);
     for (k, r) in results.iter().enumerate() {
         println!("seed {k}: {r:?}");
     }
@@ -291,14 +395,23 @@ fn learned_genomes_walk_farther_than_the_start_genome() {
         Ok(summary) => println!("{summary}"),
         Err(summary) => panic!("no learning: {summary}"),
     }
-    // Kept from the first version of this test: weak alone (any drift passes it), and
-    // check_learning is the bound that matters.
+}
+
+/// Prints the same measure at the paper's learning rate, an open problem of world version 2
+/// (see [`WORLD_TEST_LR`]): `cargo test --release --test ddpg_learning
+/// print_gain_at_the_paper_learning_rate -- --ignored --nocapture`.
+#[test]
+#[ignore = "a measurement, not a bound: at the paper's rate the gain is not distinguishable from 0"]
+fn print_gain_at_the_paper_learning_rate() {
+    let life = life(WORLD_TEST_STEPS);
+    let results = gains_of_ten_seeds(&life, &DdpgConfig::default());
+    for (k, r) in results.iter().enumerate() {
+        println!("seed {k}: {r:?}");
+    }
+    let summary = check_learning(&results).unwrap_or_else(|s| s);
+    println!("{summary}");
     let improved = results.iter().filter(|r| r.best > r.first).count();
-    println!("best beats first on {improved} of 10 seeds");
-    assert!(
-        improved >= 7,
-        "best beat the first episode on {improved} of 10 seeds"
-    );
+    println!("best episode beats the first on {improved} of 10 seeds");
 }
 
 /// Prints the benchmark figures: `cargo test --release --test ddpg_learning
