@@ -1,6 +1,8 @@
 //! The progress of `run` and `resume`: on a terminal, an indicatif bar redrawn a few times a
-//! second; otherwise (a SLURM job's log) a plain line every 30 s. Both show the robots done,
-//! the runs finished, the trial rate and an ETA in days, hours and minutes.
+//! second with one line under it per run in progress (the lowest run ids, which the scheduler
+//! serves first, up to [`RUN_LINES`]); otherwise (a SLURM job's log) a plain line every 30 s
+//! naming the lowest run in progress. Both show the robots done, the runs finished, the trial
+//! rate and an ETA in days, hours and minutes.
 //!
 //! The ETA comes from the *recent* rate (robots finished over the last few minutes), not from
 //! the average since start: a resumed run skips stored robots in its first seconds, and a
@@ -8,9 +10,9 @@
 //! own `{eta}` would count skipped robots as throughput, so the ETA is computed here and
 //! shown in the bar's message.
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use lamarck::evolve::Progress;
-use std::collections::VecDeque;
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use lamarck::evolve::{Progress, RunProgress};
+use std::collections::{BTreeMap, VecDeque};
 use std::io::IsTerminal;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -18,6 +20,10 @@ use std::time::{Duration, Instant};
 
 /// How far back the rate behind the ETA looks.
 const RATE_WINDOW: Duration = Duration::from_secs(300);
+
+/// Most per-run lines under the bar: with runs scheduled in order only about 2 × threads + 1
+/// runs are in progress, and a taller block would scroll a small terminal.
+const RUN_LINES: usize = 8;
 
 /// Shows progress until `cancel` is set (or the task is aborted).
 pub async fn show(p: Arc<Progress>, cancel: Arc<AtomicBool>) {
@@ -27,8 +33,14 @@ pub async fn show(p: Arc<Progress>, cancel: Arc<AtomicBool>) {
     } else {
         Duration::from_secs(30)
     };
+    let multi = MultiProgress::with_draw_target(ProgressDrawTarget::stderr());
+    let mut run_bars: BTreeMap<i64, ProgressBar> = BTreeMap::new();
+    let run_style =
+        ProgressStyle::with_template("  {msg} [{bar:20.green/white}] {pos}/{len} robots")
+            .expect("a valid progress template")
+            .progress_chars("=> ");
     let bar = tty.then(|| {
-        let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::stderr());
+        let bar = multi.add(ProgressBar::new(0));
         bar.set_style(
             ProgressStyle::with_template(
                 "{elapsed_precise} [{wide_bar:.cyan/blue}] {pos}/{len} robots | {msg}",
@@ -44,11 +56,15 @@ pub async fn show(p: Arc<Progress>, cancel: Arc<AtomicBool>) {
     loop {
         tokio::time::sleep(every).await;
         if cancel.load(Ordering::Relaxed) {
+            for b in run_bars.values() {
+                b.finish_and_clear();
+            }
             if let Some(bar) = &bar {
                 bar.abandon();
             }
             return;
         }
+        let runs = p.runs();
         let done = p.robots_done.load(Ordering::Relaxed);
         let skipped = p.robots_skipped.load(Ordering::Relaxed);
         let total = p.robots_total.load(Ordering::Relaxed);
@@ -71,12 +87,60 @@ pub async fn show(p: Arc<Progress>, cancel: Arc<AtomicBool>) {
                 bar.set_length(total);
                 bar.set_position(done + skipped);
                 bar.set_message(fields);
+                let shown = &runs[..runs.len().min(RUN_LINES)];
+                run_bars.retain(|id, b| {
+                    let keep = shown.iter().any(|r| r.run_id == *id);
+                    if !keep {
+                        b.finish_and_clear();
+                        multi.remove(b);
+                    }
+                    keep
+                });
+                for r in shown {
+                    let b = run_bars.entry(r.run_id).or_insert_with(|| {
+                        multi.add(ProgressBar::new(0).with_style(run_style.clone()))
+                    });
+                    b.set_length(r.population as u64);
+                    b.set_position(r.robots as u64);
+                    b.set_message(run_label(r));
+                }
             }
             None => eprintln!(
-                "[{}] robots {}/{total} | {fields}",
+                "[{}] robots {}/{total} | {fields}{}",
                 format_eta(t0.elapsed().as_secs_f64()),
-                done + skipped
+                done + skipped,
+                lowest_run(&runs)
             ),
+        }
+    }
+}
+
+/// A per-run line's text: `run 3 bo-lamarckian-rugged-c10 #2, generation 6/100`.
+fn run_label(r: &RunProgress) -> String {
+    format!(
+        "run {} {}, generation {}/{}",
+        r.run_id,
+        r.label,
+        r.generation + 1,
+        r.generations
+    )
+}
+
+/// The plain log line's tail: the lowest run in progress, and how many more there are.
+fn lowest_run(runs: &[RunProgress]) -> String {
+    match runs {
+        [] => String::new(),
+        [r, more @ ..] => {
+            let more = match more.len() {
+                0 => String::new(),
+                n => format!(" (+{n} more in progress)"),
+            };
+            format!(
+                " | {}: {}/{} robots{more}",
+                run_label(r),
+                r.robots,
+                r.population
+            )
         }
     }
 }
@@ -138,6 +202,31 @@ mod tests {
         assert_eq!(format_eta(2.0 * 3600.0 + 5.0 * 60.0), "2 h 05 min");
         assert_eq!(format_eta(503_339.0), "5 d 19 h 48 min");
         assert_eq!(format_eta(f64::INFINITY), "?");
+    }
+
+    #[test]
+    fn run_lines_name_the_run_its_condition_and_its_generation_counted_from_one() {
+        let r = |id: i64, generation: usize| RunProgress {
+            run_id: id,
+            label: "bo-lamarckian-rugged-c10 #2".into(),
+            generation,
+            generations: 100,
+            robots: 37,
+            population: 100,
+        };
+        assert_eq!(
+            run_label(&r(3, 5)),
+            "run 3 bo-lamarckian-rugged-c10 #2, generation 6/100"
+        );
+        assert_eq!(lowest_run(&[]), "");
+        assert_eq!(
+            lowest_run(&[r(3, 5)]),
+            " | run 3 bo-lamarckian-rugged-c10 #2, generation 6/100: 37/100 robots"
+        );
+        assert_eq!(
+            lowest_run(&[r(3, 5), r(4, 0), r(5, 0)]),
+            " | run 3 bo-lamarckian-rugged-c10 #2, generation 6/100: 37/100 robots (+2 more in progress)"
+        );
     }
 
     #[test]

@@ -70,6 +70,9 @@ pub async fn run_tasks(
             Ok((ctx, r)) => (Some(ctx.run_id), r),
             Err(e) => (None, Err(EvolveError::Actor(e.to_string()))),
         };
+        if let Some(id) = run_id {
+            progress.run_ended(id);
+        }
         let status = match &r {
             Ok(true) => crate::store::RunState::Finished,
             _ => crate::store::RunState::Interrupted,

@@ -18,4 +18,4 @@ pub mod supervisor;
 pub use error::EvolveError;
 pub use experiment::{Outcome, run_tasks};
 pub use member::Member;
-pub use progress::Progress;
+pub use progress::{Progress, RunProgress};

@@ -13,7 +13,7 @@ use super::inheritance::{mutate_genome, offspring_seeds, random_genome};
 use super::lineage::Lineage;
 use super::member::Member;
 use super::pool::ComputePool;
-use super::progress::Progress;
+use super::progress::{Progress, RunProgress};
 use super::robot::{RobotOrder, RobotReport, live};
 use super::schedule::PrioritySemaphore;
 use super::selection::tournament;
@@ -138,6 +138,14 @@ pub async fn supervise(ctx: Arc<RunContext>, progress: Arc<Progress>) -> Result<
             members[slot] = Some(m);
             progress.robots_skipped.fetch_add(1, Ordering::Relaxed);
         }
+        progress.generation_started(RunProgress {
+            run_id,
+            label: format!("{} #{}", ctx.task.condition.name(), ctx.task.repetition),
+            generation,
+            generations,
+            robots: members.iter().filter(|m| m.is_some()).count(),
+            population,
+        });
         let mut actors = JoinSet::new();
         let mut orders = Vec::new();
         for (slot, m) in members.iter().enumerate() {
@@ -179,6 +187,7 @@ pub async fn supervise(ctx: Arc<RunContext>, progress: Arc<Progress>) -> Result<
                     members[slot] = Some(member);
                     reports[slot] = Some(r);
                     progress.robots_done.fetch_add(1, Ordering::Relaxed);
+                    progress.robot_stored(run_id);
                 }
                 None => cancelled = true,
             }
