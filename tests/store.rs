@@ -892,20 +892,11 @@ async fn a_failing_robot_in_a_batch_does_not_lose_the_others() {
     assert_eq!(slots, vec![0, 1, 2, 3, 5, 6, 7, 8, 9]);
 }
 
-/// Tasks alive on the current runtime (the writer is one of them while it runs).
-fn alive_tasks() -> usize {
-    tokio::runtime::Handle::current()
-        .metrics()
-        .num_alive_tasks()
-}
-
 #[tokio::test]
-async fn dropping_every_handle_commits_what_was_queued() {
+async fn dropping_every_handle_commits_what_was_queued_and_ends_the_writer() {
     let dir = tempfile::tempdir().unwrap();
     let store = Store::open(db(&dir, "dropped.db")).await.unwrap();
-    let before = alive_tasks();
-    let handle = LineageStore::spawn(store.clone());
-    assert_eq!(alive_tasks(), before + 1, "the writer task runs");
+    let (handle, writer) = LineageStore::spawn_joinable(store.clone());
     let run_id = handle.create_run(new_run("c", 0)).await.unwrap();
     handle
         .insert_generation(generation(run_id, 0))
@@ -930,10 +921,12 @@ async fn dropping_every_handle_commits_what_was_queued() {
     while let Some(res) = tasks.join_next().await {
         assert_eq!(res.unwrap().unwrap().1.len(), 2);
     }
-    // Whether the writer task itself has ended is not asserted here: the runtime's task count
-    // also counts tasks of sqlx's pool, and in 1 of 6 runs under load one more task stayed
-    // alive for 30 s after every handle was gone, so that count cannot tell. What the handles'
-    // drop must guarantee, every queued robot committed, is asserted below.
+    // The last handle went with the last task: the writer task ends by itself (a writer
+    // left waiting on its queue would hold the database open until the process exits).
+    tokio::time::timeout(std::time::Duration::from_secs(60), writer)
+        .await
+        .expect("the writer task ends once every handle is dropped")
+        .expect("the writer task did not panic");
     let stored = store.robots(run_id, 0).await.unwrap();
     assert_eq!(stored.len(), n as usize);
     assert!(

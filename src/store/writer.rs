@@ -54,10 +54,17 @@ impl LineageStore {
     /// [`StoreHandle::shutdown`], or when every handle is dropped (after committing what
     /// was queued).
     pub fn spawn(store: Store) -> StoreHandle {
+        Self::spawn_joinable(store).0
+    }
+
+    /// [`LineageStore::spawn`], also returning the writer task's join handle, which resolves
+    /// when the task has ended: how a caller (or a test) can tell that dropping every handle
+    /// let the writer finish rather than leaving it waiting.
+    pub fn spawn_joinable(store: Store) -> (StoreHandle, tokio::task::JoinHandle<()>) {
         let (tx, rx) = mpsc::channel(QUEUE);
         let path = Arc::new(store.path().to_path_buf());
-        tokio::spawn(LineageStore { store, rx }.run());
-        StoreHandle { tx, path }
+        let task = tokio::spawn(LineageStore { store, rx }.run());
+        (StoreHandle { tx, path }, task)
     }
 
     async fn run(mut self) {
