@@ -3,13 +3,17 @@
 //! overrides apply to that condition only.
 
 use lamarck::body::{Body, BodyMutation, MIN_VOXELS};
-use lamarck::brain::INPUTS;
+use lamarck::brain::{HIDDEN, INPUTS, param_count};
 use lamarck::episode::{DirectionEncoding, EpisodeSpec, Goal, SenseOptions, Sensing};
 use lamarck::evolve::lineage::{canonical_text, scenario_hash};
+use lamarck::learn::ddpg::{DdpgConfig, Optimise};
+use lamarck::learn::driver::{self, LearnerSpec};
+use lamarck::learn::{Lifetime, Seed, Trial, TrialKind};
 use lamarck::scenario::Scenario;
 use lamarck::seed;
 use lamarck::terrain::{RuggedProfile, Terrain};
 use lamarck::world::{World, WorldParams};
+use rand::RngExt;
 
 const BASE: &str = r#"
 name = "r"
@@ -164,6 +168,60 @@ fn retry_each_body_mutation_keeps_operator_and_count_uniform_on_a_fragile_body()
     }
 }
 
+/// A short DDPG lifetime of the two-legged walker on flat ground (40-step episodes).
+fn ddpg_lifetime(config: DdpgConfig) -> Vec<Trial> {
+    let life = Lifetime {
+        body: Body::parse("00000/00000/03330/01010/01010").unwrap(),
+        terrain: Terrain::Flat,
+        spec: EpisodeSpec {
+            steps: 40,
+            ..EpisodeSpec::default()
+        },
+    };
+    let mut rng = seed::rng(5);
+    let start = Seed {
+        genome: (0..param_count(INPUTS))
+            .map(|_| rng.random_range(-1.0..=1.0))
+            .collect(),
+        kind: TrialKind::Initial,
+        source: None,
+    };
+    let config = DdpgConfig {
+        episodes: 3,
+        ..config
+    };
+    let mut l = driver::build(&LearnerSpec::Rl(config), &life, vec![start], 9).unwrap();
+    driver::live(l.as_mut(), &life)
+}
+
+#[test]
+fn ddpg_optimise_weights_changes_what_is_learned_not_where_it_starts() {
+    let genome = ddpg_lifetime(DdpgConfig::default());
+    let weights = ddpg_lifetime(DdpgConfig {
+        optimise: Optimise::Weights,
+        ..DdpgConfig::default()
+    });
+    assert_eq!(genome[0].genome, weights[0].genome, "the same start");
+    assert_ne!(
+        genome[1].genome, weights[1].genome,
+        "a different actor after learning"
+    );
+    // Hidden biases move 10x farther on the weights than on the genome; hidden weights alike.
+    let moved = |t: &[Trial], range: std::ops::Range<usize>| -> f64 {
+        range
+            .map(|i| (t[1].genome[i] - t[0].genome[i]).abs())
+            .sum::<f64>()
+    };
+    let b1 = HIDDEN * INPUTS;
+    let bias = moved(&weights, b1..b1 + HIDDEN) / moved(&genome, b1..b1 + HIDDEN);
+    assert!(bias > 3.0, "hidden-bias genes moved {bias}x as far");
+    let w1 = moved(&weights, 0..b1) / moved(&genome, 0..b1);
+    assert!(
+        (0.3..3.0).contains(&w1),
+        "hidden-weight genes moved {w1}x as far"
+    );
+}
+
 #[test]
 fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     let s = parse(&format!("profile = \"authors-code\"\n{BASE}"));
@@ -173,11 +231,18 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     assert_eq!(s.sensing.direction_encoding, DirectionEncoding::OneZero);
     assert_eq!(s.sensing.velocity_scale, 0.3);
     assert_eq!(s.terrain.flat_start, 11);
+    assert_eq!(s.ddpg.optimise, Optimise::Weights);
     // Nothing else moves.
     let plain = parse(BASE);
     assert_eq!(s.evolution.population, plain.evolution.population);
     assert_eq!(s.bo.kappa, plain.bo.kappa);
-    assert_eq!(s.ddpg, plain.ddpg);
+    assert_eq!(
+        DdpgConfig {
+            optimise: plain.ddpg.optimise,
+            ..s.ddpg.clone()
+        },
+        plain.ddpg
+    );
     assert_eq!(s.episode, plain.episode);
 
     let explicit = BASE.replace(
@@ -194,7 +259,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     // hand is the same scenario.
     let by_hand = BASE.replace(
         "generations = 2\n",
-        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\n\n[terrain]\nflat_start = 11\n",
+        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\n",
     );
     assert_eq!(canonical_text(&s), canonical_text(&parse(&by_hand)));
     assert!(!canonical_text(&s).contains("profile"));
@@ -215,6 +280,7 @@ fn a_scenario_without_profile_keeps_its_canonical_text() {
         "label",
         "flat_start",
         "[condition.",
+        "optimise",
     ] {
         assert!(!text.contains(new), "{new} appears in\n{text}");
     }

@@ -25,7 +25,9 @@
 //! clipped to global norm `clip`, and soft-updates the target (`τ`). An actor step samples its
 //! own batch and takes one Adam step on `−mean Q(s, π(s))`, the gradient flowing through the
 //! critic's action inputs into the shared actor (summed over voxels and transitions), clipped
-//! likewise; the genome is then clamped to `[-1, 1]`.
+//! likewise; the genome is then clamped to `[-1, 1]`. With `optimise = "weights"` (the
+//! authors' code) Adam, the clip and the clamp act on the decoded weights instead, each tensor
+//! clamped to its decoded range, and the genome is re-encoded from them (see [`Optimise`]).
 //!
 //! # Determinism and resume
 //! All randomness comes from [`seed::rng`] streams derived from the learner's seed: critic
@@ -86,6 +88,34 @@ pub struct DdpgConfig {
     /// Standard deviation of Gaussian noise added to the raw action `a ∈ [0, 1]` (then
     /// clipped back into [0, 1]) while learning (0: none).
     pub noise: f64,
+    /// What the actor's Adam steps on (default `genome`; the authors' code `weights`). Left
+    /// out of the canonical text at its default, so existing scenarios keep their identity.
+    #[serde(skip_serializing_if = "is_default")]
+    pub optimise: Optimise,
+}
+
+/// What the actor's Adam optimiser (and its gradient clip and box clamp) works on.
+///
+/// Adam's step is about `lr` per coordinate whatever the gradient's scale, so the choice sets
+/// how fast each decoded tensor moves: stepping on the genome moves a decoded tensor by about
+/// `scale · lr` (hidden biases 0.1·lr, output weights 2·lr), stepping on the weights moves
+/// every tensor by about `lr`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Optimise {
+    /// The genome `g ∈ [-1, 1]^P` (the paper's reading: the genome is the actor).
+    #[default]
+    Genome,
+    /// The decoded weights and biases, clamped to their decoded ranges (hidden weights
+    /// [-1, 1], hidden biases [-0.1, 0.1], output weights [-2, 2], output bias [-1, 1]); the
+    /// genome is re-encoded from them after every step. The authors' `learn.py: learn` builds
+    /// the Adam over the decoded tensors, `rl.py: clip_policy_params` clamps them.
+    Weights,
+}
+
+/// Whether a value is its type's default (for `skip_serializing_if`).
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
 }
 
 impl Default for DdpgConfig {
@@ -101,6 +131,7 @@ impl Default for DdpgConfig {
             actor_updates: 1,
             clip: 1.0,
             noise: 0.0,
+            optimise: Optimise::Genome,
         }
     }
 }
@@ -212,8 +243,14 @@ pub struct Agent {
     actor_updates: usize,
     actor: Actor,
     critic: Critic,
+    optimise: Optimise,
     /// The actor's parameters: the genome, in `f32`.
     g: Vec<f32>,
+    /// With [`Optimise::Weights`]: the decoded parameters Adam steps on (`g` is re-encoded
+    /// from them) and each one's decode scale; empty otherwise.
+    w: Vec<f32>,
+    w_scale: Vec<f32>,
+    /// Adam over `g`, or over `w` with [`Optimise::Weights`].
     g_adam: Adam,
     g_grad: Vec<f32>,
     q: Vec<f32>,
@@ -250,6 +287,14 @@ impl Agent {
         let q = critic.init(&mut seed::rng(seed::child(rng_seed, 0)));
         let b = config.batch.min(config.buffer);
         let p = actor.param_count();
+        let g: Vec<f32> = genome.iter().map(|&x| x as f32).collect();
+        let (w, w_scale) = match config.optimise {
+            Optimise::Genome => (Vec::new(), Vec::new()),
+            Optimise::Weights => {
+                let scale = actor.scales();
+                (g.iter().zip(&scale).map(|(x, s)| x * s).collect(), scale)
+            }
+        };
         Agent {
             n_act,
             inputs,
@@ -262,7 +307,10 @@ impl Agent {
             actor_updates: config.actor_updates,
             actor,
             critic,
-            g: genome.iter().map(|&x| x as f32).collect(),
+            optimise: config.optimise,
+            g,
+            w,
+            w_scale,
             g_adam: Adam::new(p, config.lr as f32),
             g_grad: vec![0.0; p],
             q_target: q.clone(),
@@ -365,8 +413,9 @@ impl Agent {
         loss
     }
 
-    /// The actor loss `−mean Q(s, π(s))` of the batch in `bs` (size `b`) and its genome-space
-    /// gradient in `g_grad`.
+    /// The actor loss `−mean Q(s, π(s))` of the batch in `bs` (size `b`) and its gradient in
+    /// `g_grad`: with respect to the genome, or to the decoded weights with
+    /// [`Optimise::Weights`].
     fn actor_loss_grad(&mut self, b: usize) -> f32 {
         let rows = b * self.n_act;
         self.actor.forward(&self.g, &self.bs, rows, &mut self.aw);
@@ -377,22 +426,51 @@ impl Agent {
         self.critic
             .backward(&self.q, &self.bs, &self.aw.a, b, &mut self.cw, None);
         self.critic.action_grad(&self.q, b, &self.cw, &mut self.da);
-        self.actor
-            .backward(&self.bs, rows, &self.da, &mut self.aw, &mut self.g_grad);
+        match self.optimise {
+            Optimise::Genome => {
+                self.actor
+                    .backward(&self.bs, rows, &self.da, &mut self.aw, &mut self.g_grad)
+            }
+            Optimise::Weights => self.actor.backward_decoded(
+                &self.bs,
+                rows,
+                &self.da,
+                &mut self.aw,
+                &mut self.g_grad,
+            ),
+        }
         loss
     }
 
     /// One actor step on a fresh batch: Adam on the clipped gradient of `−mean Q(s, π(s))`,
-    /// then the genome is clamped to `[-1, 1]`. Returns the loss before the step.
+    /// then the parameters are clamped to their box. Returns the loss before the step.
     pub fn actor_step(&mut self) -> f32 {
         let b = self.batch_size();
         self.replay.sample(&mut self.sample_rng, b, &mut self.idx);
         self.replay.gather_s(&self.idx, &mut self.bs);
+        self.actor_update(b)
+    }
+
+    /// The actor step on the batch already in `bs`: on the genome, or on the decoded weights
+    /// with the genome re-encoded from them (see [`Optimise`]).
+    fn actor_update(&mut self, b: usize) -> f32 {
         let loss = self.actor_loss_grad(b);
-        clip_grad_norm(&mut self.g_grad, self.clip);
-        self.g_adam.step(&mut self.g, &self.g_grad);
-        for x in &mut self.g {
-            *x = x.clamp(-1.0, 1.0);
+        match self.optimise {
+            Optimise::Genome => {
+                clip_grad_norm(&mut self.g_grad, self.clip);
+                self.g_adam.step(&mut self.g, &self.g_grad);
+                for x in &mut self.g {
+                    *x = x.clamp(-1.0, 1.0);
+                }
+            }
+            Optimise::Weights => {
+                clip_grad_norm(&mut self.g_grad, self.clip);
+                self.g_adam.step(&mut self.w, &self.g_grad);
+                for ((w, g), &s) in self.w.iter_mut().zip(&mut self.g).zip(&self.w_scale) {
+                    *w = w.clamp(-s, s);
+                    *g = (*w / s).clamp(-1.0, 1.0);
+                }
+            }
         }
         loss
     }
@@ -719,6 +797,96 @@ mod tests {
         assert!(
             at_wall > 0,
             "the test must actually push genes out of the box"
+        );
+    }
+
+    #[test]
+    fn one_adam_step_moves_each_decoded_tensor_by_its_scale_or_by_lr() {
+        use crate::brain::HIDDEN;
+        let lr = 1e-4;
+        // Per tensor (hidden weights, hidden biases, output weights, output bias): the decoded
+        // step of Adam's first step, which is ±lr per coordinate in the space it steps on.
+        let cases = [
+            (Optimise::Genome, [lr, 0.1 * lr, 2.0 * lr, lr]),
+            (Optimise::Weights, [lr; 4]),
+        ];
+        for (optimise, want) in cases {
+            let config = DdpgConfig {
+                optimise,
+                ..DdpgConfig::default()
+            };
+            let mut rng = ChaCha8Rng::seed_from_u64(61);
+            // Away from the walls, so the clamp does not cut a step.
+            let g: Vec<f64> = (0..param_count(INPUTS))
+                .map(|_| rng.random_range(-0.5..0.5))
+                .collect();
+            let mut a = Agent::new(&config, 3, INPUTS, &g, 61);
+            fill(&mut a, 100, 62);
+            let scales = a.actor.scales();
+            let decoded = |a: &Agent| -> Vec<f64> {
+                a.g.iter()
+                    .zip(&scales)
+                    .map(|(&x, &s)| (x * s) as f64)
+                    .collect()
+            };
+            let before = decoded(&a);
+            a.actor_step();
+            let after = decoded(&a);
+            let b1 = HIDDEN * INPUTS;
+            let tensor = |i: usize| match i {
+                i if i < b1 => 0,
+                i if i < b1 + HIDDEN => 1,
+                i if i < b1 + 2 * HIDDEN => 2,
+                _ => 3,
+            };
+            let mut checked = [0usize; 4];
+            for i in 0..g.len() {
+                // Coordinates with a real gradient (a dead ReLU unit gives none); above 1e-6 Adam's
+                // ε = 1e-8 shortens the step by under 1 %.
+                if a.g_grad[i].abs() < 1e-6 {
+                    continue;
+                }
+                let t = tensor(i);
+                let step = (after[i] - before[i]).abs();
+                assert!(
+                    (step - want[t]).abs() < 0.02 * want[t],
+                    "{optimise:?}: parameter {i} (tensor {t}) moved {step}, expected {}",
+                    want[t]
+                );
+                checked[t] += 1;
+            }
+            assert!(checked.iter().all(|&n| n > 0), "{optimise:?}: {checked:?}");
+            if optimise == Optimise::Weights {
+                // The genome is the re-encoded weights, inside its box.
+                for ((&w, &x), &s) in a.w.iter().zip(&a.g).zip(&scales) {
+                    assert!((w / s - x).abs() <= 1e-6 && (-1.0..=1.0).contains(&x));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn weights_mode_clamps_each_tensor_to_its_decoded_range() {
+        let config = DdpgConfig {
+            lr: 0.5,
+            optimise: Optimise::Weights,
+            ..DdpgConfig::default()
+        };
+        let mut a = agent(2, &config, 21);
+        fill(&mut a, 100, 22);
+        for _ in 0..30 {
+            a.actor_step();
+        }
+        let scales = a.actor.scales();
+        let mut at_wall = 0;
+        for ((&w, &x), &s) in a.w.iter().zip(&a.g).zip(&scales) {
+            assert!((-s..=s).contains(&w), "{w} outside ±{s}");
+            assert!((-1.0..=1.0).contains(&x));
+            at_wall += (w.abs() == s) as usize;
+        }
+        assert!(
+            at_wall > 0,
+            "the test must push weights against their range"
         );
     }
 

@@ -32,6 +32,7 @@ impl Profile {
                 ("sensing", "direction_encoding", Str("one-zero".into())),
                 ("sensing", "velocity_scale", Float(0.3)),
                 ("terrain", "flat_start", Integer(11)),
+                ("ddpg", "optimise", Str("weights".into())),
             ],
         }
     }
@@ -348,6 +349,14 @@ fn section_differences(
         }
         t
     };
+    // So are the DDPG reading fields.
+    let ddpg = |d: &crate::learn::ddpg::DdpgConfig| {
+        let mut t = flat(d);
+        if let Ok(v) = toml::Value::try_from(d.optimise) {
+            t.insert("optimise".into(), v);
+        }
+        t
+    };
     let pairs = [
         (
             "evolution",
@@ -358,7 +367,7 @@ fn section_differences(
         ("sensing", flat(&base.sensing), flat(&s.sensing)),
         ("terrain", flat(&base.terrain), flat(&s.terrain)),
         ("bo", flat(&base.bo), flat(&s.bo)),
-        ("ddpg", flat(&base.ddpg), flat(&s.ddpg)),
+        ("ddpg", ddpg(&base.ddpg), ddpg(&s.ddpg)),
     ];
     let mut out = Vec::new();
     for (section, b, v) in pairs {

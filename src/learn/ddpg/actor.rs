@@ -1,8 +1,10 @@
 //! The actor: the modular brain of SPEC §3 whose parameters *are* the genome `g ∈ [-1, 1]^P`.
 //!
 //! Decoding (hidden weight = g, hidden bias = 0.1 g, output weight = 2 g, output bias = g)
-//! happens inside the forward and backward passes, so Adam steps and the box clamp act on `g`
-//! itself and a trial's sample is simply the parameter vector. The output is the raw sigmoid
+//! happens inside the forward and backward passes, so by default Adam steps and the box clamp
+//! act on `g` itself and a trial's sample is simply the parameter vector. The authors' code
+//! steps on the decoded tensors instead (`ddpg.optimise = "weights"`): for that the backward
+//! pass also gives the gradient in decoded units ([`Actor::backward_decoded`]). The output is the raw sigmoid
 //! `a ∈ [0, 1]`; the applied action is `u = 0.6 + a`.
 
 use crate::brain::{
@@ -114,6 +116,17 @@ impl Actor {
         }
     }
 
+    /// The decode scale of every parameter (hidden weights, hidden biases, output weights,
+    /// output bias): decoded value = scale × gene.
+    pub fn scales(&self) -> Vec<f32> {
+        let (b1, w2, b2) = self.offsets();
+        let mut s = vec![HIDDEN_WEIGHT_SCALE; self.param_count()];
+        s[b1..w2].fill(HIDDEN_BIAS_SCALE);
+        s[w2..b2].fill(OUTPUT_WEIGHT_SCALE);
+        s[b2] = OUTPUT_BIAS_SCALE;
+        s
+    }
+
     /// After [`Actor::forward`]: the genome-space gradient of `Σ_r da_r · a_r` (the decode
     /// scales applied), into `grad`.
     pub fn backward(
@@ -124,6 +137,39 @@ impl Actor {
         w: &mut ActorScratch,
         grad: &mut [f32],
     ) {
+        let scales = [
+            HIDDEN_WEIGHT_SCALE,
+            HIDDEN_BIAS_SCALE,
+            OUTPUT_WEIGHT_SCALE,
+            OUTPUT_BIAS_SCALE,
+        ];
+        self.backward_scaled(obs, rows, da, w, grad, scales);
+    }
+
+    /// After [`Actor::forward`]: the gradient of `Σ_r da_r · a_r` with respect to the decoded
+    /// weights and biases (what the authors' Adam steps on), into `grad`.
+    pub fn backward_decoded(
+        &self,
+        obs: &[f32],
+        rows: usize,
+        da: &[f32],
+        w: &mut ActorScratch,
+        grad: &mut [f32],
+    ) {
+        self.backward_scaled(obs, rows, da, w, grad, [1.0; 4]);
+    }
+
+    /// The backward pass with `scales` = d(decoded)/d(parameter) of the four tensors.
+    fn backward_scaled(
+        &self,
+        obs: &[f32],
+        rows: usize,
+        da: &[f32],
+        w: &mut ActorScratch,
+        grad: &mut [f32],
+        scales: [f32; 4],
+    ) {
+        let [s_w1, s_b1, s_w2, s_b2] = scales;
         let i_n = self.inputs;
         let (b1, w2, b2) = self.offsets();
         let wout = &w.dec[w2..b2];
@@ -151,17 +197,17 @@ impl Actor {
         }
         // dW1 = dHᵀ·O
         gemm(
-            HIDDEN_WEIGHT_SCALE,
+            s_w1,
             Mat::rm(&w.dh[..rows * HIDDEN], rows, HIDDEN).t(),
             Mat::rm(obs, rows, i_n),
             0.0,
             &mut grad[..b1],
         );
         for k in 0..HIDDEN {
-            grad[b1 + k] = gb1[k] * HIDDEN_BIAS_SCALE;
-            grad[w2 + k] = gw2[k] * OUTPUT_WEIGHT_SCALE;
+            grad[b1 + k] = gb1[k] * s_b1;
+            grad[w2 + k] = gw2[k] * s_w2;
         }
-        grad[b2] = gb2 * OUTPUT_BIAS_SCALE;
+        grad[b2] = gb2 * s_b2;
     }
 }
 
