@@ -6,7 +6,7 @@ use lamarck::body::{Body, BodyMutation, MIN_VOXELS};
 use lamarck::brain::{HIDDEN, INPUTS, param_count};
 use lamarck::episode::{DirectionEncoding, EpisodeSpec, Goal, SenseOptions, Sensing};
 use lamarck::evolve::lineage::{canonical_text, scenario_hash};
-use lamarck::learn::ddpg::{DdpgConfig, Optimise};
+use lamarck::learn::ddpg::{BatchDraw, DdpgConfig, Optimise};
 use lamarck::learn::driver::{self, LearnerSpec};
 use lamarck::learn::{Lifetime, Seed, Trial, TrialKind};
 use lamarck::scenario::Scenario;
@@ -223,6 +223,26 @@ fn ddpg_optimise_weights_changes_what_is_learned_not_where_it_starts() {
 }
 
 #[test]
+fn ddpg_batch_draw_per_transition_changes_the_learning_not_the_start() {
+    // While the buffer holds no more than a batch, every draw is a permutation of the whole
+    // buffer, so the two differ only in summation order (here in no bit of the genome); with
+    // batches smaller than the buffer they learn differently.
+    for (batch, same) in [(64, true), (4, false)] {
+        let fresh = ddpg_lifetime(DdpgConfig {
+            batch,
+            ..DdpgConfig::default()
+        });
+        let shared = ddpg_lifetime(DdpgConfig {
+            batch,
+            batch_draw: BatchDraw::PerTransition,
+            ..DdpgConfig::default()
+        });
+        assert_eq!(fresh[0].genome, shared[0].genome);
+        assert_eq!(fresh[1].genome == shared[1].genome, same, "batch {batch}");
+    }
+}
+
+#[test]
 fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     let s = parse(&format!("profile = \"authors-code\"\n{BASE}"));
     assert_eq!(s.bo.length_scale, 20.0);
@@ -232,6 +252,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     assert_eq!(s.sensing.velocity_scale, 0.3);
     assert_eq!(s.terrain.flat_start, 11);
     assert_eq!(s.ddpg.optimise, Optimise::Weights);
+    assert_eq!(s.ddpg.batch_draw, BatchDraw::PerTransition);
     // Nothing else moves.
     let plain = parse(BASE);
     assert_eq!(s.evolution.population, plain.evolution.population);
@@ -239,6 +260,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     assert_eq!(
         DdpgConfig {
             optimise: plain.ddpg.optimise,
+            batch_draw: plain.ddpg.batch_draw,
             ..s.ddpg.clone()
         },
         plain.ddpg
@@ -259,7 +281,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     // hand is the same scenario.
     let by_hand = BASE.replace(
         "generations = 2\n",
-        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\n",
+        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\n",
     );
     assert_eq!(canonical_text(&s), canonical_text(&parse(&by_hand)));
     assert!(!canonical_text(&s).contains("profile"));
@@ -281,6 +303,7 @@ fn a_scenario_without_profile_keeps_its_canonical_text() {
         "flat_start",
         "[condition.",
         "optimise",
+        "batch_draw",
     ] {
         assert!(!text.contains(new), "{new} appears in\n{text}");
     }

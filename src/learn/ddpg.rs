@@ -19,7 +19,8 @@
 //! updated actor. The call after the last step (`last = true`) closes the final transition and
 //! learns from it, so an episode of 500 steps yields 100 transitions.
 //!
-//! A critic step samples `min(batch, len)` distinct transitions, computes the targets
+//! A critic step samples `min(batch, len)` distinct transitions (or, with `batch_draw =
+//! "per-transition"`, the authors' reading, every step of a transition uses one sample), computes the targets
 //! `y = r + γ·Q'(s', π(s'))` with the target critic and the *current* actor (no target actor,
 //! no terminal states), takes one Adam step on the mean squared TD error with the gradient
 //! clipped to global norm `clip`, and soft-updates the target (`τ`). An actor step samples its
@@ -92,6 +93,23 @@ pub struct DdpgConfig {
     /// out of the canonical text at its default, so existing scenarios keep their identity.
     #[serde(skip_serializing_if = "is_default")]
     pub optimise: Optimise,
+    /// How often a minibatch is drawn (default `per-update`; the authors' code
+    /// `per-transition`). Left out of the canonical text at its default. (Named `batch_draw`
+    /// because `batch` is the batch size.)
+    #[serde(skip_serializing_if = "is_default")]
+    pub batch_draw: BatchDraw,
+}
+
+/// How often the replay buffer is sampled.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BatchDraw {
+    /// A fresh minibatch for every critic and every actor update (6 per transition by default).
+    #[default]
+    PerUpdate,
+    /// One minibatch per transition, shared by all its critic updates and its actor update,
+    /// as the authors' `reinforcement_learning/ddpg.py: update` does.
+    PerTransition,
 }
 
 /// What the actor's Adam optimiser (and its gradient clip and box clamp) works on.
@@ -132,6 +150,7 @@ impl Default for DdpgConfig {
             clip: 1.0,
             noise: 0.0,
             optimise: Optimise::Genome,
+            batch_draw: BatchDraw::PerUpdate,
         }
     }
 }
@@ -241,6 +260,9 @@ pub struct Agent {
     batch: usize,
     critic_updates: usize,
     actor_updates: usize,
+    batch_draw: BatchDraw,
+    /// Minibatches drawn so far (what `batch_draw` changes).
+    batches_drawn: u64,
     actor: Actor,
     critic: Critic,
     optimise: Optimise,
@@ -305,6 +327,8 @@ impl Agent {
             batch: b,
             critic_updates: config.critic_updates,
             actor_updates: config.actor_updates,
+            batch_draw: config.batch_draw,
+            batches_drawn: 0,
             actor,
             critic,
             optimise: config.optimise,
@@ -363,27 +387,45 @@ impl Agent {
         self.replay.push(s, a, r, s2);
     }
 
-    /// Stores a transition, then runs the configured critic and actor steps.
+    /// Stores a transition, then runs the configured critic and actor steps, each on a fresh
+    /// minibatch or all on one (see [`BatchDraw`]).
     pub fn observe(&mut self, s: &[f32], a: &[f32], r: f32, s2: &[f32]) {
         self.replay.push(s, a, r, s2);
-        for _ in 0..self.critic_updates {
-            self.critic_step();
+        match self.batch_draw {
+            BatchDraw::PerUpdate => {
+                for _ in 0..self.critic_updates {
+                    self.critic_step();
+                }
+                for _ in 0..self.actor_updates {
+                    self.actor_step();
+                }
+            }
+            BatchDraw::PerTransition => {
+                let b = self.draw_batch();
+                for _ in 0..self.critic_updates {
+                    self.critic_update(b);
+                }
+                for _ in 0..self.actor_updates {
+                    self.actor_update(b);
+                }
+            }
         }
-        for _ in 0..self.actor_updates {
-            self.actor_step();
-        }
+    }
+
+    /// Minibatches drawn from the replay buffer so far.
+    pub fn batches_drawn(&self) -> u64 {
+        self.batches_drawn
     }
 
     fn batch_size(&self) -> usize {
         self.batch.min(self.replay.len())
     }
 
-    /// One critic step on a fresh batch: TD targets from the target critic and the current
-    /// actor, an Adam step on the clipped MSE gradient, a soft target update. Returns the loss.
-    pub fn critic_step(&mut self) -> f32 {
+    /// Samples a minibatch and gathers all of it (s, a, r, s′); returns its size.
+    fn draw_batch(&mut self) -> usize {
         let b = self.batch_size();
-        let n = self.n_act;
         self.replay.sample(&mut self.sample_rng, b, &mut self.idx);
+        self.batches_drawn += 1;
         self.replay.gather(
             &self.idx,
             &mut self.bs,
@@ -391,6 +433,19 @@ impl Agent {
             &mut self.br,
             &mut self.bs2,
         );
+        b
+    }
+
+    /// One critic step on a fresh batch: TD targets from the target critic and the current
+    /// actor, an Adam step on the clipped MSE gradient, a soft target update. Returns the loss.
+    pub fn critic_step(&mut self) -> f32 {
+        let b = self.draw_batch();
+        self.critic_update(b)
+    }
+
+    /// The critic step on the batch already gathered (size `b`).
+    fn critic_update(&mut self, b: usize) -> f32 {
+        let n = self.n_act;
         // Next actions from the current actor, then the target critic's value of them.
         self.actor.forward(&self.g, &self.bs2, b * n, &mut self.aw);
         self.critic
@@ -447,6 +502,7 @@ impl Agent {
     pub fn actor_step(&mut self) -> f32 {
         let b = self.batch_size();
         self.replay.sample(&mut self.sample_rng, b, &mut self.idx);
+        self.batches_drawn += 1;
         self.replay.gather_s(&self.idx, &mut self.bs);
         self.actor_update(b)
     }
@@ -888,6 +944,56 @@ mod tests {
             at_wall > 0,
             "the test must push weights against their range"
         );
+    }
+
+    #[test]
+    fn per_transition_draws_one_batch_per_transition_and_per_update_six() {
+        let obs = vec![0.1f32; 2 * INPUTS];
+        for (batch_draw, per_transition) in
+            [(BatchDraw::PerUpdate, 6), (BatchDraw::PerTransition, 1)]
+        {
+            let config = DdpgConfig {
+                batch_draw,
+                ..DdpgConfig::default()
+            };
+            let mut a = agent(2, &config, 71);
+            fill(&mut a, 100, 72);
+            for k in 1..=3 {
+                a.observe(&obs, &[0.5, 0.5], 0.1, &obs);
+                assert_eq!(a.batches_drawn(), k * per_transition, "{batch_draw:?}");
+            }
+        }
+        // With one update per transition there is one batch either way: the same learning,
+        // bit for bit, so the field changes nothing but how often a batch is drawn.
+        let one = |batch_draw| {
+            let config = DdpgConfig {
+                batch_draw,
+                critic_updates: 1,
+                actor_updates: 0,
+                ..DdpgConfig::default()
+            };
+            let mut a = agent(2, &config, 73);
+            fill(&mut a, 100, 74);
+            for _ in 0..4 {
+                a.observe(&obs, &[0.5, 0.5], 0.1, &obs);
+            }
+            a.q
+        };
+        assert_eq!(one(BatchDraw::PerUpdate), one(BatchDraw::PerTransition));
+        // With the default 5 + 1 updates the two differ.
+        let five = |batch_draw| {
+            let config = DdpgConfig {
+                batch_draw,
+                ..DdpgConfig::default()
+            };
+            let mut a = agent(2, &config, 75);
+            fill(&mut a, 100, 76);
+            a.observe(&obs, &[0.5, 0.5], 0.1, &obs);
+            (a.q, a.g)
+        };
+        let (fresh, shared) = (five(BatchDraw::PerUpdate), five(BatchDraw::PerTransition));
+        assert_ne!(fresh.0, shared.0);
+        assert_ne!(fresh.1, shared.1);
     }
 
     #[test]

@@ -33,6 +33,7 @@ impl Profile {
                 ("sensing", "velocity_scale", Float(0.3)),
                 ("terrain", "flat_start", Integer(11)),
                 ("ddpg", "optimise", Str("weights".into())),
+                ("ddpg", "batch_draw", Str("per-transition".into())),
             ],
         }
     }
@@ -354,6 +355,9 @@ fn section_differences(
         let mut t = flat(d);
         if let Ok(v) = toml::Value::try_from(d.optimise) {
             t.insert("optimise".into(), v);
+        }
+        if let Ok(v) = toml::Value::try_from(d.batch_draw) {
+            t.insert("batch_draw".into(), v);
         }
         t
     };
