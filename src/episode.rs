@@ -174,6 +174,18 @@ pub struct ControlStep<'a> {
 pub trait Controller {
     /// Writes one action per actuator into `actions` (each in [0.6, 1.6]).
     fn control(&mut self, step: &ControlStep<'_>, actions: &mut [f32]);
+
+    /// If `Some(k)` with `1 ≤ k <` the control period: the controller also wants a reading
+    /// ([`Controller::read`]) `k` steps after every control step. DDPG uses it to close a
+    /// transition before the next decision (`ddpg.transition_steps`, the authors' code reads
+    /// reward and next state after 4 of the 5 steps). Default `None`: no extra reading.
+    fn reading_after(&self) -> Option<usize> {
+        None
+    }
+
+    /// A reading asked for by [`Controller::reading_after`] (`last` is false; no action is
+    /// taken).
+    fn read(&mut self, _step: &ControlStep<'_>) {}
 }
 
 impl Controller for Brain {
@@ -205,6 +217,9 @@ pub fn run(
     if let Some(o) = observer.as_mut() {
         o(&world);
     }
+    let reading = controller
+        .reading_after()
+        .filter(|&k| (1..spec.control_every).contains(&k));
     for t in 0..spec.steps {
         if t % spec.control_every == 0 {
             world.sense(sense, &mut obs);
@@ -222,6 +237,19 @@ pub fn run(
         world.step();
         if let Some(o) = observer.as_mut() {
             o(&world);
+        }
+        if let Some(k) = reading
+            && (t + 1) % spec.control_every == k
+        {
+            world.sense(sense, &mut obs);
+            controller.read(&ControlStep {
+                step: t + 1,
+                obs: &obs,
+                n_act,
+                inputs,
+                progress: progress(&world),
+                last: false,
+            });
         }
     }
     world.sense(sense, &mut obs);

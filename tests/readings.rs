@@ -243,6 +243,59 @@ fn ddpg_batch_draw_per_transition_changes_the_learning_not_the_start() {
 }
 
 #[test]
+fn ddpg_transition_steps_changes_the_learning_and_is_checked_against_the_control_period() {
+    let full = ddpg_lifetime(DdpgConfig::default());
+    let five = ddpg_lifetime(DdpgConfig {
+        transition_steps: Some(5),
+        ..DdpgConfig::default()
+    });
+    let four = ddpg_lifetime(DdpgConfig {
+        transition_steps: Some(4),
+        ..DdpgConfig::default()
+    });
+    assert_eq!(full, five, "5 is the whole control period, the default");
+    assert_eq!(full[0].genome, four[0].genome);
+    assert_ne!(full[1].genome, four[1].genome);
+    let e = Scenario::parse(
+        &BASE.replacen(
+            "[[condition]]",
+            "[ddpg]\ntransition_steps = 6\n\n[[condition]]",
+            1,
+        ),
+        "w.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("w.toml:10: field `ddpg.transition_steps`: is 6, must be 1 to the control period (episode.control_every = 5)"),
+        "{e}"
+    );
+    // A longer period in the same file makes 6 valid; a condition's own period counts.
+    let ok = BASE.replacen(
+        "[[condition]]",
+        "[episode]\ncontrol_every = 10\n\n[ddpg]\ntransition_steps = 6\n\n[[condition]]",
+        1,
+    );
+    assert_eq!(parse(&ok).ddpg.transition_steps, Some(6));
+    let e = Scenario::parse(
+        &format!("{BASE}[condition.ddpg]\ntransition_steps = 0\n"),
+        "z.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("z.toml:20") && e.contains("condition.ddpg.transition_steps"),
+        "{e}"
+    );
+    let d = parse(&format!("profile = \"authors-code\"\n{BASE}")).differences_from_paper();
+    assert!(
+        d.iter()
+            .any(|l| l == "ddpg.transition_steps = 4 (paper text: 5)"),
+        "{d:#?}"
+    );
+}
+
+#[test]
 fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     let s = parse(&format!("profile = \"authors-code\"\n{BASE}"));
     assert_eq!(s.bo.length_scale, 20.0);
@@ -253,6 +306,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     assert_eq!(s.terrain.flat_start, 11);
     assert_eq!(s.ddpg.optimise, Optimise::Weights);
     assert_eq!(s.ddpg.batch_draw, BatchDraw::PerTransition);
+    assert_eq!(s.ddpg.transition_steps, Some(4));
     // Nothing else moves.
     let plain = parse(BASE);
     assert_eq!(s.evolution.population, plain.evolution.population);
@@ -261,6 +315,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
         DdpgConfig {
             optimise: plain.ddpg.optimise,
             batch_draw: plain.ddpg.batch_draw,
+            transition_steps: plain.ddpg.transition_steps,
             ..s.ddpg.clone()
         },
         plain.ddpg
@@ -281,7 +336,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     // hand is the same scenario.
     let by_hand = BASE.replace(
         "generations = 2\n",
-        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\n",
+        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\ntransition_steps = 4\n",
     );
     assert_eq!(canonical_text(&s), canonical_text(&parse(&by_hand)));
     assert!(!canonical_text(&s).contains("profile"));
@@ -304,6 +359,7 @@ fn a_scenario_without_profile_keeps_its_canonical_text() {
         "[condition.",
         "optimise",
         "batch_draw",
+        "transition_steps",
     ] {
         assert!(!text.contains(new), "{new} appears in\n{text}");
     }

@@ -17,7 +17,10 @@
 //! goal-signed displacement in voxel lengths), pushes it into the FIFO replay buffer, runs
 //! `critic_updates` critic steps and `actor_updates` actor steps, then acts on `s_t` with the
 //! updated actor. The call after the last step (`last = true`) closes the final transition and
-//! learns from it, so an episode of 500 steps yields 100 transitions.
+//! learns from it, so an episode of 500 steps yields 100 transitions. With
+//! `transition_steps = k` below the control period (the authors' code: 4 of 5) a transition
+//! closes `k` steps after its action instead: its reward covers those `k` steps and its `s'`
+//! is read then, one or more steps before the state the next action sees.
 //!
 //! A critic step samples `min(batch, len)` distinct transitions (or, with `batch_draw =
 //! "per-transition"`, the authors' reading, every step of a transition uses one sample), computes the targets
@@ -98,6 +101,12 @@ pub struct DdpgConfig {
     /// because `batch` is the batch size.)
     #[serde(skip_serializing_if = "is_default")]
     pub batch_draw: BatchDraw,
+    /// Simulation steps after an action at which its transition's reward and next state are
+    /// read, 1 to the control period. Unset (the default): the whole control period, the next
+    /// state being the one the next action sees. The authors' `util/world.py: run_simulator`
+    /// reads them after 4 of the 5 steps.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub transition_steps: Option<usize>,
 }
 
 /// How often the replay buffer is sampled.
@@ -151,6 +160,7 @@ impl Default for DdpgConfig {
             noise: 0.0,
             optimise: Optimise::Genome,
             batch_draw: BatchDraw::PerUpdate,
+            transition_steps: None,
         }
     }
 }
@@ -197,7 +207,27 @@ impl DdpgConfig {
         if !(self.noise.is_finite() && self.noise >= 0.0) {
             return bad("noise", self.noise.to_string(), "a finite number ≥ 0");
         }
+        if self.transition_steps == Some(0) {
+            return bad(
+                "transition_steps",
+                "0".into(),
+                "1 to the control period (episode.control_every)",
+            );
+        }
         Ok(())
+    }
+
+    /// Checks `transition_steps` against the episode's control period: `(field, message)`.
+    pub fn validate_for(&self, control_every: usize) -> Result<(), (&'static str, String)> {
+        match self.transition_steps {
+            Some(k) if !(1..=control_every).contains(&k) => Err((
+                "transition_steps",
+                format!(
+                    "is {k}, must be 1 to the control period (episode.control_every = {control_every})"
+                ),
+            )),
+            _ => Ok(()),
+        }
     }
 }
 
@@ -535,6 +565,8 @@ impl Agent {
 /// The episode controller that learns: it turns control steps into transitions.
 pub struct LearningController<'a> {
     agent: &'a mut Agent,
+    /// `ddpg.transition_steps`: close a transition this many steps after its action.
+    transition_steps: Option<usize>,
     s: Vec<f32>,
     a: Vec<f32>,
     progress: f64,
@@ -542,30 +574,50 @@ pub struct LearningController<'a> {
 }
 
 impl<'a> LearningController<'a> {
-    /// A controller that learns with `agent` during one episode.
-    pub fn new(agent: &'a mut Agent) -> LearningController<'a> {
+    /// A controller that learns with `agent` during one episode, closing each transition at
+    /// the next control step (`transition_steps = None`) or that many steps after its action.
+    pub fn new(agent: &'a mut Agent, transition_steps: Option<usize>) -> LearningController<'a> {
         let (n, i) = (agent.n_act, agent.inputs);
         LearningController {
             agent,
+            transition_steps,
             s: vec![0.0; n * i],
             a: vec![0.0; n],
             progress: 0.0,
             open: false,
         }
     }
+
+    /// Closes the open transition with reward `10·Δprogress` and next state `step.obs`, and
+    /// learns from it.
+    fn close(&mut self, step: &ControlStep<'_>) {
+        if self.open {
+            let r = (10.0 * (step.progress - self.progress)) as f32;
+            self.agent.observe(&self.s, &self.a, r, step.obs);
+            self.open = false;
+        }
+    }
 }
 
 impl Controller for LearningController<'_> {
+    fn reading_after(&self) -> Option<usize> {
+        self.transition_steps
+    }
+
+    /// `transition_steps` after an action: the transition closes here; the action is held
+    /// until the next control step, where no transition is open any more.
+    fn read(&mut self, step: &ControlStep<'_>) {
+        self.close(step);
+    }
+
     fn control(&mut self, step: &ControlStep<'_>, actions: &mut [f32]) {
         assert_eq!(
             (step.n_act, step.inputs),
             (self.agent.n_act, self.agent.inputs),
             "the episode's robot does not match the DDPG learner's shape"
         );
-        if self.open {
-            let r = (10.0 * (step.progress - self.progress)) as f32;
-            self.agent.observe(&self.s, &self.a, r, step.obs);
-        }
+        // Still open: the whole control period (or a shorter last one) has passed.
+        self.close(step);
         if step.last {
             self.open = false;
             return;
@@ -638,6 +690,9 @@ impl DdpgLearner {
         stored: &[Trial],
         life: &Lifetime,
     ) -> Result<DdpgLearner, DdpgError> {
+        config
+            .validate_for(life.spec.control_every)
+            .map_err(|(field, message)| DdpgError::Config { field, message })?;
         let mut l = DdpgLearner::new(config, n_act, inputs, start, rng_seed)?;
         let told: Vec<&Trial> = stored.iter().take_while(|t| t.fitness.is_some()).collect();
         if told.len() > l.config.episodes {
@@ -737,7 +792,7 @@ impl Learner for DdpgLearner {
             life.run(&trial.genome, observer)
                 .expect("the best genome so far was checked or learned inside the box")
         } else {
-            let mut c = LearningController::new(&mut self.agent);
+            let mut c = LearningController::new(&mut self.agent, self.config.transition_steps);
             episode::run(&life.body, &life.terrain, &life.spec, &mut c, observer)
         };
         self.evaluated = Some(f);
@@ -994,6 +1049,111 @@ mod tests {
         let (fresh, shared) = (five(BatchDraw::PerUpdate), five(BatchDraw::PerTransition));
         assert_ne!(fresh.0, shared.0);
         assert_ne!(fresh.1, shared.1);
+    }
+
+    /// The transitions a learning episode stores with `transition_steps`, beside the
+    /// progress and observations after every step of the same episode (lr 0: the actor does
+    /// not change, so a fixed brain drives the very same motion).
+    fn transitions(
+        k: Option<usize>,
+        steps: usize,
+    ) -> (Vec<f32>, Vec<f32>, Vec<f64>, Vec<Vec<f32>>) {
+        use crate::body::Body;
+        use crate::brain::Brain;
+        use crate::episode::EpisodeSpec;
+        use crate::terrain::Terrain;
+        use crate::world::VOXEL;
+        let body = Body::parse("00000/00000/03330/01010/01010").unwrap();
+        let spec = EpisodeSpec {
+            steps,
+            ..EpisodeSpec::default()
+        };
+        let config = DdpgConfig {
+            lr: 0.0,
+            transition_steps: k,
+            ..DdpgConfig::default()
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(81);
+        let g: Vec<f64> = (0..param_count(INPUTS))
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        let n = body.actuators().len();
+        let mut a = Agent::new(&config, n, INPUTS, &g, 81);
+        let mut c = LearningController::new(&mut a, k);
+        episode::run(&body, &Terrain::Flat, &spec, &mut c, None);
+        let len = a.replay.len();
+        let (d, m) = (n * INPUTS, n);
+        let (mut s, mut act, mut r, mut s2) = (
+            vec![0.0; len * d],
+            vec![0.0; len * m],
+            vec![0.0; len],
+            vec![0.0; len * d],
+        );
+        let idx: Vec<usize> = (0..len).collect();
+        a.replay.gather(&idx, &mut s, &mut act, &mut r, &mut s2);
+        // The same episode watched step by step.
+        let mut x0 = None;
+        let mut progress = Vec::new();
+        let mut obs = Vec::new();
+        let mut watch = |w: &crate::world::World| {
+            let x0 = *x0.get_or_insert(w.mean_x());
+            progress.push((w.mean_x() - x0) / VOXEL as f64);
+            let mut o = vec![0.0; d];
+            w.sense(None, &mut o);
+            obs.push(o);
+        };
+        let mut brain = Brain::decode(&g, INPUTS).unwrap();
+        episode::run(&body, &Terrain::Flat, &spec, &mut brain, Some(&mut watch));
+        (r, s2, progress, obs)
+    }
+
+    #[test]
+    fn transition_steps_sets_the_reward_window_and_the_next_state() {
+        for (k, window) in [(None, 5), (Some(5), 5), (Some(4), 4), (Some(1), 1)] {
+            let (r, s2, progress, obs) = transitions(k, 40);
+            // One transition per control step either way.
+            assert_eq!(r.len(), 8, "{k:?}");
+            let d = obs[0].len();
+            for j in 0..8 {
+                // progress[t] and obs[t] are after t steps; the action of transition j is
+                // set at step 5j.
+                let (t0, t1) = (5 * j, 5 * j + window);
+                let want = (10.0 * (progress[t1] - progress[t0])) as f32;
+                assert!(
+                    (r[j] - want).abs() <= 1e-6 * want.abs().max(1e-3),
+                    "{k:?} transition {j}: reward {} vs {want}",
+                    r[j]
+                );
+                assert_eq!(
+                    &s2[j * d..(j + 1) * d],
+                    &obs[t1][..],
+                    "{k:?} transition {j}: s'"
+                );
+            }
+        }
+        // The default and the full period are the same thing, bit for bit.
+        assert_eq!(transitions(None, 40).0, transitions(Some(5), 40).0);
+    }
+
+    #[test]
+    fn transition_steps_must_fit_the_control_period() {
+        let c = |k| DdpgConfig {
+            transition_steps: Some(k),
+            ..DdpgConfig::default()
+        };
+        assert!(
+            c(0).validate()
+                .unwrap_err()
+                .1
+                .contains("1 to the control period")
+        );
+        assert!(c(5).validate_for(5).is_ok() && c(1).validate_for(5).is_ok());
+        let (field, m) = c(6).validate_for(5).unwrap_err();
+        assert_eq!(field, "transition_steps");
+        assert!(
+            m.contains("is 6, must be 1 to the control period (episode.control_every = 5)"),
+            "{m}"
+        );
     }
 
     #[test]

@@ -421,6 +421,7 @@ impl Scenario {
         }
         self.ddpg
             .validate()
+            .and_then(|()| self.ddpg.validate_for(self.episode.control_every))
             .map_err(|(key, m)| err("ddpg", key, m))?;
         if self.bo.trials > MAX_TRIALS || self.ddpg.episodes > MAX_TRIALS {
             return Err(err(

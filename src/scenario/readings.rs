@@ -34,6 +34,7 @@ impl Profile {
                 ("terrain", "flat_start", Integer(11)),
                 ("ddpg", "optimise", Str("weights".into())),
                 ("ddpg", "batch_draw", Str("per-transition".into())),
+                ("ddpg", "transition_steps", Integer(4)),
             ],
         }
     }
@@ -361,6 +362,14 @@ fn section_differences(
         }
         t
     };
+    // Unset `transition_steps` is the whole control period (of `s`, so a changed period alone
+    // is not also reported as a changed window): show it as that number.
+    let ddpg_of = |sc: &Scenario| {
+        let mut t = ddpg(&sc.ddpg);
+        let k = sc.ddpg.transition_steps.unwrap_or(s.episode.control_every);
+        t.insert("transition_steps".into(), toml::Value::Integer(k as i64));
+        t
+    };
     let pairs = [
         (
             "evolution",
@@ -371,7 +380,7 @@ fn section_differences(
         ("sensing", flat(&base.sensing), flat(&s.sensing)),
         ("terrain", flat(&base.terrain), flat(&s.terrain)),
         ("bo", flat(&base.bo), flat(&s.bo)),
-        ("ddpg", ddpg(&base.ddpg), ddpg(&s.ddpg)),
+        ("ddpg", ddpg_of(base), ddpg_of(s)),
     ];
     let mut out = Vec::new();
     for (section, b, v) in pairs {
