@@ -6,6 +6,8 @@ use lamarck::body::{Body, BodyMutation, MIN_VOXELS};
 use lamarck::brain::{HIDDEN, INPUTS, param_count};
 use lamarck::episode::{DirectionEncoding, EpisodeSpec, Goal, SenseOptions, Sensing};
 use lamarck::evolve::lineage::{canonical_text, scenario_hash};
+use lamarck::learn::acquisition::{LbfgsbStarts, Unconverged};
+use lamarck::learn::bo::BoConfig;
 use lamarck::learn::ddpg::{BatchDraw, DdpgConfig, Optimise};
 use lamarck::learn::driver::{self, LearnerSpec};
 use lamarck::learn::{Lifetime, Seed, Trial, TrialKind};
@@ -299,6 +301,8 @@ fn ddpg_transition_steps_changes_the_learning_and_is_checked_against_the_control
 fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     let s = parse(&format!("profile = \"authors-code\"\n{BASE}"));
     assert_eq!(s.bo.length_scale, 20.0);
+    assert_eq!(s.bo.lbfgsb_starts, LbfgsbStarts::RandomOnly);
+    assert_eq!(s.bo.lbfgsb_unconverged, Unconverged::Drop);
     assert_eq!(s.evolution.genome_sigma, 0.2);
     assert_eq!(s.evolution.body_mutation, BodyMutation::RetryEach);
     assert_eq!(s.sensing.direction_encoding, DirectionEncoding::OneZero);
@@ -310,7 +314,15 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     // Nothing else moves.
     let plain = parse(BASE);
     assert_eq!(s.evolution.population, plain.evolution.population);
-    assert_eq!(s.bo.kappa, plain.bo.kappa);
+    assert_eq!(
+        BoConfig {
+            length_scale: plain.bo.length_scale,
+            lbfgsb_starts: plain.bo.lbfgsb_starts,
+            lbfgsb_unconverged: plain.bo.lbfgsb_unconverged,
+            ..s.bo.clone()
+        },
+        plain.bo
+    );
     assert_eq!(
         DdpgConfig {
             optimise: plain.ddpg.optimise,
@@ -336,7 +348,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     // hand is the same scenario.
     let by_hand = BASE.replace(
         "generations = 2\n",
-        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\ntransition_steps = 4\n",
+        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\ntransition_steps = 4\n",
     );
     assert_eq!(canonical_text(&s), canonical_text(&parse(&by_hand)));
     assert!(!canonical_text(&s).contains("profile"));
@@ -360,6 +372,7 @@ fn a_scenario_without_profile_keeps_its_canonical_text() {
         "optimise",
         "batch_draw",
         "transition_steps",
+        "lbfgsb",
     ] {
         assert!(!text.contains(new), "{new} appears in\n{text}");
     }
@@ -533,7 +546,7 @@ fn an_override_and_a_profile_reach_the_run_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
     // A condition override of every reading gives the same run as the same values set at the
     // top level (same condition name, so the same seeds): the override reaches the run.
-    let values = "[condition.bo]\nlength_scale = 20.0\n[condition.evolution]\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n[condition.sensing]\nvelocity_scale = 0.3\n[condition.terrain]\nflat_start = 11\n";
+    let values = "[condition.bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n[condition.evolution]\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n[condition.sensing]\nvelocity_scale = 0.3\n[condition.terrain]\nflat_start = 11\n";
     let overridden = run_export(dir.path(), "over", &format!("{SMALL}{COND}{values}"));
     let top = run_export(
         dir.path(),

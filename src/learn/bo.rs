@@ -9,7 +9,7 @@
 //! and depends only on the told trials before it, so [`BoLearner::restore`] from stored trials
 //! continues exactly as the uninterrupted learner would.
 
-use super::acquisition::{self, Ucb};
+use super::acquisition::{self, LbfgsbStarts, Polish, Ucb, Unconverged};
 use super::gp::Gp;
 use super::{Learner, Seed, Trial, TrialKind};
 use crate::seed;
@@ -32,6 +32,19 @@ pub struct BoConfig {
     pub candidates: usize,
     /// Random L-BFGS-B starts per suggestion, besides the best candidate.
     pub restarts: usize,
+    /// Where L-BFGS-B starts (default `best-and-random`; the authors' bayes_opt
+    /// `random-only`). Left out of the canonical text at its default, as is the next field.
+    #[serde(skip_serializing_if = "is_default")]
+    pub lbfgsb_starts: LbfgsbStarts,
+    /// What happens to an L-BFGS-B run that does not converge (default `keep`; the authors'
+    /// bayes_opt with scipy's finite differences `drop`).
+    #[serde(skip_serializing_if = "is_default")]
+    pub lbfgsb_unconverged: Unconverged,
+}
+
+/// Whether a value is its type's default (for `skip_serializing_if`).
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
 }
 
 impl Default for BoConfig {
@@ -43,6 +56,8 @@ impl Default for BoConfig {
             kappa: 3.0,
             candidates: 10_000,
             restarts: 1,
+            lbfgsb_starts: LbfgsbStarts::BestAndRandom,
+            lbfgsb_unconverged: Unconverged::Keep,
         }
     }
 }
@@ -311,8 +326,18 @@ impl BoLearner {
         match gp {
             Some(gp) => {
                 let ucb = Ucb::new(&gp, self.config.kappa);
-                acquisition::maximise(&ucb, self.config.candidates, self.config.restarts, &mut rng)
-                    .x
+                let polish = Polish {
+                    starts: self.config.lbfgsb_starts,
+                    unconverged: self.config.lbfgsb_unconverged,
+                };
+                acquisition::maximise_with(
+                    &ucb,
+                    self.config.candidates,
+                    self.config.restarts,
+                    polish,
+                    &mut rng,
+                )
+                .x
             }
             None => {
                 let mut x = vec![0.0; self.dim];

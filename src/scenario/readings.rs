@@ -27,6 +27,8 @@ impl Profile {
             Profile::PaperText => Vec::new(),
             Profile::AuthorsCode => vec![
                 ("bo", "length_scale", Float(20.0)),
+                ("bo", "lbfgsb_starts", Str("random-only".into())),
+                ("bo", "lbfgsb_unconverged", Str("drop".into())),
                 ("evolution", "genome_sigma", Float(0.2)),
                 ("evolution", "body_mutation", Str("retry-each".into())),
                 ("sensing", "direction_encoding", Str("one-zero".into())),
@@ -351,7 +353,17 @@ fn section_differences(
         }
         t
     };
-    // So are the DDPG reading fields.
+    // So are the BO and DDPG reading fields.
+    let bo = |b: &crate::learn::bo::BoConfig| {
+        let mut t = flat(b);
+        if let Ok(v) = toml::Value::try_from(b.lbfgsb_starts) {
+            t.insert("lbfgsb_starts".into(), v);
+        }
+        if let Ok(v) = toml::Value::try_from(b.lbfgsb_unconverged) {
+            t.insert("lbfgsb_unconverged".into(), v);
+        }
+        t
+    };
     let ddpg = |d: &crate::learn::ddpg::DdpgConfig| {
         let mut t = flat(d);
         if let Ok(v) = toml::Value::try_from(d.optimise) {
@@ -379,7 +391,7 @@ fn section_differences(
         ("episode", flat(&base.episode), flat(&s.episode)),
         ("sensing", flat(&base.sensing), flat(&s.sensing)),
         ("terrain", flat(&base.terrain), flat(&s.terrain)),
-        ("bo", flat(&base.bo), flat(&s.bo)),
+        ("bo", bo(&base.bo), bo(&s.bo)),
         ("ddpg", ddpg_of(base), ddpg_of(s)),
     ];
     let mut out = Vec::new();
