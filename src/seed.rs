@@ -39,6 +39,28 @@ pub fn derive(run_seed: u64, generation: u64, slot: u64, purpose: Purpose) -> u6
     mix(h ^ purpose as u64)
 }
 
+/// The slot a generation-wide stream is derived with; no robot has it (slots are below
+/// [`crate::ids::MAX_INDEX`]).
+pub const GENERATION_SLOT: u64 = u64::MAX;
+
+/// The seed of a robot's stream, or with `shared` the one stream of its whole generation (the
+/// authors' code hands every robot of a generation the same generator: scenario field
+/// `learn.shared_generation_rng`).
+pub fn derive_shared(
+    run_seed: u64,
+    generation: u64,
+    slot: u64,
+    purpose: Purpose,
+    shared: bool,
+) -> u64 {
+    derive(
+        run_seed,
+        generation,
+        if shared { GENERATION_SLOT } else { slot },
+        purpose,
+    )
+}
+
 /// A sub-seed of a seed, e.g. one per trial of a robot.
 pub fn child(seed: u64, index: u64) -> u64 {
     mix(mix(seed) ^ index)
@@ -62,6 +84,21 @@ pub fn rng(seed: u64) -> ChaCha8Rng {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_shared_stream_is_one_per_generation_and_no_robots() {
+        let own = |slot| derive_shared(1, 2, slot, Purpose::Learning, false);
+        let per_generation = |g, slot| derive_shared(1, g, slot, Purpose::Learning, true);
+        assert_eq!(own(3), derive(1, 2, 3, Purpose::Learning));
+        assert_eq!(per_generation(2, 0), per_generation(2, 99));
+        assert_ne!(per_generation(2, 0), per_generation(3, 0));
+        assert!((0..1000).all(|slot| own(slot) != per_generation(2, 0)));
+        assert_ne!(
+            per_generation(2, 0),
+            derive_shared(1, 2, 0, Purpose::Genome, true),
+            "purposes stay apart"
+        );
+    }
 
     #[test]
     fn streams_differ_by_every_coordinate() {

@@ -311,6 +311,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     assert_eq!(s.ddpg.optimise, Optimise::Weights);
     assert_eq!(s.ddpg.batch_draw, BatchDraw::PerTransition);
     assert_eq!(s.ddpg.transition_steps, Some(4));
+    assert!(s.learn.shared_generation_rng);
     // Nothing else moves.
     let plain = parse(BASE);
     assert_eq!(s.evolution.population, plain.evolution.population);
@@ -348,7 +349,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     // hand is the same scenario.
     let by_hand = BASE.replace(
         "generations = 2\n",
-        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\ntransition_steps = 4\n",
+        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\ntransition_steps = 4\n\n[learn]\nshared_generation_rng = true\n",
     );
     assert_eq!(canonical_text(&s), canonical_text(&parse(&by_hand)));
     assert!(!canonical_text(&s).contains("profile"));
@@ -373,6 +374,8 @@ fn a_scenario_without_profile_keeps_its_canonical_text() {
         "batch_draw",
         "transition_steps",
         "lbfgsb",
+        "[learn]",
+        "shared_generation_rng",
     ] {
         assert!(!text.contains(new), "{new} appears in\n{text}");
     }
@@ -546,7 +549,7 @@ fn an_override_and_a_profile_reach_the_run_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
     // A condition override of every reading gives the same run as the same values set at the
     // top level (same condition name, so the same seeds): the override reaches the run.
-    let values = "[condition.bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n[condition.evolution]\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n[condition.sensing]\nvelocity_scale = 0.3\n[condition.terrain]\nflat_start = 11\n";
+    let values = "[condition.learn]\nshared_generation_rng = true\n[condition.bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n[condition.evolution]\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n[condition.sensing]\nvelocity_scale = 0.3\n[condition.terrain]\nflat_start = 11\n";
     let overridden = run_export(dir.path(), "over", &format!("{SMALL}{COND}{values}"));
     let top = run_export(
         dir.path(),
@@ -563,4 +566,86 @@ fn an_override_and_a_profile_reach_the_run_end_to_end() {
         ),
         "{check}"
     );
+}
+
+/// `(generation, slot, idx, genome)` of every trial, and `(generation, slot, seed)` of every
+/// robot, of a database.
+fn trials_and_seeds(db: &std::path::Path) -> (Vec<(i64, i64, i64, Vec<u8>)>, Vec<(i64, i64, i64)>) {
+    common::rt().block_on(async {
+        let pool = common::read_only_pool(db).await;
+        let trials = sqlx::query_as(
+            "SELECT r.generation, r.slot, t.idx, t.genome FROM trials t JOIN robots r ON r.id = t.robot_id ORDER BY 1, 2, 3",
+        )
+        .fetch_all(&pool)
+        .await
+        .unwrap();
+        let seeds = sqlx::query_as("SELECT generation, slot, seed FROM robots ORDER BY 1, 2")
+            .fetch_all(&pool)
+            .await
+            .unwrap();
+        pool.close().await;
+        (trials, seeds)
+    })
+}
+
+#[test]
+fn a_shared_generation_rng_gives_every_robot_of_a_generation_one_stream() {
+    let dir = tempfile::tempdir().unwrap();
+    let cond = "[[condition]]\nlearner = \"bo\"\ninheritance = \"lamarckian\"\nenvironment = \"rugged\"\nchange = 0.2\n";
+    let run = |name: &str, extra: &str| {
+        let path = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&path, format!("{SMALL}{extra}{cond}")).unwrap();
+        let db = dir.path().join(format!("{name}.db"));
+        common::run_ok(&[
+            "run",
+            common::s(&path),
+            "--db",
+            common::s(&db),
+            "--threads",
+            "1",
+        ]);
+        trials_and_seeds(&db)
+    };
+    let (own_trials, own_seeds) = run("own", "");
+    let (shared_trials, shared_seeds) = run("shared", "[learn]\nshared_generation_rng = true\n");
+    // One learning seed per generation, different between generations.
+    for g in 0..2 {
+        let seeds: Vec<i64> = shared_seeds
+            .iter()
+            .filter(|r| r.0 == g)
+            .map(|r| r.2)
+            .collect();
+        assert!(
+            seeds.iter().all(|&x| x == seeds[0]),
+            "generation {g}: {seeds:?}"
+        );
+        let own: Vec<i64> = own_seeds.iter().filter(|r| r.0 == g).map(|r| r.2).collect();
+        assert!(own.iter().all(|&x| x != seeds[0]) && own[0] != own[1]);
+    }
+    assert_ne!(shared_seeds[0].2, shared_seeds[3].2);
+    // Generation 0: every Lamarckian robot starts from one random genome, and its first
+    // suggestion (a GP of one point: the same UCB shape for every robot) is the same too.
+    let genome = |t: &[(i64, i64, i64, Vec<u8>)], slot, idx| {
+        t.iter()
+            .find(|r| r.0 == 0 && r.1 == slot && r.2 == idx)
+            .map(|r| r.3.clone())
+            .unwrap()
+    };
+    for idx in 0..2 {
+        assert_eq!(
+            genome(&shared_trials, 0, idx),
+            genome(&shared_trials, 1, idx),
+            "trial {idx}"
+        );
+        assert_eq!(
+            genome(&shared_trials, 0, idx),
+            genome(&shared_trials, 2, idx),
+            "trial {idx}"
+        );
+        assert_ne!(
+            genome(&own_trials, 0, idx),
+            genome(&own_trials, 1, idx),
+            "trial {idx}"
+        );
+    }
 }

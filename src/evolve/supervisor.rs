@@ -55,11 +55,19 @@ fn order_for(
     let c = &ctx.task.condition;
     let run_seed = ctx.task.seed;
     let derive = |p| seed::derive(run_seed, generation as u64, slot as u64, p);
+    // `learn.shared_generation_rng`: one learning stream per generation, and one random first
+    // genome for every generation-0 Lamarckian robot (the authors' shared generator).
+    let shared = |p, on: bool| seed::derive_shared(run_seed, generation as u64, slot as u64, p, on);
+    let share = sc.learn.shared_generation_rng;
     let spec = sc.episode_spec(c, env.goal);
     let p = crate::brain::param_count(spec.inputs());
     let (body, genome, parent) = if generation == 0 {
         let body = Body::random(&mut seed::rng(derive(Purpose::Body)));
-        let genome = random_genome(p, &mut seed::rng(derive(Purpose::Genome)));
+        let lamarckian = c.inheritance == Inheritance::Lamarckian;
+        let genome = random_genome(
+            p,
+            &mut seed::rng(shared(Purpose::Genome, share && lamarckian)),
+        );
         (body, Some(genome), None)
     } else {
         let fitness: Vec<f64> = parents.iter().map(|m| m.fitness).collect();
@@ -101,7 +109,7 @@ fn order_for(
         genome,
         seeds,
         learner: c.learner,
-        seed: derive(Purpose::Learning),
+        seed: shared(Purpose::Learning, share),
         life: Lifetime {
             body,
             terrain: env.terrain.clone(),

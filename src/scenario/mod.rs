@@ -7,7 +7,7 @@
 
 mod readings;
 
-pub use readings::{Profile, TerrainConfig};
+pub use readings::{LearnConfig, Profile, TerrainConfig};
 
 use crate::body::BodyMutation;
 use crate::episode::{EpisodeSpec, Sensing};
@@ -120,6 +120,9 @@ pub struct Condition {
     /// Override of `[ddpg]` (RL conditions only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ddpg: Option<toml::Table>,
+    /// Override of `[learn]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub learn: Option<toml::Table>,
 }
 
 impl Condition {
@@ -142,6 +145,7 @@ impl Condition {
             terrain: None,
             bo: None,
             ddpg: None,
+            learn: None,
         }
     }
 
@@ -277,6 +281,9 @@ pub struct Scenario {
     /// Terrain generator settings; left out of the canonical text at the default.
     #[serde(default, skip_serializing_if = "readings::is_default")]
     pub terrain: TerrainConfig,
+    /// Settings common to both learners; left out of the canonical text at the default.
+    #[serde(default, skip_serializing_if = "readings::is_default")]
+    pub learn: LearnConfig,
     /// The conditions, as `[[condition]]` tables.
     #[serde(rename = "condition", default)]
     pub conditions: Vec<Condition>,

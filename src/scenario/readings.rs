@@ -22,7 +22,7 @@ pub enum Profile {
 impl Profile {
     /// `(section, field, value)` of every field the profile sets.
     pub fn values(self) -> Vec<(&'static str, &'static str, toml::Value)> {
-        use toml::Value::{Float, Integer, String as Str};
+        use toml::Value::{Boolean, Float, Integer, String as Str};
         match self {
             Profile::PaperText => Vec::new(),
             Profile::AuthorsCode => vec![
@@ -37,6 +37,7 @@ impl Profile {
                 ("ddpg", "optimise", Str("weights".into())),
                 ("ddpg", "batch_draw", Str("per-transition".into())),
                 ("ddpg", "transition_steps", Integer(4)),
+                ("learn", "shared_generation_rng", Boolean(true)),
             ],
         }
     }
@@ -69,6 +70,17 @@ impl Default for TerrainConfig {
             flat_start: crate::terrain::FLAT_START,
         }
     }
+}
+
+/// Lifetime-learning settings common to both learners (section `[learn]`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LearnConfig {
+    /// Every robot of a generation gets the same learning stream, and every generation-0
+    /// Lamarckian robot the same random first genome (default false). The authors'
+    /// `learn.py: learn_individuals` pickles one generator into every robot's process, so all
+    /// draw the same BO candidates and random starts.
+    pub shared_generation_rng: bool,
 }
 
 /// Whether a value is its type's default (for `skip_serializing_if`).
@@ -118,8 +130,9 @@ fn merged<T: Serialize + DeserializeOwned>(
 }
 
 /// The sections a condition may override, with their tables.
-fn overrides(c: &Condition) -> [(&'static str, Option<&toml::Table>); 6] {
+fn overrides(c: &Condition) -> [(&'static str, Option<&toml::Table>); 7] {
     [
+        ("learn", c.learn.as_ref()),
         ("evolution", c.evolution.as_ref()),
         ("episode", c.episode.as_ref()),
         ("sensing", c.sensing.as_ref()),
@@ -248,6 +261,7 @@ pub(super) fn validate_overrides(
                 "sensing" => merged(&s.sensing, table).map(|_| ()),
                 "terrain" => merged(&s.terrain, table).map(|_| ()),
                 "bo" => merged(&s.bo, table).map(|_| ()),
+                "learn" => merged(&s.learn, table).map(|_| ()),
                 _ => merged(&s.ddpg, table).map(|_| ()),
             };
             result.map_err(|(key, m)| err(section, &key, m))?;
@@ -255,6 +269,7 @@ pub(super) fn validate_overrides(
         // The merged scenario must pass the top-level checks (ranges of every value).
         let mut lone = s.for_condition(c);
         lone.conditions = vec![Condition {
+            learn: None,
             evolution: None,
             episode: None,
             sensing: None,
@@ -306,6 +321,9 @@ impl Scenario {
         if let Some(t) = &c.ddpg {
             apply(merged(&self.ddpg, t).map(|v| s.ddpg = v));
         }
+        if let Some(t) = &c.learn {
+            apply(merged(&self.learn, t).map(|v| s.learn = v));
+        }
         s
     }
 
@@ -321,6 +339,7 @@ impl Scenario {
             ddpg: Default::default(),
             sensing: Default::default(),
             terrain: Default::default(),
+            learn: Default::default(),
             ..self.clone()
         };
         let mut out = section_differences(&paper, self, "", "paper text");
@@ -393,6 +412,7 @@ fn section_differences(
         ("terrain", flat(&base.terrain), flat(&s.terrain)),
         ("bo", bo(&base.bo), bo(&s.bo)),
         ("ddpg", ddpg_of(base), ddpg_of(s)),
+        ("learn", flat(&base.learn), flat(&s.learn)),
     ];
     let mut out = Vec::new();
     for (section, b, v) in pairs {
