@@ -649,3 +649,94 @@ fn a_shared_generation_rng_gives_every_robot_of_a_generation_one_stream() {
         );
     }
 }
+
+/// Median over 20 seeds of one body's DDPG lifetime (best fitness so far after episodes 1, 10,
+/// 25, 49 and the final re-run) for each reading of the optimiser: the figures in
+/// docs/FIDELITY.md. `cargo test --release --test readings ddpg_curves -- --ignored
+/// --nocapture` (about 2 min of CPU on 2 threads).
+#[test]
+#[ignore = "measurement: run explicitly to print the figures"]
+fn ddpg_curves_by_reading() {
+    let life = Lifetime {
+        body: Body::parse("00000/00000/03330/01010/01010").unwrap(),
+        terrain: Terrain::Flat,
+        spec: EpisodeSpec {
+            steps: 250,
+            ..EpisodeSpec::default()
+        },
+    };
+    let readings = [
+        ("genome (paper)", DdpgConfig::default()),
+        (
+            "weights",
+            DdpgConfig {
+                optimise: Optimise::Weights,
+                ..DdpgConfig::default()
+            },
+        ),
+        (
+            "authors (weights, per-transition, 4 steps)",
+            DdpgConfig {
+                optimise: Optimise::Weights,
+                batch_draw: BatchDraw::PerTransition,
+                transition_steps: Some(4),
+                ..DdpgConfig::default()
+            },
+        ),
+    ];
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        (v[v.len() / 2 - 1] + v[v.len() / 2]) / 2.0
+    };
+    for (name, config) in readings {
+        let lifetimes: Vec<Vec<Trial>> = std::thread::scope(|sc| {
+            let hs: Vec<_> = (0..2u64)
+                .map(|half| {
+                    let (life, config) = (&life, &config);
+                    sc.spawn(move || {
+                        (0..10u64)
+                            .map(|i| {
+                                let s = 2 * i + half;
+                                let mut rng =
+                                    seed::rng(seed::derive(s, 0, 0, seed::Purpose::Genome));
+                                let start = Seed {
+                                    genome: (0..param_count(INPUTS))
+                                        .map(|_| rng.random_range(-1.0..=1.0))
+                                        .collect(),
+                                    kind: TrialKind::Initial,
+                                    source: None,
+                                };
+                                let spec = LearnerSpec::Rl(config.clone());
+                                let mut l =
+                                    driver::build(&spec, life, vec![start], 100 + s).unwrap();
+                                driver::live(l.as_mut(), life)
+                            })
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            hs.into_iter().flat_map(|h| h.join().unwrap()).collect()
+        });
+        let best_after = |n: usize| {
+            median(
+                lifetimes
+                    .iter()
+                    .map(|t| {
+                        t[..n]
+                            .iter()
+                            .map(|x| x.fitness.unwrap())
+                            .fold(f64::NEG_INFINITY, f64::max)
+                    })
+                    .collect(),
+            )
+        };
+        let rerun = median(lifetimes.iter().map(|t| t[49].fitness.unwrap()).collect());
+        let first = median(lifetimes.iter().map(|t| t[0].fitness.unwrap()).collect());
+        println!(
+            "{name}: median first episode {first:.3}; best after 10 {:.3}, 25 {:.3}, 49 {:.3}; final re-run {rerun:.3}",
+            best_after(10),
+            best_after(25),
+            best_after(49)
+        );
+    }
+}
