@@ -298,6 +298,51 @@ fn ddpg_transition_steps_changes_the_learning_and_is_checked_against_the_control
 }
 
 #[test]
+fn the_new_fields_override_per_condition_and_ddpg_ones_only_on_rl() {
+    let text = format!(
+        "{BASE}label = \"w\"\n[condition.ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\ntransition_steps = 4\n[condition.learn]\nshared_generation_rng = true\n"
+    );
+    let s = parse(&text);
+    let (bo, rl) = (&s.conditions[0], &s.conditions[1]);
+    let fr = s.for_condition(rl);
+    assert_eq!(fr.ddpg.optimise, Optimise::Weights);
+    assert_eq!(fr.ddpg.batch_draw, BatchDraw::PerTransition);
+    assert_eq!(fr.ddpg.transition_steps, Some(4));
+    assert!(fr.learn.shared_generation_rng);
+    let fb = s.for_condition(bo);
+    assert_eq!(fb.ddpg, DdpgConfig::default());
+    assert!(!fb.learn.shared_generation_rng);
+    assert_eq!(parse(&canonical_text(&s)).conditions, s.conditions);
+    for (section, field) in [
+        ("ddpg", "optimise = \"weights\""),
+        ("ddpg", "batch_draw = \"per-transition\""),
+        ("ddpg", "transition_steps = 4"),
+    ] {
+        let on_bo = BASE.replace(
+            "change = 0.1\n",
+            &format!("change = 0.1\n[condition.{section}]\n{field}\n"),
+        );
+        let e = Scenario::parse(&on_bo, "b.toml").unwrap_err().to_string();
+        assert!(
+            e.contains("b.toml:15") && e.contains("RL conditions only"),
+            "{e}"
+        );
+    }
+    let on_rl = format!("{BASE}[condition.bo]\nlbfgsb_starts = \"random-only\"\n");
+    let e = Scenario::parse(&on_rl, "r.toml").unwrap_err().to_string();
+    assert!(
+        e.contains("condition.bo.lbfgsb_starts") && e.contains("BO conditions only"),
+        "{e}"
+    );
+    let bad = format!("{BASE}[condition.ddpg]\noptimise = \"decoded\"\n");
+    let e = Scenario::parse(&bad, "d.toml").unwrap_err().to_string();
+    assert!(
+        e.contains("condition.ddpg.optimise") && e.contains("weights"),
+        "{e}"
+    );
+}
+
+#[test]
 fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     let s = parse(&format!("profile = \"authors-code\"\n{BASE}"));
     assert_eq!(s.bo.length_scale, 20.0);
@@ -568,9 +613,11 @@ fn an_override_and_a_profile_reach_the_run_end_to_end() {
     );
 }
 
-/// `(generation, slot, idx, genome)` of every trial, and `(generation, slot, seed)` of every
-/// robot, of a database.
-fn trials_and_seeds(db: &std::path::Path) -> (Vec<(i64, i64, i64, Vec<u8>)>, Vec<(i64, i64, i64)>) {
+/// `(generation, slot, idx, genome)` of a trial.
+type TrialRow = (i64, i64, i64, Vec<u8>);
+
+/// Every trial, and `(generation, slot, seed)` of every robot, of a database.
+fn trials_and_seeds(db: &std::path::Path) -> (Vec<TrialRow>, Vec<(i64, i64, i64)>) {
     common::rt().block_on(async {
         let pool = common::read_only_pool(db).await;
         let trials = sqlx::query_as(
@@ -625,7 +672,7 @@ fn a_shared_generation_rng_gives_every_robot_of_a_generation_one_stream() {
     assert_ne!(shared_seeds[0].2, shared_seeds[3].2);
     // Generation 0: every Lamarckian robot starts from one random genome, and its first
     // suggestion (a GP of one point: the same UCB shape for every robot) is the same too.
-    let genome = |t: &[(i64, i64, i64, Vec<u8>)], slot, idx| {
+    let genome = |t: &[TrialRow], slot, idx| {
         t.iter()
             .find(|r| r.0 == 0 && r.1 == slot && r.2 == idx)
             .map(|r| r.3.clone())
@@ -737,6 +784,82 @@ fn ddpg_curves_by_reading() {
             best_after(10),
             best_after(25),
             best_after(49)
+        );
+    }
+}
+
+/// Median over 20 seeds of one body's BO lifetime (best fitness after 10 and 50 trials) with
+/// lamarck's and the authors' acquisition maximiser, the protocol of docs/FIDELITY.md's length
+/// scale figure. `cargo test --release --test readings bo_curves -- --ignored --nocapture`.
+#[test]
+#[ignore = "measurement: run explicitly to print the figures"]
+fn bo_curves_by_maximiser() {
+    let life = Lifetime {
+        body: Body::parse("00300/01330/11111/01010/01010").unwrap(),
+        terrain: Terrain::Flat,
+        spec: EpisodeSpec::default(),
+    };
+    let readings = [
+        ("best-and-random, keep (paper)", BoConfig::default()),
+        (
+            "random-only, drop (authors)",
+            BoConfig {
+                lbfgsb_starts: LbfgsbStarts::RandomOnly,
+                lbfgsb_unconverged: Unconverged::Drop,
+                ..BoConfig::default()
+            },
+        ),
+    ];
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        (v[v.len() / 2 - 1] + v[v.len() / 2]) / 2.0
+    };
+    for (name, config) in readings {
+        let lifetimes: Vec<Vec<Trial>> = std::thread::scope(|sc| {
+            let hs: Vec<_> = (0..2u64)
+                .map(|half| {
+                    let (life, config) = (&life, &config);
+                    sc.spawn(move || {
+                        (0..10u64)
+                            .map(|i| {
+                                let s = 2 * i + half;
+                                let mut rng =
+                                    seed::rng(seed::derive(s, 0, 0, seed::Purpose::Genome));
+                                let start = Seed {
+                                    genome: (0..param_count(INPUTS))
+                                        .map(|_| rng.random_range(-1.0..1.0))
+                                        .collect(),
+                                    kind: TrialKind::Initial,
+                                    source: None,
+                                };
+                                let spec = LearnerSpec::Bo(config.clone());
+                                let mut l =
+                                    driver::build(&spec, life, vec![start], 100 + s).unwrap();
+                                driver::live(l.as_mut(), life)
+                            })
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            hs.into_iter().flat_map(|h| h.join().unwrap()).collect()
+        });
+        let best_after = |n: usize| {
+            median(
+                lifetimes
+                    .iter()
+                    .map(|t| {
+                        t[..n]
+                            .iter()
+                            .map(|x| x.fitness.unwrap())
+                            .fold(f64::NEG_INFINITY, f64::max)
+                    })
+                    .collect(),
+            )
+        };
+        println!(
+            "{name}: median best after 10 trials {:.3}, after 50 {:.3}",
+            best_after(10),
+            best_after(50)
         );
     }
 }
