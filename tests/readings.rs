@@ -789,21 +789,37 @@ fn ddpg_curves_by_reading() {
 }
 
 /// Median over 20 seeds of one body's BO lifetime (best fitness after 10 and 50 trials) with
-/// lamarck's and the authors' acquisition maximiser, the protocol of docs/FIDELITY.md's length
-/// scale figure. `cargo test --release --test readings bo_curves -- --ignored --nocapture`.
+/// the paper's and the authors' length scale and acquisition maximiser: the figures in
+/// docs/FIDELITY.md. `cargo test --release --test readings bo_curves -- --ignored --nocapture`.
 #[test]
 #[ignore = "measurement: run explicitly to print the figures"]
-fn bo_curves_by_maximiser() {
+fn bo_curves_by_reading() {
     let life = Lifetime {
-        body: Body::parse("00300/01330/11111/01010/01010").unwrap(),
+        body: Body::parse("00000/00000/03330/01010/01010").unwrap(),
         terrain: Terrain::Flat,
         spec: EpisodeSpec::default(),
     };
     let readings = [
-        ("best-and-random, keep (paper)", BoConfig::default()),
+        ("l 10, best-and-random, keep (paper)", BoConfig::default()),
         (
-            "random-only, drop (authors)",
+            "l 20",
             BoConfig {
+                length_scale: 20.0,
+                ..BoConfig::default()
+            },
+        ),
+        (
+            "l 10, random-only, drop",
+            BoConfig {
+                lbfgsb_starts: LbfgsbStarts::RandomOnly,
+                lbfgsb_unconverged: Unconverged::Drop,
+                ..BoConfig::default()
+            },
+        ),
+        (
+            "l 20, random-only, drop (authors)",
+            BoConfig {
+                length_scale: 20.0,
                 lbfgsb_starts: LbfgsbStarts::RandomOnly,
                 lbfgsb_unconverged: Unconverged::Drop,
                 ..BoConfig::default()
