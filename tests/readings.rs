@@ -3,13 +3,19 @@
 //! overrides apply to that condition only.
 
 use lamarck::body::{Body, BodyMutation, MIN_VOXELS};
-use lamarck::brain::INPUTS;
+use lamarck::brain::{HIDDEN, INPUTS, param_count};
 use lamarck::episode::{DirectionEncoding, EpisodeSpec, Goal, SenseOptions, Sensing};
 use lamarck::evolve::lineage::{canonical_text, scenario_hash};
+use lamarck::learn::acquisition::{LbfgsbStarts, Unconverged};
+use lamarck::learn::bo::BoConfig;
+use lamarck::learn::ddpg::{BatchDraw, DdpgConfig, Optimise};
+use lamarck::learn::driver::{self, LearnerSpec};
+use lamarck::learn::{Lifetime, Seed, Trial, TrialKind};
 use lamarck::scenario::Scenario;
 use lamarck::seed;
 use lamarck::terrain::{RuggedProfile, Terrain};
 use lamarck::world::{World, WorldParams};
+use rand::RngExt;
 
 const BASE: &str = r#"
 name = "r"
@@ -164,20 +170,214 @@ fn retry_each_body_mutation_keeps_operator_and_count_uniform_on_a_fragile_body()
     }
 }
 
+/// A short DDPG lifetime of the two-legged walker on flat ground (40-step episodes).
+fn ddpg_lifetime(config: DdpgConfig) -> Vec<Trial> {
+    let life = Lifetime {
+        body: Body::parse("00000/00000/03330/01010/01010").unwrap(),
+        terrain: Terrain::Flat,
+        spec: EpisodeSpec {
+            steps: 40,
+            ..EpisodeSpec::default()
+        },
+    };
+    let mut rng = seed::rng(5);
+    let start = Seed {
+        genome: (0..param_count(INPUTS))
+            .map(|_| rng.random_range(-1.0..=1.0))
+            .collect(),
+        kind: TrialKind::Initial,
+        source: None,
+    };
+    let config = DdpgConfig {
+        episodes: 3,
+        ..config
+    };
+    let mut l = driver::build(&LearnerSpec::Rl(config), &life, vec![start], 9).unwrap();
+    driver::live(l.as_mut(), &life)
+}
+
+#[test]
+fn ddpg_optimise_weights_changes_what_is_learned_not_where_it_starts() {
+    let genome = ddpg_lifetime(DdpgConfig::default());
+    let weights = ddpg_lifetime(DdpgConfig {
+        optimise: Optimise::Weights,
+        ..DdpgConfig::default()
+    });
+    assert_eq!(genome[0].genome, weights[0].genome, "the same start");
+    assert_ne!(
+        genome[1].genome, weights[1].genome,
+        "a different actor after learning"
+    );
+    // Hidden biases move 10x farther on the weights than on the genome; hidden weights alike.
+    let moved = |t: &[Trial], range: std::ops::Range<usize>| -> f64 {
+        range
+            .map(|i| (t[1].genome[i] - t[0].genome[i]).abs())
+            .sum::<f64>()
+    };
+    let b1 = HIDDEN * INPUTS;
+    let bias = moved(&weights, b1..b1 + HIDDEN) / moved(&genome, b1..b1 + HIDDEN);
+    assert!(bias > 3.0, "hidden-bias genes moved {bias}x as far");
+    let w1 = moved(&weights, 0..b1) / moved(&genome, 0..b1);
+    assert!(
+        (0.3..3.0).contains(&w1),
+        "hidden-weight genes moved {w1}x as far"
+    );
+}
+
+#[test]
+fn ddpg_batch_draw_per_transition_changes_the_learning_not_the_start() {
+    // While the buffer holds no more than a batch, every draw is a permutation of the whole
+    // buffer, so the two differ only in summation order (here in no bit of the genome); with
+    // batches smaller than the buffer they learn differently.
+    for (batch, same) in [(64, true), (4, false)] {
+        let fresh = ddpg_lifetime(DdpgConfig {
+            batch,
+            ..DdpgConfig::default()
+        });
+        let shared = ddpg_lifetime(DdpgConfig {
+            batch,
+            batch_draw: BatchDraw::PerTransition,
+            ..DdpgConfig::default()
+        });
+        assert_eq!(fresh[0].genome, shared[0].genome);
+        assert_eq!(fresh[1].genome == shared[1].genome, same, "batch {batch}");
+    }
+}
+
+#[test]
+fn ddpg_transition_steps_changes_the_learning_and_is_checked_against_the_control_period() {
+    let full = ddpg_lifetime(DdpgConfig::default());
+    let five = ddpg_lifetime(DdpgConfig {
+        transition_steps: Some(5),
+        ..DdpgConfig::default()
+    });
+    let four = ddpg_lifetime(DdpgConfig {
+        transition_steps: Some(4),
+        ..DdpgConfig::default()
+    });
+    assert_eq!(full, five, "5 is the whole control period, the default");
+    assert_eq!(full[0].genome, four[0].genome);
+    assert_ne!(full[1].genome, four[1].genome);
+    let e = Scenario::parse(
+        &BASE.replacen(
+            "[[condition]]",
+            "[ddpg]\ntransition_steps = 6\n\n[[condition]]",
+            1,
+        ),
+        "w.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("w.toml:10: field `ddpg.transition_steps`: is 6, must be 1 to the control period (episode.control_every = 5)"),
+        "{e}"
+    );
+    // A longer period in the same file makes 6 valid; a condition's own period counts.
+    let ok = BASE.replacen(
+        "[[condition]]",
+        "[episode]\ncontrol_every = 10\n\n[ddpg]\ntransition_steps = 6\n\n[[condition]]",
+        1,
+    );
+    assert_eq!(parse(&ok).ddpg.transition_steps, Some(6));
+    let e = Scenario::parse(
+        &format!("{BASE}[condition.ddpg]\ntransition_steps = 0\n"),
+        "z.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("z.toml:20") && e.contains("condition.ddpg.transition_steps"),
+        "{e}"
+    );
+    let d = parse(&format!("profile = \"authors-code\"\n{BASE}")).differences_from_paper();
+    assert!(
+        d.iter()
+            .any(|l| l == "ddpg.transition_steps = 4 (paper text: 5)"),
+        "{d:#?}"
+    );
+}
+
+#[test]
+fn the_new_fields_override_per_condition_and_ddpg_ones_only_on_rl() {
+    let text = format!(
+        "{BASE}label = \"w\"\n[condition.ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\ntransition_steps = 4\n[condition.learn]\nshared_generation_rng = true\n"
+    );
+    let s = parse(&text);
+    let (bo, rl) = (&s.conditions[0], &s.conditions[1]);
+    let fr = s.for_condition(rl);
+    assert_eq!(fr.ddpg.optimise, Optimise::Weights);
+    assert_eq!(fr.ddpg.batch_draw, BatchDraw::PerTransition);
+    assert_eq!(fr.ddpg.transition_steps, Some(4));
+    assert!(fr.learn.shared_generation_rng);
+    let fb = s.for_condition(bo);
+    assert_eq!(fb.ddpg, DdpgConfig::default());
+    assert!(!fb.learn.shared_generation_rng);
+    assert_eq!(parse(&canonical_text(&s)).conditions, s.conditions);
+    for (section, field) in [
+        ("ddpg", "optimise = \"weights\""),
+        ("ddpg", "batch_draw = \"per-transition\""),
+        ("ddpg", "transition_steps = 4"),
+    ] {
+        let on_bo = BASE.replace(
+            "change = 0.1\n",
+            &format!("change = 0.1\n[condition.{section}]\n{field}\n"),
+        );
+        let e = Scenario::parse(&on_bo, "b.toml").unwrap_err().to_string();
+        assert!(
+            e.contains("b.toml:15") && e.contains("RL conditions only"),
+            "{e}"
+        );
+    }
+    let on_rl = format!("{BASE}[condition.bo]\nlbfgsb_starts = \"random-only\"\n");
+    let e = Scenario::parse(&on_rl, "r.toml").unwrap_err().to_string();
+    assert!(
+        e.contains("condition.bo.lbfgsb_starts") && e.contains("BO conditions only"),
+        "{e}"
+    );
+    let bad = format!("{BASE}[condition.ddpg]\noptimise = \"decoded\"\n");
+    let e = Scenario::parse(&bad, "d.toml").unwrap_err().to_string();
+    assert!(
+        e.contains("condition.ddpg.optimise") && e.contains("weights"),
+        "{e}"
+    );
+}
+
 #[test]
 fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     let s = parse(&format!("profile = \"authors-code\"\n{BASE}"));
     assert_eq!(s.bo.length_scale, 20.0);
+    assert_eq!(s.bo.lbfgsb_starts, LbfgsbStarts::RandomOnly);
+    assert_eq!(s.bo.lbfgsb_unconverged, Unconverged::Drop);
     assert_eq!(s.evolution.genome_sigma, 0.2);
     assert_eq!(s.evolution.body_mutation, BodyMutation::RetryEach);
     assert_eq!(s.sensing.direction_encoding, DirectionEncoding::OneZero);
     assert_eq!(s.sensing.velocity_scale, 0.3);
     assert_eq!(s.terrain.flat_start, 11);
+    assert_eq!(s.ddpg.optimise, Optimise::Weights);
+    assert_eq!(s.ddpg.batch_draw, BatchDraw::PerTransition);
+    assert_eq!(s.ddpg.transition_steps, Some(4));
+    assert!(s.learn.shared_generation_rng);
     // Nothing else moves.
     let plain = parse(BASE);
     assert_eq!(s.evolution.population, plain.evolution.population);
-    assert_eq!(s.bo.kappa, plain.bo.kappa);
-    assert_eq!(s.ddpg, plain.ddpg);
+    assert_eq!(
+        BoConfig {
+            length_scale: plain.bo.length_scale,
+            lbfgsb_starts: plain.bo.lbfgsb_starts,
+            lbfgsb_unconverged: plain.bo.lbfgsb_unconverged,
+            ..s.bo.clone()
+        },
+        plain.bo
+    );
+    assert_eq!(
+        DdpgConfig {
+            optimise: plain.ddpg.optimise,
+            batch_draw: plain.ddpg.batch_draw,
+            transition_steps: plain.ddpg.transition_steps,
+            ..s.ddpg.clone()
+        },
+        plain.ddpg
+    );
     assert_eq!(s.episode, plain.episode);
 
     let explicit = BASE.replace(
@@ -194,7 +394,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     // hand is the same scenario.
     let by_hand = BASE.replace(
         "generations = 2\n",
-        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\n\n[terrain]\nflat_start = 11\n",
+        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\ntransition_steps = 4\n\n[learn]\nshared_generation_rng = true\n",
     );
     assert_eq!(canonical_text(&s), canonical_text(&parse(&by_hand)));
     assert!(!canonical_text(&s).contains("profile"));
@@ -215,6 +415,12 @@ fn a_scenario_without_profile_keeps_its_canonical_text() {
         "label",
         "flat_start",
         "[condition.",
+        "optimise",
+        "batch_draw",
+        "transition_steps",
+        "lbfgsb",
+        "[learn]",
+        "shared_generation_rng",
     ] {
         assert!(!text.contains(new), "{new} appears in\n{text}");
     }
@@ -388,7 +594,7 @@ fn an_override_and_a_profile_reach_the_run_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
     // A condition override of every reading gives the same run as the same values set at the
     // top level (same condition name, so the same seeds): the override reaches the run.
-    let values = "[condition.bo]\nlength_scale = 20.0\n[condition.evolution]\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n[condition.sensing]\nvelocity_scale = 0.3\n[condition.terrain]\nflat_start = 11\n";
+    let values = "[condition.learn]\nshared_generation_rng = true\n[condition.bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n[condition.evolution]\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n[condition.sensing]\nvelocity_scale = 0.3\n[condition.terrain]\nflat_start = 11\n";
     let overridden = run_export(dir.path(), "over", &format!("{SMALL}{COND}{values}"));
     let top = run_export(
         dir.path(),
@@ -405,4 +611,271 @@ fn an_override_and_a_profile_reach_the_run_end_to_end() {
         ),
         "{check}"
     );
+}
+
+/// `(generation, slot, idx, genome)` of a trial.
+type TrialRow = (i64, i64, i64, Vec<u8>);
+
+/// Every trial, and `(generation, slot, seed)` of every robot, of a database.
+fn trials_and_seeds(db: &std::path::Path) -> (Vec<TrialRow>, Vec<(i64, i64, i64)>) {
+    common::rt().block_on(async {
+        let pool = common::read_only_pool(db).await;
+        let trials = sqlx::query_as(
+            "SELECT r.generation, r.slot, t.idx, t.genome FROM trials t JOIN robots r ON r.id = t.robot_id ORDER BY 1, 2, 3",
+        )
+        .fetch_all(&pool)
+        .await
+        .unwrap();
+        let seeds = sqlx::query_as("SELECT generation, slot, seed FROM robots ORDER BY 1, 2")
+            .fetch_all(&pool)
+            .await
+            .unwrap();
+        pool.close().await;
+        (trials, seeds)
+    })
+}
+
+#[test]
+fn a_shared_generation_rng_gives_every_robot_of_a_generation_one_stream() {
+    let dir = tempfile::tempdir().unwrap();
+    let cond = "[[condition]]\nlearner = \"bo\"\ninheritance = \"lamarckian\"\nenvironment = \"rugged\"\nchange = 0.2\n";
+    let run = |name: &str, extra: &str| {
+        let path = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&path, format!("{SMALL}{extra}{cond}")).unwrap();
+        let db = dir.path().join(format!("{name}.db"));
+        common::run_ok(&[
+            "run",
+            common::s(&path),
+            "--db",
+            common::s(&db),
+            "--threads",
+            "1",
+        ]);
+        trials_and_seeds(&db)
+    };
+    let (own_trials, own_seeds) = run("own", "");
+    let (shared_trials, shared_seeds) = run("shared", "[learn]\nshared_generation_rng = true\n");
+    // One learning seed per generation, different between generations.
+    for g in 0..2 {
+        let seeds: Vec<i64> = shared_seeds
+            .iter()
+            .filter(|r| r.0 == g)
+            .map(|r| r.2)
+            .collect();
+        assert!(
+            seeds.iter().all(|&x| x == seeds[0]),
+            "generation {g}: {seeds:?}"
+        );
+        let own: Vec<i64> = own_seeds.iter().filter(|r| r.0 == g).map(|r| r.2).collect();
+        assert!(own.iter().all(|&x| x != seeds[0]) && own[0] != own[1]);
+    }
+    assert_ne!(shared_seeds[0].2, shared_seeds[3].2);
+    // Generation 0: every Lamarckian robot starts from one random genome, and its first
+    // suggestion (a GP of one point: the same UCB shape for every robot) is the same too.
+    let genome = |t: &[TrialRow], slot, idx| {
+        t.iter()
+            .find(|r| r.0 == 0 && r.1 == slot && r.2 == idx)
+            .map(|r| r.3.clone())
+            .unwrap()
+    };
+    for idx in 0..2 {
+        assert_eq!(
+            genome(&shared_trials, 0, idx),
+            genome(&shared_trials, 1, idx),
+            "trial {idx}"
+        );
+        assert_eq!(
+            genome(&shared_trials, 0, idx),
+            genome(&shared_trials, 2, idx),
+            "trial {idx}"
+        );
+        assert_ne!(
+            genome(&own_trials, 0, idx),
+            genome(&own_trials, 1, idx),
+            "trial {idx}"
+        );
+    }
+}
+
+/// Median over 20 seeds of one body's DDPG lifetime (best fitness so far after episodes 1, 10,
+/// 25, 49 and the final re-run) for each reading of the optimiser: the figures in
+/// docs/FIDELITY.md. `cargo test --release --test readings ddpg_curves -- --ignored
+/// --nocapture` (about 2 min of CPU on 2 threads).
+#[test]
+#[ignore = "measurement: run explicitly to print the figures"]
+fn ddpg_curves_by_reading() {
+    let life = Lifetime {
+        body: Body::parse("00000/00000/03330/01010/01010").unwrap(),
+        terrain: Terrain::Flat,
+        spec: EpisodeSpec {
+            steps: 250,
+            ..EpisodeSpec::default()
+        },
+    };
+    let readings = [
+        ("genome (paper)", DdpgConfig::default()),
+        (
+            "weights",
+            DdpgConfig {
+                optimise: Optimise::Weights,
+                ..DdpgConfig::default()
+            },
+        ),
+        (
+            "authors (weights, per-transition, 4 steps)",
+            DdpgConfig {
+                optimise: Optimise::Weights,
+                batch_draw: BatchDraw::PerTransition,
+                transition_steps: Some(4),
+                ..DdpgConfig::default()
+            },
+        ),
+    ];
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        (v[v.len() / 2 - 1] + v[v.len() / 2]) / 2.0
+    };
+    for (name, config) in readings {
+        let lifetimes: Vec<Vec<Trial>> = std::thread::scope(|sc| {
+            let hs: Vec<_> = (0..2u64)
+                .map(|half| {
+                    let (life, config) = (&life, &config);
+                    sc.spawn(move || {
+                        (0..10u64)
+                            .map(|i| {
+                                let s = 2 * i + half;
+                                let mut rng =
+                                    seed::rng(seed::derive(s, 0, 0, seed::Purpose::Genome));
+                                let start = Seed {
+                                    genome: (0..param_count(INPUTS))
+                                        .map(|_| rng.random_range(-1.0..=1.0))
+                                        .collect(),
+                                    kind: TrialKind::Initial,
+                                    source: None,
+                                };
+                                let spec = LearnerSpec::Rl(config.clone());
+                                let mut l =
+                                    driver::build(&spec, life, vec![start], 100 + s).unwrap();
+                                driver::live(l.as_mut(), life)
+                            })
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            hs.into_iter().flat_map(|h| h.join().unwrap()).collect()
+        });
+        let best_after = |n: usize| {
+            median(
+                lifetimes
+                    .iter()
+                    .map(|t| {
+                        t[..n]
+                            .iter()
+                            .map(|x| x.fitness.unwrap())
+                            .fold(f64::NEG_INFINITY, f64::max)
+                    })
+                    .collect(),
+            )
+        };
+        let rerun = median(lifetimes.iter().map(|t| t[49].fitness.unwrap()).collect());
+        let first = median(lifetimes.iter().map(|t| t[0].fitness.unwrap()).collect());
+        println!(
+            "{name}: median first episode {first:.3}; best after 10 {:.3}, 25 {:.3}, 49 {:.3}; final re-run {rerun:.3}",
+            best_after(10),
+            best_after(25),
+            best_after(49)
+        );
+    }
+}
+
+/// Median over 20 seeds of one body's BO lifetime (best fitness after 10 and 50 trials) with
+/// the paper's and the authors' length scale and acquisition maximiser: the figures in
+/// docs/FIDELITY.md. `cargo test --release --test readings bo_curves -- --ignored --nocapture`.
+#[test]
+#[ignore = "measurement: run explicitly to print the figures"]
+fn bo_curves_by_reading() {
+    let life = Lifetime {
+        body: Body::parse("00000/00000/03330/01010/01010").unwrap(),
+        terrain: Terrain::Flat,
+        spec: EpisodeSpec::default(),
+    };
+    let readings = [
+        ("l 10, best-and-random, keep (paper)", BoConfig::default()),
+        (
+            "l 20",
+            BoConfig {
+                length_scale: 20.0,
+                ..BoConfig::default()
+            },
+        ),
+        (
+            "l 10, random-only, drop",
+            BoConfig {
+                lbfgsb_starts: LbfgsbStarts::RandomOnly,
+                lbfgsb_unconverged: Unconverged::Drop,
+                ..BoConfig::default()
+            },
+        ),
+        (
+            "l 20, random-only, drop (authors)",
+            BoConfig {
+                length_scale: 20.0,
+                lbfgsb_starts: LbfgsbStarts::RandomOnly,
+                lbfgsb_unconverged: Unconverged::Drop,
+                ..BoConfig::default()
+            },
+        ),
+    ];
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        (v[v.len() / 2 - 1] + v[v.len() / 2]) / 2.0
+    };
+    for (name, config) in readings {
+        let lifetimes: Vec<Vec<Trial>> = std::thread::scope(|sc| {
+            let hs: Vec<_> = (0..2u64)
+                .map(|half| {
+                    let (life, config) = (&life, &config);
+                    sc.spawn(move || {
+                        (0..10u64)
+                            .map(|i| {
+                                let s = 2 * i + half;
+                                let mut rng =
+                                    seed::rng(seed::derive(s, 0, 0, seed::Purpose::Genome));
+                                let start = Seed {
+                                    genome: (0..param_count(INPUTS))
+                                        .map(|_| rng.random_range(-1.0..1.0))
+                                        .collect(),
+                                    kind: TrialKind::Initial,
+                                    source: None,
+                                };
+                                let spec = LearnerSpec::Bo(config.clone());
+                                let mut l =
+                                    driver::build(&spec, life, vec![start], 100 + s).unwrap();
+                                driver::live(l.as_mut(), life)
+                            })
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            hs.into_iter().flat_map(|h| h.join().unwrap()).collect()
+        });
+        let best_after = |n: usize| {
+            median(
+                lifetimes
+                    .iter()
+                    .map(|t| {
+                        t[..n]
+                            .iter()
+                            .map(|x| x.fitness.unwrap())
+                            .fold(f64::NEG_INFINITY, f64::max)
+                    })
+                    .collect(),
+            )
+        };
+        println!(
+            "{name}: median best after 10 trials {:.3}, after 50 {:.3}",
+            best_after(10),
+            best_after(50)
+        );
+    }
 }

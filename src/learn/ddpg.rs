@@ -17,15 +17,21 @@
 //! goal-signed displacement in voxel lengths), pushes it into the FIFO replay buffer, runs
 //! `critic_updates` critic steps and `actor_updates` actor steps, then acts on `s_t` with the
 //! updated actor. The call after the last step (`last = true`) closes the final transition and
-//! learns from it, so an episode of 500 steps yields 100 transitions.
+//! learns from it, so an episode of 500 steps yields 100 transitions. With
+//! `transition_steps = k` below the control period (the authors' code: 4 of 5) a transition
+//! closes `k` steps after its action instead: its reward covers those `k` steps and its `s'`
+//! is read then, one or more steps before the state the next action sees.
 //!
-//! A critic step samples `min(batch, len)` distinct transitions, computes the targets
+//! A critic step samples `min(batch, len)` distinct transitions (or, with `batch_draw =
+//! "per-transition"`, the authors' reading, every step of a transition uses one sample), computes the targets
 //! `y = r + γ·Q'(s', π(s'))` with the target critic and the *current* actor (no target actor,
 //! no terminal states), takes one Adam step on the mean squared TD error with the gradient
 //! clipped to global norm `clip`, and soft-updates the target (`τ`). An actor step samples its
 //! own batch and takes one Adam step on `−mean Q(s, π(s))`, the gradient flowing through the
 //! critic's action inputs into the shared actor (summed over voxels and transitions), clipped
-//! likewise; the genome is then clamped to `[-1, 1]`.
+//! likewise; the genome is then clamped to `[-1, 1]`. With `optimise = "weights"` (the
+//! authors' code) Adam, the clip and the clamp act on the decoded weights instead, each tensor
+//! clamped to its decoded range, and the genome is re-encoded from them (see [`Optimise`]).
 //!
 //! # Determinism and resume
 //! All randomness comes from [`seed::rng`] streams derived from the learner's seed: critic
@@ -86,6 +92,57 @@ pub struct DdpgConfig {
     /// Standard deviation of Gaussian noise added to the raw action `a ∈ [0, 1]` (then
     /// clipped back into [0, 1]) while learning (0: none).
     pub noise: f64,
+    /// What the actor's Adam steps on (default `genome`; the authors' code `weights`). Left
+    /// out of the canonical text at its default, so existing scenarios keep their identity.
+    #[serde(skip_serializing_if = "is_default")]
+    pub optimise: Optimise,
+    /// How often a minibatch is drawn (default `per-update`; the authors' code
+    /// `per-transition`). Left out of the canonical text at its default. (Named `batch_draw`
+    /// because `batch` is the batch size.)
+    #[serde(skip_serializing_if = "is_default")]
+    pub batch_draw: BatchDraw,
+    /// Simulation steps after an action at which its transition's reward and next state are
+    /// read, 1 to the control period. Unset (the default): the whole control period, the next
+    /// state being the one the next action sees. The authors' `util/world.py: run_simulator`
+    /// reads them after 4 of the 5 steps.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub transition_steps: Option<usize>,
+}
+
+/// How often the replay buffer is sampled.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BatchDraw {
+    /// A fresh minibatch for every critic and every actor update (6 per transition by default).
+    #[default]
+    PerUpdate,
+    /// One minibatch per transition, shared by all its critic updates and its actor update,
+    /// as the authors' `reinforcement_learning/ddpg.py: update` does.
+    PerTransition,
+}
+
+/// What the actor's Adam optimiser (and its gradient clip and box clamp) works on.
+///
+/// Adam's step is about `lr` per coordinate whatever the gradient's scale, so the choice sets
+/// how fast each decoded tensor moves: stepping on the genome moves a decoded tensor by about
+/// `scale · lr` (hidden biases 0.1·lr, output weights 2·lr), stepping on the weights moves
+/// every tensor by about `lr`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Optimise {
+    /// The genome `g ∈ [-1, 1]^P` (the paper's reading: the genome is the actor).
+    #[default]
+    Genome,
+    /// The decoded weights and biases, clamped to their decoded ranges (hidden weights
+    /// [-1, 1], hidden biases [-0.1, 0.1], output weights [-2, 2], output bias [-1, 1]); the
+    /// genome is re-encoded from them after every step. The authors' `learn.py: learn` builds
+    /// the Adam over the decoded tensors, `rl.py: clip_policy_params` clamps them.
+    Weights,
+}
+
+/// Whether a value is its type's default (for `skip_serializing_if`).
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
 }
 
 impl Default for DdpgConfig {
@@ -101,6 +158,9 @@ impl Default for DdpgConfig {
             actor_updates: 1,
             clip: 1.0,
             noise: 0.0,
+            optimise: Optimise::Genome,
+            batch_draw: BatchDraw::PerUpdate,
+            transition_steps: None,
         }
     }
 }
@@ -147,7 +207,27 @@ impl DdpgConfig {
         if !(self.noise.is_finite() && self.noise >= 0.0) {
             return bad("noise", self.noise.to_string(), "a finite number ≥ 0");
         }
+        if self.transition_steps == Some(0) {
+            return bad(
+                "transition_steps",
+                "0".into(),
+                "1 to the control period (episode.control_every)",
+            );
+        }
         Ok(())
+    }
+
+    /// Checks `transition_steps` against the episode's control period: `(field, message)`.
+    pub fn validate_for(&self, control_every: usize) -> Result<(), (&'static str, String)> {
+        match self.transition_steps {
+            Some(k) if !(1..=control_every).contains(&k) => Err((
+                "transition_steps",
+                format!(
+                    "is {k}, must be 1 to the control period (episode.control_every = {control_every})"
+                ),
+            )),
+            _ => Ok(()),
+        }
     }
 }
 
@@ -210,10 +290,19 @@ pub struct Agent {
     batch: usize,
     critic_updates: usize,
     actor_updates: usize,
+    batch_draw: BatchDraw,
+    /// Minibatches drawn so far (what `batch_draw` changes).
+    batches_drawn: u64,
     actor: Actor,
     critic: Critic,
+    optimise: Optimise,
     /// The actor's parameters: the genome, in `f32`.
     g: Vec<f32>,
+    /// With [`Optimise::Weights`]: the decoded parameters Adam steps on (`g` is re-encoded
+    /// from them) and each one's decode scale; empty otherwise.
+    w: Vec<f32>,
+    w_scale: Vec<f32>,
+    /// Adam over `g`, or over `w` with [`Optimise::Weights`].
     g_adam: Adam,
     g_grad: Vec<f32>,
     q: Vec<f32>,
@@ -250,6 +339,14 @@ impl Agent {
         let q = critic.init(&mut seed::rng(seed::child(rng_seed, 0)));
         let b = config.batch.min(config.buffer);
         let p = actor.param_count();
+        let g: Vec<f32> = genome.iter().map(|&x| x as f32).collect();
+        let (w, w_scale) = match config.optimise {
+            Optimise::Genome => (Vec::new(), Vec::new()),
+            Optimise::Weights => {
+                let scale = actor.scales();
+                (g.iter().zip(&scale).map(|(x, s)| x * s).collect(), scale)
+            }
+        };
         Agent {
             n_act,
             inputs,
@@ -260,9 +357,14 @@ impl Agent {
             batch: b,
             critic_updates: config.critic_updates,
             actor_updates: config.actor_updates,
+            batch_draw: config.batch_draw,
+            batches_drawn: 0,
             actor,
             critic,
-            g: genome.iter().map(|&x| x as f32).collect(),
+            optimise: config.optimise,
+            g,
+            w,
+            w_scale,
             g_adam: Adam::new(p, config.lr as f32),
             g_grad: vec![0.0; p],
             q_target: q.clone(),
@@ -315,27 +417,45 @@ impl Agent {
         self.replay.push(s, a, r, s2);
     }
 
-    /// Stores a transition, then runs the configured critic and actor steps.
+    /// Stores a transition, then runs the configured critic and actor steps, each on a fresh
+    /// minibatch or all on one (see [`BatchDraw`]).
     pub fn observe(&mut self, s: &[f32], a: &[f32], r: f32, s2: &[f32]) {
         self.replay.push(s, a, r, s2);
-        for _ in 0..self.critic_updates {
-            self.critic_step();
+        match self.batch_draw {
+            BatchDraw::PerUpdate => {
+                for _ in 0..self.critic_updates {
+                    self.critic_step();
+                }
+                for _ in 0..self.actor_updates {
+                    self.actor_step();
+                }
+            }
+            BatchDraw::PerTransition => {
+                let b = self.draw_batch();
+                for _ in 0..self.critic_updates {
+                    self.critic_update(b);
+                }
+                for _ in 0..self.actor_updates {
+                    self.actor_update(b);
+                }
+            }
         }
-        for _ in 0..self.actor_updates {
-            self.actor_step();
-        }
+    }
+
+    /// Minibatches drawn from the replay buffer so far.
+    pub fn batches_drawn(&self) -> u64 {
+        self.batches_drawn
     }
 
     fn batch_size(&self) -> usize {
         self.batch.min(self.replay.len())
     }
 
-    /// One critic step on a fresh batch: TD targets from the target critic and the current
-    /// actor, an Adam step on the clipped MSE gradient, a soft target update. Returns the loss.
-    pub fn critic_step(&mut self) -> f32 {
+    /// Samples a minibatch and gathers all of it (s, a, r, s′); returns its size.
+    fn draw_batch(&mut self) -> usize {
         let b = self.batch_size();
-        let n = self.n_act;
         self.replay.sample(&mut self.sample_rng, b, &mut self.idx);
+        self.batches_drawn += 1;
         self.replay.gather(
             &self.idx,
             &mut self.bs,
@@ -343,6 +463,19 @@ impl Agent {
             &mut self.br,
             &mut self.bs2,
         );
+        b
+    }
+
+    /// One critic step on a fresh batch: TD targets from the target critic and the current
+    /// actor, an Adam step on the clipped MSE gradient, a soft target update. Returns the loss.
+    pub fn critic_step(&mut self) -> f32 {
+        let b = self.draw_batch();
+        self.critic_update(b)
+    }
+
+    /// The critic step on the batch already gathered (size `b`).
+    fn critic_update(&mut self, b: usize) -> f32 {
+        let n = self.n_act;
         // Next actions from the current actor, then the target critic's value of them.
         self.actor.forward(&self.g, &self.bs2, b * n, &mut self.aw);
         self.critic
@@ -365,8 +498,9 @@ impl Agent {
         loss
     }
 
-    /// The actor loss `−mean Q(s, π(s))` of the batch in `bs` (size `b`) and its genome-space
-    /// gradient in `g_grad`.
+    /// The actor loss `−mean Q(s, π(s))` of the batch in `bs` (size `b`) and its gradient in
+    /// `g_grad`: with respect to the genome, or to the decoded weights with
+    /// [`Optimise::Weights`].
     fn actor_loss_grad(&mut self, b: usize) -> f32 {
         let rows = b * self.n_act;
         self.actor.forward(&self.g, &self.bs, rows, &mut self.aw);
@@ -377,22 +511,52 @@ impl Agent {
         self.critic
             .backward(&self.q, &self.bs, &self.aw.a, b, &mut self.cw, None);
         self.critic.action_grad(&self.q, b, &self.cw, &mut self.da);
-        self.actor
-            .backward(&self.bs, rows, &self.da, &mut self.aw, &mut self.g_grad);
+        match self.optimise {
+            Optimise::Genome => {
+                self.actor
+                    .backward(&self.bs, rows, &self.da, &mut self.aw, &mut self.g_grad)
+            }
+            Optimise::Weights => self.actor.backward_decoded(
+                &self.bs,
+                rows,
+                &self.da,
+                &mut self.aw,
+                &mut self.g_grad,
+            ),
+        }
         loss
     }
 
     /// One actor step on a fresh batch: Adam on the clipped gradient of `−mean Q(s, π(s))`,
-    /// then the genome is clamped to `[-1, 1]`. Returns the loss before the step.
+    /// then the parameters are clamped to their box. Returns the loss before the step.
     pub fn actor_step(&mut self) -> f32 {
         let b = self.batch_size();
         self.replay.sample(&mut self.sample_rng, b, &mut self.idx);
+        self.batches_drawn += 1;
         self.replay.gather_s(&self.idx, &mut self.bs);
+        self.actor_update(b)
+    }
+
+    /// The actor step on the batch already in `bs`: on the genome, or on the decoded weights
+    /// with the genome re-encoded from them (see [`Optimise`]).
+    fn actor_update(&mut self, b: usize) -> f32 {
         let loss = self.actor_loss_grad(b);
-        clip_grad_norm(&mut self.g_grad, self.clip);
-        self.g_adam.step(&mut self.g, &self.g_grad);
-        for x in &mut self.g {
-            *x = x.clamp(-1.0, 1.0);
+        match self.optimise {
+            Optimise::Genome => {
+                clip_grad_norm(&mut self.g_grad, self.clip);
+                self.g_adam.step(&mut self.g, &self.g_grad);
+                for x in &mut self.g {
+                    *x = x.clamp(-1.0, 1.0);
+                }
+            }
+            Optimise::Weights => {
+                clip_grad_norm(&mut self.g_grad, self.clip);
+                self.g_adam.step(&mut self.w, &self.g_grad);
+                for ((w, g), &s) in self.w.iter_mut().zip(&mut self.g).zip(&self.w_scale) {
+                    *w = w.clamp(-s, s);
+                    *g = (*w / s).clamp(-1.0, 1.0);
+                }
+            }
         }
         loss
     }
@@ -401,6 +565,8 @@ impl Agent {
 /// The episode controller that learns: it turns control steps into transitions.
 pub struct LearningController<'a> {
     agent: &'a mut Agent,
+    /// `ddpg.transition_steps`: close a transition this many steps after its action.
+    transition_steps: Option<usize>,
     s: Vec<f32>,
     a: Vec<f32>,
     progress: f64,
@@ -408,30 +574,50 @@ pub struct LearningController<'a> {
 }
 
 impl<'a> LearningController<'a> {
-    /// A controller that learns with `agent` during one episode.
-    pub fn new(agent: &'a mut Agent) -> LearningController<'a> {
+    /// A controller that learns with `agent` during one episode, closing each transition at
+    /// the next control step (`transition_steps = None`) or that many steps after its action.
+    pub fn new(agent: &'a mut Agent, transition_steps: Option<usize>) -> LearningController<'a> {
         let (n, i) = (agent.n_act, agent.inputs);
         LearningController {
             agent,
+            transition_steps,
             s: vec![0.0; n * i],
             a: vec![0.0; n],
             progress: 0.0,
             open: false,
         }
     }
+
+    /// Closes the open transition with reward `10·Δprogress` and next state `step.obs`, and
+    /// learns from it.
+    fn close(&mut self, step: &ControlStep<'_>) {
+        if self.open {
+            let r = (10.0 * (step.progress - self.progress)) as f32;
+            self.agent.observe(&self.s, &self.a, r, step.obs);
+            self.open = false;
+        }
+    }
 }
 
 impl Controller for LearningController<'_> {
+    fn reading_after(&self) -> Option<usize> {
+        self.transition_steps
+    }
+
+    /// `transition_steps` after an action: the transition closes here; the action is held
+    /// until the next control step, where no transition is open any more.
+    fn read(&mut self, step: &ControlStep<'_>) {
+        self.close(step);
+    }
+
     fn control(&mut self, step: &ControlStep<'_>, actions: &mut [f32]) {
         assert_eq!(
             (step.n_act, step.inputs),
             (self.agent.n_act, self.agent.inputs),
             "the episode's robot does not match the DDPG learner's shape"
         );
-        if self.open {
-            let r = (10.0 * (step.progress - self.progress)) as f32;
-            self.agent.observe(&self.s, &self.a, r, step.obs);
-        }
+        // Still open: the whole control period (or a shorter last one) has passed.
+        self.close(step);
         if step.last {
             self.open = false;
             return;
@@ -504,6 +690,9 @@ impl DdpgLearner {
         stored: &[Trial],
         life: &Lifetime,
     ) -> Result<DdpgLearner, DdpgError> {
+        config
+            .validate_for(life.spec.control_every)
+            .map_err(|(field, message)| DdpgError::Config { field, message })?;
         let mut l = DdpgLearner::new(config, n_act, inputs, start, rng_seed)?;
         let told: Vec<&Trial> = stored.iter().take_while(|t| t.fitness.is_some()).collect();
         if told.len() > l.config.episodes {
@@ -603,7 +792,7 @@ impl Learner for DdpgLearner {
             life.run(&trial.genome, observer)
                 .expect("the best genome so far was checked or learned inside the box")
         } else {
-            let mut c = LearningController::new(&mut self.agent);
+            let mut c = LearningController::new(&mut self.agent, self.config.transition_steps);
             episode::run(&life.body, &life.terrain, &life.spec, &mut c, observer)
         };
         self.evaluated = Some(f);
@@ -719,6 +908,251 @@ mod tests {
         assert!(
             at_wall > 0,
             "the test must actually push genes out of the box"
+        );
+    }
+
+    #[test]
+    fn one_adam_step_moves_each_decoded_tensor_by_its_scale_or_by_lr() {
+        use crate::brain::HIDDEN;
+        let lr = 1e-4;
+        // Per tensor (hidden weights, hidden biases, output weights, output bias): the decoded
+        // step of Adam's first step, which is ±lr per coordinate in the space it steps on.
+        let cases = [
+            (Optimise::Genome, [lr, 0.1 * lr, 2.0 * lr, lr]),
+            (Optimise::Weights, [lr; 4]),
+        ];
+        for (optimise, want) in cases {
+            let config = DdpgConfig {
+                optimise,
+                ..DdpgConfig::default()
+            };
+            let mut rng = ChaCha8Rng::seed_from_u64(61);
+            // Away from the walls, so the clamp does not cut a step.
+            let g: Vec<f64> = (0..param_count(INPUTS))
+                .map(|_| rng.random_range(-0.5..0.5))
+                .collect();
+            let mut a = Agent::new(&config, 3, INPUTS, &g, 61);
+            fill(&mut a, 100, 62);
+            let scales = a.actor.scales();
+            let decoded = |a: &Agent| -> Vec<f64> {
+                a.g.iter()
+                    .zip(&scales)
+                    .map(|(&x, &s)| (x * s) as f64)
+                    .collect()
+            };
+            let before = decoded(&a);
+            a.actor_step();
+            let after = decoded(&a);
+            let b1 = HIDDEN * INPUTS;
+            let tensor = |i: usize| match i {
+                i if i < b1 => 0,
+                i if i < b1 + HIDDEN => 1,
+                i if i < b1 + 2 * HIDDEN => 2,
+                _ => 3,
+            };
+            let mut checked = [0usize; 4];
+            for i in 0..g.len() {
+                // Coordinates with a real gradient (a dead ReLU unit gives none); above 1e-6 Adam's
+                // ε = 1e-8 shortens the step by under 1 %.
+                if a.g_grad[i].abs() < 1e-6 {
+                    continue;
+                }
+                let t = tensor(i);
+                let step = (after[i] - before[i]).abs();
+                assert!(
+                    (step - want[t]).abs() < 0.02 * want[t],
+                    "{optimise:?}: parameter {i} (tensor {t}) moved {step}, expected {}",
+                    want[t]
+                );
+                checked[t] += 1;
+            }
+            assert!(checked.iter().all(|&n| n > 0), "{optimise:?}: {checked:?}");
+            if optimise == Optimise::Weights {
+                // The genome is the re-encoded weights, inside its box.
+                for ((&w, &x), &s) in a.w.iter().zip(&a.g).zip(&scales) {
+                    assert!((w / s - x).abs() <= 1e-6 && (-1.0..=1.0).contains(&x));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn weights_mode_clamps_each_tensor_to_its_decoded_range() {
+        let config = DdpgConfig {
+            lr: 0.5,
+            optimise: Optimise::Weights,
+            ..DdpgConfig::default()
+        };
+        let mut a = agent(2, &config, 21);
+        fill(&mut a, 100, 22);
+        for _ in 0..30 {
+            a.actor_step();
+        }
+        let scales = a.actor.scales();
+        let mut at_wall = 0;
+        for ((&w, &x), &s) in a.w.iter().zip(&a.g).zip(&scales) {
+            assert!((-s..=s).contains(&w), "{w} outside ±{s}");
+            assert!((-1.0..=1.0).contains(&x));
+            at_wall += (w.abs() == s) as usize;
+        }
+        assert!(
+            at_wall > 0,
+            "the test must push weights against their range"
+        );
+    }
+
+    #[test]
+    fn per_transition_draws_one_batch_per_transition_and_per_update_six() {
+        let obs = vec![0.1f32; 2 * INPUTS];
+        for (batch_draw, per_transition) in
+            [(BatchDraw::PerUpdate, 6), (BatchDraw::PerTransition, 1)]
+        {
+            let config = DdpgConfig {
+                batch_draw,
+                ..DdpgConfig::default()
+            };
+            let mut a = agent(2, &config, 71);
+            fill(&mut a, 100, 72);
+            for k in 1..=3 {
+                a.observe(&obs, &[0.5, 0.5], 0.1, &obs);
+                assert_eq!(a.batches_drawn(), k * per_transition, "{batch_draw:?}");
+            }
+        }
+        // With one update per transition there is one batch either way: the same learning,
+        // bit for bit, so the field changes nothing but how often a batch is drawn.
+        let one = |batch_draw| {
+            let config = DdpgConfig {
+                batch_draw,
+                critic_updates: 1,
+                actor_updates: 0,
+                ..DdpgConfig::default()
+            };
+            let mut a = agent(2, &config, 73);
+            fill(&mut a, 100, 74);
+            for _ in 0..4 {
+                a.observe(&obs, &[0.5, 0.5], 0.1, &obs);
+            }
+            a.q
+        };
+        assert_eq!(one(BatchDraw::PerUpdate), one(BatchDraw::PerTransition));
+        // With the default 5 + 1 updates the two differ.
+        let five = |batch_draw| {
+            let config = DdpgConfig {
+                batch_draw,
+                ..DdpgConfig::default()
+            };
+            let mut a = agent(2, &config, 75);
+            fill(&mut a, 100, 76);
+            a.observe(&obs, &[0.5, 0.5], 0.1, &obs);
+            (a.q, a.g)
+        };
+        let (fresh, shared) = (five(BatchDraw::PerUpdate), five(BatchDraw::PerTransition));
+        assert_ne!(fresh.0, shared.0);
+        assert_ne!(fresh.1, shared.1);
+    }
+
+    /// The transitions a learning episode stores with `transition_steps`, beside the
+    /// progress and observations after every step of the same episode (lr 0: the actor does
+    /// not change, so a fixed brain drives the very same motion).
+    fn transitions(
+        k: Option<usize>,
+        steps: usize,
+    ) -> (Vec<f32>, Vec<f32>, Vec<f64>, Vec<Vec<f32>>) {
+        use crate::body::Body;
+        use crate::brain::Brain;
+        use crate::episode::EpisodeSpec;
+        use crate::terrain::Terrain;
+        use crate::world::VOXEL;
+        let body = Body::parse("00000/00000/03330/01010/01010").unwrap();
+        let spec = EpisodeSpec {
+            steps,
+            ..EpisodeSpec::default()
+        };
+        let config = DdpgConfig {
+            lr: 0.0,
+            transition_steps: k,
+            ..DdpgConfig::default()
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(81);
+        let g: Vec<f64> = (0..param_count(INPUTS))
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        let n = body.actuators().len();
+        let mut a = Agent::new(&config, n, INPUTS, &g, 81);
+        let mut c = LearningController::new(&mut a, k);
+        episode::run(&body, &Terrain::Flat, &spec, &mut c, None);
+        let len = a.replay.len();
+        let (d, m) = (n * INPUTS, n);
+        let (mut s, mut act, mut r, mut s2) = (
+            vec![0.0; len * d],
+            vec![0.0; len * m],
+            vec![0.0; len],
+            vec![0.0; len * d],
+        );
+        let idx: Vec<usize> = (0..len).collect();
+        a.replay.gather(&idx, &mut s, &mut act, &mut r, &mut s2);
+        // The same episode watched step by step.
+        let mut x0 = None;
+        let mut progress = Vec::new();
+        let mut obs = Vec::new();
+        let mut watch = |w: &crate::world::World| {
+            let x0 = *x0.get_or_insert(w.mean_x());
+            progress.push((w.mean_x() - x0) / VOXEL as f64);
+            let mut o = vec![0.0; d];
+            w.sense(None, &mut o);
+            obs.push(o);
+        };
+        let mut brain = Brain::decode(&g, INPUTS).unwrap();
+        episode::run(&body, &Terrain::Flat, &spec, &mut brain, Some(&mut watch));
+        (r, s2, progress, obs)
+    }
+
+    #[test]
+    fn transition_steps_sets_the_reward_window_and_the_next_state() {
+        for (k, window) in [(None, 5), (Some(5), 5), (Some(4), 4), (Some(1), 1)] {
+            let (r, s2, progress, obs) = transitions(k, 40);
+            // One transition per control step either way.
+            assert_eq!(r.len(), 8, "{k:?}");
+            let d = obs[0].len();
+            for j in 0..8 {
+                // progress[t] and obs[t] are after t steps; the action of transition j is
+                // set at step 5j.
+                let (t0, t1) = (5 * j, 5 * j + window);
+                let want = (10.0 * (progress[t1] - progress[t0])) as f32;
+                assert!(
+                    (r[j] - want).abs() <= 1e-6 * want.abs().max(1e-3),
+                    "{k:?} transition {j}: reward {} vs {want}",
+                    r[j]
+                );
+                assert_eq!(
+                    &s2[j * d..(j + 1) * d],
+                    &obs[t1][..],
+                    "{k:?} transition {j}: s'"
+                );
+            }
+        }
+        // The default and the full period are the same thing, bit for bit.
+        assert_eq!(transitions(None, 40).0, transitions(Some(5), 40).0);
+    }
+
+    #[test]
+    fn transition_steps_must_fit_the_control_period() {
+        let c = |k| DdpgConfig {
+            transition_steps: Some(k),
+            ..DdpgConfig::default()
+        };
+        assert!(
+            c(0).validate()
+                .unwrap_err()
+                .1
+                .contains("1 to the control period")
+        );
+        assert!(c(5).validate_for(5).is_ok() && c(1).validate_for(5).is_ok());
+        let (field, m) = c(6).validate_for(5).unwrap_err();
+        assert_eq!(field, "transition_steps");
+        assert!(
+            m.contains("is 6, must be 1 to the control period (episode.control_every = 5)"),
+            "{m}"
         );
     }
 

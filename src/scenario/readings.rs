@@ -22,16 +22,22 @@ pub enum Profile {
 impl Profile {
     /// `(section, field, value)` of every field the profile sets.
     pub fn values(self) -> Vec<(&'static str, &'static str, toml::Value)> {
-        use toml::Value::{Float, Integer, String as Str};
+        use toml::Value::{Boolean, Float, Integer, String as Str};
         match self {
             Profile::PaperText => Vec::new(),
             Profile::AuthorsCode => vec![
                 ("bo", "length_scale", Float(20.0)),
+                ("bo", "lbfgsb_starts", Str("random-only".into())),
+                ("bo", "lbfgsb_unconverged", Str("drop".into())),
                 ("evolution", "genome_sigma", Float(0.2)),
                 ("evolution", "body_mutation", Str("retry-each".into())),
                 ("sensing", "direction_encoding", Str("one-zero".into())),
                 ("sensing", "velocity_scale", Float(0.3)),
                 ("terrain", "flat_start", Integer(11)),
+                ("ddpg", "optimise", Str("weights".into())),
+                ("ddpg", "batch_draw", Str("per-transition".into())),
+                ("ddpg", "transition_steps", Integer(4)),
+                ("learn", "shared_generation_rng", Boolean(true)),
             ],
         }
     }
@@ -64,6 +70,17 @@ impl Default for TerrainConfig {
             flat_start: crate::terrain::FLAT_START,
         }
     }
+}
+
+/// Lifetime-learning settings common to both learners (section `[learn]`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LearnConfig {
+    /// Every robot of a generation gets the same learning stream, and every generation-0
+    /// Lamarckian robot the same random first genome (default false). The authors'
+    /// `learn.py: learn_individuals` pickles one generator into every robot's process, so all
+    /// draw the same BO candidates and random starts.
+    pub shared_generation_rng: bool,
 }
 
 /// Whether a value is its type's default (for `skip_serializing_if`).
@@ -113,8 +130,9 @@ fn merged<T: Serialize + DeserializeOwned>(
 }
 
 /// The sections a condition may override, with their tables.
-fn overrides(c: &Condition) -> [(&'static str, Option<&toml::Table>); 6] {
+fn overrides(c: &Condition) -> [(&'static str, Option<&toml::Table>); 7] {
     [
+        ("learn", c.learn.as_ref()),
         ("evolution", c.evolution.as_ref()),
         ("episode", c.episode.as_ref()),
         ("sensing", c.sensing.as_ref()),
@@ -243,6 +261,7 @@ pub(super) fn validate_overrides(
                 "sensing" => merged(&s.sensing, table).map(|_| ()),
                 "terrain" => merged(&s.terrain, table).map(|_| ()),
                 "bo" => merged(&s.bo, table).map(|_| ()),
+                "learn" => merged(&s.learn, table).map(|_| ()),
                 _ => merged(&s.ddpg, table).map(|_| ()),
             };
             result.map_err(|(key, m)| err(section, &key, m))?;
@@ -250,6 +269,7 @@ pub(super) fn validate_overrides(
         // The merged scenario must pass the top-level checks (ranges of every value).
         let mut lone = s.for_condition(c);
         lone.conditions = vec![Condition {
+            learn: None,
             evolution: None,
             episode: None,
             sensing: None,
@@ -301,6 +321,9 @@ impl Scenario {
         if let Some(t) = &c.ddpg {
             apply(merged(&self.ddpg, t).map(|v| s.ddpg = v));
         }
+        if let Some(t) = &c.learn {
+            apply(merged(&self.learn, t).map(|v| s.learn = v));
+        }
         s
     }
 
@@ -316,6 +339,7 @@ impl Scenario {
             ddpg: Default::default(),
             sensing: Default::default(),
             terrain: Default::default(),
+            learn: Default::default(),
             ..self.clone()
         };
         let mut out = section_differences(&paper, self, "", "paper text");
@@ -348,6 +372,35 @@ fn section_differences(
         }
         t
     };
+    // So are the BO and DDPG reading fields.
+    let bo = |b: &crate::learn::bo::BoConfig| {
+        let mut t = flat(b);
+        if let Ok(v) = toml::Value::try_from(b.lbfgsb_starts) {
+            t.insert("lbfgsb_starts".into(), v);
+        }
+        if let Ok(v) = toml::Value::try_from(b.lbfgsb_unconverged) {
+            t.insert("lbfgsb_unconverged".into(), v);
+        }
+        t
+    };
+    let ddpg = |d: &crate::learn::ddpg::DdpgConfig| {
+        let mut t = flat(d);
+        if let Ok(v) = toml::Value::try_from(d.optimise) {
+            t.insert("optimise".into(), v);
+        }
+        if let Ok(v) = toml::Value::try_from(d.batch_draw) {
+            t.insert("batch_draw".into(), v);
+        }
+        t
+    };
+    // Unset `transition_steps` is the whole control period (of `s`, so a changed period alone
+    // is not also reported as a changed window): show it as that number.
+    let ddpg_of = |sc: &Scenario| {
+        let mut t = ddpg(&sc.ddpg);
+        let k = sc.ddpg.transition_steps.unwrap_or(s.episode.control_every);
+        t.insert("transition_steps".into(), toml::Value::Integer(k as i64));
+        t
+    };
     let pairs = [
         (
             "evolution",
@@ -357,8 +410,9 @@ fn section_differences(
         ("episode", flat(&base.episode), flat(&s.episode)),
         ("sensing", flat(&base.sensing), flat(&s.sensing)),
         ("terrain", flat(&base.terrain), flat(&s.terrain)),
-        ("bo", flat(&base.bo), flat(&s.bo)),
-        ("ddpg", flat(&base.ddpg), flat(&s.ddpg)),
+        ("bo", bo(&base.bo), bo(&s.bo)),
+        ("ddpg", ddpg_of(base), ddpg_of(s)),
+        ("learn", flat(&base.learn), flat(&s.learn)),
     ];
     let mut out = Vec::new();
     for (section, b, v) in pairs {
