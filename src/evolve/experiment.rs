@@ -31,7 +31,9 @@ pub async fn run_tasks(
 ) -> Result<Outcome, EvolveError> {
     let pool = ComputePool::new(threads, progress.compute_ns.clone());
     // Lowest run ids first, so runs finish in order (see `schedule`).
-    let lifetimes = PrioritySemaphore::new(2 * pool.threads());
+    let permits = 2 * pool.threads();
+    let lifetimes = PrioritySemaphore::new(permits);
+    let runs = PrioritySemaphore::new(super::schedule::active_runs(permits));
     let mut contexts = Vec::new();
     for task in tasks {
         progress.runs_total.fetch_add(1, Ordering::Relaxed);
@@ -50,6 +52,7 @@ pub async fn run_tasks(
             lineage: lineage.clone(),
             pool: pool.clone(),
             lifetimes: lifetimes.clone(),
+            runs: runs.clone(),
             cancel: cancel.clone(),
         }));
     }

@@ -34,12 +34,52 @@ pub fn offspring_seeds(
             kind: TrialKind::Initial,
             source: None,
         }],
-        (_, None) => {
-            let n = match learner {
-                LearnerKind::Bo => samples,
-                LearnerKind::Rl => 1,
-            };
-            inherit_best(parent_trials, n)
+        (_, None) => inherit_best(parent_trials, inherited_count(learner, samples)),
+    }
+}
+
+/// How many of a parent's trials a Lamarckian offspring inherits: BO its `samples` best, DDPG
+/// the start parameters of its best episode.
+fn inherited_count(learner: LearnerKind, samples: usize) -> usize {
+    match learner {
+        LearnerKind::Bo => samples,
+        LearnerKind::Rl => 1,
+    }
+}
+
+/// What of a finished robot's lifetime its offspring can still receive: the trials
+/// [`offspring_seeds`] would take from it, for a Lamarckian run; none for a Darwinian run
+/// (offspring start from a mutated copy of the genome, which the member keeps anyway).
+///
+/// Why: a parent generation is held in memory until the next one is finished. Keeping every
+/// trial was 100 robots × 50 trials × P genes × 8 bytes ≈ 13 MB per run (what grew with every
+/// run started, issue 13); keeping what can be inherited is at most `samples` genomes per
+/// robot, and `offspring_seeds` gives the same seeds from it (re-picking the best distinct
+/// trials among the best distinct trials picks them all, in the same order).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Heritage {
+    /// The run's inheritance.
+    pub inheritance: Inheritance,
+    /// The run's learner.
+    pub learner: LearnerKind,
+    /// How many trials a Lamarckian BO offspring inherits.
+    pub samples: usize,
+}
+
+impl Heritage {
+    /// The trials of `trials` to keep, in the order [`inherit_best`] picks them.
+    pub fn keep(&self, trials: &[Trial]) -> Vec<Trial> {
+        match self.inheritance {
+            Inheritance::Darwinian => Vec::new(),
+            Inheritance::Lamarckian => {
+                inherit_best(trials, inherited_count(self.learner, self.samples))
+                    .into_iter()
+                    .filter_map(|s| {
+                        let i = s.source?;
+                        trials.iter().find(|t| t.index == i).cloned()
+                    })
+                    .collect()
+            }
         }
     }
 }
@@ -60,5 +100,47 @@ mod tests {
         assert!((sd - 0.1).abs() < 0.003, "{sd}");
         let edge = mutate_genome(&vec![1.0; 1000], 0.5, &mut rng);
         assert!(edge.iter().all(|x| (-1.0..=1.0).contains(x)));
+    }
+
+    /// A lifetime with ties and repeated genomes, the cases where re-picking could differ.
+    fn lifetime() -> Vec<Trial> {
+        let mut rng = seed::rng(11);
+        (0..50)
+            .map(|i| Trial {
+                index: i,
+                kind: TrialKind::Suggested,
+                source: None,
+                // Genomes repeat every 7 trials, fitness values every 5.
+                genome: random_genome(4, &mut seed::rng(i as u64 % 7)),
+                fitness: Some(f64::from(rng.random_range(0..5u8))),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn offspring_of_the_heritable_trials_get_the_seeds_of_the_whole_lifetime() {
+        let trials = lifetime();
+        for learner in [LearnerKind::Bo, LearnerKind::Rl] {
+            for samples in [1, 3, 8, 60] {
+                let all = offspring_seeds(Inheritance::Lamarckian, learner, None, &trials, samples);
+                let kept = Heritage {
+                    inheritance: Inheritance::Lamarckian,
+                    learner,
+                    samples,
+                }
+                .keep(&trials);
+                assert!(kept.len() <= samples, "{learner:?} {samples}");
+                let from_kept =
+                    offspring_seeds(Inheritance::Lamarckian, learner, None, &kept, samples);
+                assert_eq!(from_kept, all, "{learner:?} {samples}");
+                assert!(!all.is_empty());
+            }
+        }
+        let darwinian = Heritage {
+            inheritance: Inheritance::Darwinian,
+            learner: LearnerKind::Bo,
+            samples: 8,
+        };
+        assert!(darwinian.keep(&trials).is_empty());
     }
 }

@@ -8,6 +8,7 @@
 
 use super::environment::Environment;
 use super::error::EvolveError;
+use super::inheritance::Heritage;
 use super::member::Member;
 use super::robot::{RobotOrder, RobotReport};
 
@@ -198,9 +199,12 @@ impl Lineage {
         &self,
         run_id: i64,
         generation: usize,
+        heritage: Heritage,
     ) -> Result<Vec<Member>, EvolveError> {
         let rows = self.store.robots(run_id, generation as u32).await?;
-        rows.into_iter().map(|r| self.member_of(r)).collect()
+        rows.into_iter()
+            .map(|r| self.member_of(r, heritage))
+            .collect()
     }
 
     /// Stores a generation's environment, or checks it against the stored one.
@@ -236,13 +240,15 @@ impl Lineage {
         Ok(())
     }
 
-    /// Stores a finished robot with all its trials (one transaction) and returns it as a member.
+    /// Stores a finished robot with all its trials (one transaction) and returns it as a
+    /// member, keeping of its trials only what `heritage` says offspring can inherit.
     pub async fn store_robot(
         &self,
         run_id: i64,
         order: &RobotOrder,
-        report: &RobotReport,
+        report: RobotReport,
         parent: Option<&Member>,
+        heritage: Heritage,
     ) -> Result<Member, EvolveError> {
         let id = robot_id(run_id, order.generation as u32, order.slot as u32);
         let robot = NewRobot {
@@ -256,9 +262,10 @@ impl Lineage {
             before_fitness: Some(report.before_fitness),
             seed: order.seed,
         };
+        let heritable = heritage.keep(&report.trials);
         let trials: Vec<NewTrial> = report
             .trials
-            .iter()
+            .into_iter()
             .map(|t| NewTrial {
                 idx: t.index as u32,
                 kind: t.kind,
@@ -266,7 +273,7 @@ impl Lineage {
                     (Some(s), Some(p)) => Some(trial_id(p.id, s as u32)),
                     _ => None,
                 },
-                genome: t.genome.clone(),
+                genome: t.genome,
                 fitness: t.fitness.unwrap_or(f64::NEG_INFINITY),
             })
             .collect();
@@ -279,7 +286,7 @@ impl Lineage {
             genome: order.genome.clone(),
             fitness: report.fitness,
             before_fitness: report.before_fitness,
-            trials: report.trials.clone(),
+            heritable,
         })
     }
 
@@ -328,7 +335,7 @@ impl Lineage {
         self.store.close().await;
     }
 
-    fn member_of(&self, s: StoredRobot) -> Result<Member, EvolveError> {
+    fn member_of(&self, s: StoredRobot, heritage: Heritage) -> Result<Member, EvolveError> {
         let r = &s.robot.robot;
         Ok(Member {
             id: s.robot.id,
@@ -337,7 +344,7 @@ impl Lineage {
             genome: r.genome.clone(),
             fitness: r.fitness,
             before_fitness: r.before_fitness.unwrap_or(f64::NAN),
-            trials: s.trials.iter().map(TrialRow::to_trial).collect(),
+            heritable: heritage.keep(&s.trials.iter().map(TrialRow::to_trial).collect::<Vec<_>>()),
         })
     }
 }

@@ -18,6 +18,8 @@ pub struct Member {
     pub fitness: f64,
     /// Before-learning fitness.
     pub before_fitness: f64,
-    /// Every trial, with fitness.
-    pub trials: Vec<Trial>,
+    /// The trials its offspring can inherit ([`super::inheritance::Heritage::keep`]), not
+    /// the whole lifetime: that is in the store, and holding it for every parent of every
+    /// active run is what made memory grow.
+    pub heritable: Vec<Trial>,
 }

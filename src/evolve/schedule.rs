@@ -8,6 +8,21 @@
 //! not need go to run 2, and so on: just enough runs are active to keep every thread busy,
 //! and runs finish one after another. Ids, seeds and results never depend on this order (they
 //! are derived from run, generation and slot), so the database is the same.
+//!
+//! Priority alone still let every run creep forward: each permit a busy run could not use went
+//! to the next run, so over hours every run held a partly done generation and then a parent
+//! generation in memory (issue 13: resident memory kept growing). So a run also takes one of
+//! [`active_runs`] places before it reads or computes anything and keeps it to its end; the
+//! places are handed out by the same lowest-run-id-first rule.
+
+/// How many runs may be in progress at once, given `lifetime_permits` robots in flight: one
+/// more than the permits. That never idles a permit: a permit is only left idle when no active
+/// run has a robot waiting, and an active run without a waiting robot (outside the moment
+/// between two of its generations) has all its remaining robots in flight, each holding a
+/// permit; `lifetime_permits + 1` such runs would hold more permits than there are.
+pub fn active_runs(lifetime_permits: usize) -> usize {
+    lifetime_permits + 1
+}
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;

@@ -9,12 +9,12 @@
 
 use super::environment::{Environment, environments};
 use super::error::EvolveError;
-use super::inheritance::{mutate_genome, offspring_seeds, random_genome};
+use super::inheritance::{Heritage, mutate_genome, offspring_seeds, random_genome};
 use super::lineage::Lineage;
 use super::member::Member;
 use super::pool::ComputePool;
 use super::progress::Progress;
-use super::robot::{RobotOrder, RobotReport, live};
+use super::robot::{RobotOrder, live};
 use super::schedule::PrioritySemaphore;
 use super::selection::tournament;
 use crate::body::Body;
@@ -39,6 +39,10 @@ pub struct RunContext {
     pub pool: ComputePool,
     /// Robots in flight across the process; the lowest run ids are served first.
     pub lifetimes: Arc<PrioritySemaphore>,
+    /// Runs in progress across the process (one place per run, held to its end): the
+    /// lowest run ids first, and just one more than there are lifetime permits (see
+    /// [`super::schedule::active_runs`]).
+    pub runs: Arc<PrioritySemaphore>,
     /// Set by Ctrl-C / SIGTERM: stop between trials.
     pub cancel: Arc<AtomicBool>,
 }
@@ -86,7 +90,9 @@ fn order_for(
         };
         (body, genome, Some(k))
     };
-    let parent_trials = parent.map(|k| parents[k].trials.as_slice()).unwrap_or(&[]);
+    let parent_trials = parent
+        .map(|k| parents[k].heritable.as_slice())
+        .unwrap_or(&[]);
     let seeds = offspring_seeds(
         c.inheritance,
         c.learner,
@@ -112,72 +118,86 @@ fn order_for(
 }
 
 /// Runs (or resumes) one run to its last generation, or until cancelled.
+///
+/// Memory: a run holds one of the active-run places ([`RunContext::runs`]) from its first read
+/// to its end, so only a few runs hold a parent generation at any time; a parent keeps only
+/// what offspring can inherit ([`Heritage`]); a robot's order (its seeds: up to `samples`
+/// genomes) is built only once the robot has a lifetime permit, so orders exist for the robots
+/// in flight, not for every waiting slot. docs/MEMORY.md has the measurements.
 pub async fn supervise(ctx: Arc<RunContext>, progress: Arc<Progress>) -> Result<bool, EvolveError> {
+    let run_id = ctx.run_id;
+    let _active = ctx.runs.acquire(run_id).await;
+    if ctx.cancel.load(Ordering::Relaxed) {
+        return Ok(false);
+    }
     // The scenario as this run's condition sees it (its overrides applied).
     let sc = Arc::new(ctx.scenario.for_condition(&ctx.task.condition));
     let generations = sc.evolution.generations;
     let population = sc.evolution.population;
-    let run_id = ctx.run_id;
+    let heritage = Heritage {
+        inheritance: ctx.task.condition.inheritance,
+        learner: ctx.task.condition.learner,
+        samples: sc.evolution.inherited_samples,
+    };
     let envs = environments(&sc, &ctx.task, generations - 1);
     let done = ctx.lineage.completed_generations(run_id).await?;
-    let mut parents: Vec<Member> = if done > 0 {
-        ctx.lineage.members(run_id, done - 1).await?
+    let mut parents: Arc<Vec<Member>> = Arc::new(if done > 0 {
+        ctx.lineage.members(run_id, done - 1, heritage).await?
     } else {
         Vec::new()
-    };
+    });
     progress
         .robots_skipped
         .fetch_add((done * population) as u64, Ordering::Relaxed);
-    for (generation, env) in envs.iter().enumerate().skip(done) {
+    for (generation, env) in envs.into_iter().enumerate().skip(done) {
         ctx.lineage
-            .begin_generation(run_id, generation, env, ctx.task.condition.sensor())
+            .begin_generation(run_id, generation, &env, ctx.task.condition.sensor())
             .await?;
         let mut members: Vec<Option<Member>> = vec![None; population];
-        for m in ctx.lineage.members(run_id, generation).await? {
+        for m in ctx.lineage.members(run_id, generation, heritage).await? {
             let slot = m.slot;
             members[slot] = Some(m);
             progress.robots_skipped.fetch_add(1, Ordering::Relaxed);
         }
+        let env = Arc::new(env);
         let mut actors = JoinSet::new();
-        let mut orders = Vec::new();
         for (slot, m) in members.iter().enumerate() {
             if m.is_some() {
                 continue;
             }
-            let (order, parent) = order_for(&ctx, &sc, generation, slot, env, &parents);
-            orders.push((order.clone(), parent));
-            let fut = live(
-                order,
-                sc.clone(),
-                ctx.pool.clone(),
-                ctx.cancel.clone(),
-                progress.trials_done.clone(),
-            );
-            let lifetimes = ctx.lifetimes.clone();
+            let (ctx, sc, env, parents) = (ctx.clone(), sc.clone(), env.clone(), parents.clone());
+            let trials_done = progress.trials_done.clone();
             actors.spawn(async move {
                 // Bound the robots in flight so robots finish (and are stored) steadily,
                 // which keeps the work lost to an interruption small.
-                let _permit = lifetimes.acquire(run_id).await;
-                (slot, fut.await)
+                let _permit = ctx.lifetimes.acquire(run_id).await;
+                if ctx.cancel.load(Ordering::Relaxed) {
+                    return (slot, None);
+                }
+                let (order, parent) = order_for(&ctx, &sc, generation, slot, &env, &parents);
+                // What storing the robot needs of its order; the seeds go to the learner.
+                let head = RobotOrder {
+                    seeds: Vec::new(),
+                    life: order.life.clone(),
+                    genome: order.genome.clone(),
+                    ..order
+                };
+                let report =
+                    live(order, sc, ctx.pool.clone(), ctx.cancel.clone(), trials_done).await;
+                (slot, report.map(|r| (head, parent, r)))
             });
         }
-        let mut reports: Vec<Option<RobotReport>> = vec![None; population];
         let mut cancelled = false;
         while let Some(joined) = actors.join_next().await {
-            let (slot, report) = joined.map_err(|e| EvolveError::Actor(e.to_string()))?;
-            match report {
-                Some(r) => {
-                    let (order, parent) = orders
-                        .iter()
-                        .find(|(o, _)| o.slot == slot)
-                        .expect("every actor has an order");
+            let (slot, outcome) = joined.map_err(|e| EvolveError::Actor(e.to_string()))?;
+            match outcome {
+                Some((order, parent, report)) => {
                     let parent = parent.map(|k| &parents[k]);
                     let member = ctx
                         .lineage
-                        .store_robot(ctx.run_id, order, &r, parent)
+                        .store_robot(ctx.run_id, &order, report, parent, heritage)
                         .await?;
                     members[slot] = Some(member);
-                    reports[slot] = Some(r);
                     progress.robots_done.fetch_add(1, Ordering::Relaxed);
                 }
                 None => cancelled = true,
@@ -194,7 +214,7 @@ pub async fn supervise(ctx: Arc<RunContext>, progress: Arc<Progress>) -> Result<
             .finish_generation(run_id, generation, &members)
             .await?;
         progress.generations_done.fetch_add(1, Ordering::Relaxed);
-        parents = members;
+        parents = Arc::new(members);
     }
     Ok(true)
 }
