@@ -532,11 +532,23 @@ async fn a_corrupted_database_is_detected_and_left_as_it_is() {
         );
     }
 
-    // A wrong free-list page count in the header: every query still works, only the
-    // integrity scan notices, and its report is passed on.
-    let path = db(&dir, "freelist.db");
+    // A damaged page of an index no read of runs uses: every query of runs still works, only
+    // the integrity scan notices, and its report is passed on. (This was a wrong free-list
+    // count in the header until schema 2: SQLite's quick_check skips the free list of a
+    // database whose schema has a view, such as `trials`.)
+    let path = db(&dir, "index.db");
     let mut bytes = closed_fixture(&path).await;
-    bytes[36..40].copy_from_slice(&7u32.to_be_bytes());
+    let pool = common::read_only_pool(&path).await;
+    let (root, page_size): (i64, i64) = sqlx::query_as(
+        "SELECT (SELECT rootpage FROM sqlite_master WHERE name = 'robots_by_parent'), \
+         (SELECT page_size FROM pragma_page_size)",
+    )
+    .fetch_one(&pool)
+    .await
+    .unwrap();
+    pool.close().await;
+    // An invalid b-tree page type.
+    bytes[((root - 1) * page_size) as usize] = 0x00;
     std::fs::write(&path, &bytes).unwrap();
     let reader = Store::open_read_only(&path).await.unwrap();
     assert_eq!(reader.runs().await.unwrap().len(), 1);
@@ -547,12 +559,12 @@ async fn a_corrupted_database_is_detected_and_left_as_it_is() {
     let msg = err.to_string();
     assert!(matches!(err, StoreError::Corrupt { .. }), "{msg}");
     assert!(
-        msg.contains("quick_check") && msg.contains("freelist"),
+        msg.contains("quick_check") && msg.contains(&format!("page {root}")),
         "{msg}"
     );
     assert!(
         std::fs::read(&path).unwrap() == bytes,
-        "freelist.db was modified by open"
+        "index.db was modified by open"
     );
 }
 

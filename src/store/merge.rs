@@ -24,7 +24,10 @@
 //!   reported as unfinished.
 
 use super::error::classify;
-use super::read::{GENERATION_COLUMNS, ROBOT_COLUMNS, RUN_COLUMNS, TRIAL_COLUMNS};
+use super::read::{
+    GENERATION_COLUMNS, ROBOT_COLUMNS, RUN_COLUMNS, TRIAL_COLUMNS, TRIAL_COLUMNS_AS_ROWS,
+    TRIAL_ROW_COLUMNS,
+};
 use super::rows::{RunRow, RunState, RunStatus};
 use super::{Store, StoreError};
 use crate::ids::robot_id;
@@ -670,6 +673,21 @@ async fn copy_in_transaction(
     let mut trials = BTreeMap::new();
     for (k, (path, ids)) in plan.iter().enumerate() {
         let s = format!("s{k}");
+        // A source of schema 2 or later has its trials in `trial_rows` with shared genomes,
+        // copied as they are; one of schema 1 has only the table `trials`, whose rows are
+        // copied with every genome stored (what that schema held).
+        let shares_genomes: i64 = sqlx::query(sqlx::AssertSqlSafe(format!(
+            "SELECT count(*) FROM {s}.sqlite_master WHERE type = 'table' AND name = 'trial_rows'"
+        )))
+        .fetch_one(&mut *tx)
+        .await
+        .map_err(|e| classify(path, "reading the schema", e))?
+        .get(0);
+        let trial_source = if shares_genomes > 0 {
+            format!("{TRIAL_ROW_COLUMNS} FROM {s}.trial_rows")
+        } else {
+            format!("{TRIAL_COLUMNS_AS_ROWS} FROM {s}.trials")
+        };
         for &id in ids {
             let ((rlo, rhi), (tlo, thi)) = ranges(id);
             let statements = [
@@ -687,8 +705,8 @@ async fn copy_in_transaction(
                      {s}.robots WHERE id >= {rlo} AND id < {rhi} ORDER BY id"
                 ),
                 format!(
-                    "INSERT INTO main.trials ({TRIAL_COLUMNS}) SELECT {TRIAL_COLUMNS} FROM \
-                     {s}.trials WHERE id >= {tlo} AND id < {thi} ORDER BY id"
+                    "INSERT INTO main.trial_rows ({TRIAL_ROW_COLUMNS}) SELECT {trial_source} \
+                     WHERE id >= {tlo} AND id < {thi} ORDER BY id"
                 ),
             ];
             let mut copied = 0;

@@ -68,6 +68,12 @@ const BUSY_TIMEOUT: Duration = Duration::from_secs(30);
 /// and before WAL is enabled, which sqlx's connect options do (they send `page_size` first).
 pub const PAGE_SIZE: u32 = 16384;
 
+/// The oldest schema version readers read as it is, without an upgrade: every migration after
+/// it keeps the tables and columns that readers select (0002 moved the trials to `trial_rows`
+/// and left a view `trials` with the old columns and values), so `status`, `lineage`,
+/// `export`, `report`, `serve` and `merge` read a schema-1 database unchanged.
+const READS_AS_IS_FROM: i64 = 1;
+
 /// Connections per pool: one writer at a time anyway (SQLite), a few readers in WAL mode.
 const MAX_CONNECTIONS: u32 = 4;
 
@@ -154,8 +160,9 @@ impl Store {
     }
 
     /// Opens an existing database for reading only (status, lineage, export, report). A
-    /// missing path is an error and creates nothing. The schema must be exactly this build's
-    /// (no unknown, modified or missing migrations). No integrity scan is made here (it reads
+    /// missing path is an error and creates nothing. The schema must be this build's (no
+    /// unknown or modified migrations), or an older one that reads the same
+    /// ([`READS_AS_IS_FROM`]). No integrity scan is made here (it reads
     /// the whole file); SQLite still reports corruption it meets as [`StoreError::Corrupt`],
     /// and [`Store::quick_check`] runs the scan on demand.
     pub async fn open_read_only(path: impl AsRef<Path>) -> Result<Store, StoreError> {
@@ -275,9 +282,10 @@ impl Store {
             }
         }
         if usage == SchemaUse::ReadAsIs
-            && let Some(m) = MIGRATOR
-                .iter()
-                .find(|m| !applied.iter().any(|r| r.get::<i64, _>(0) == m.version))
+            && let Some(m) = MIGRATOR.iter().find(|m| {
+                m.version <= READS_AS_IS_FROM
+                    && !applied.iter().any(|r| r.get::<i64, _>(0) == m.version)
+            })
         {
             return Err(StoreError::OlderSchema {
                 path: self.path.to_path_buf(),
@@ -313,7 +321,8 @@ impl Store {
 enum SchemaUse {
     /// About to be migrated: older is fine, an empty database too.
     Upgrade,
-    /// Read as it is: it must be exactly this build's schema.
+    /// Read as it is: it must be this build's schema, or an older one readers still read
+    /// ([`READS_AS_IS_FROM`]).
     ReadAsIs,
 }
 

@@ -20,6 +20,12 @@ pub(super) const GENERATION_COLUMNS: &str = "run_id, generation, environment_jso
 pub(super) const ROBOT_COLUMNS: &str =
     "id, run_id, generation, slot, parent_id, body, genome, fitness, before_fitness, seed";
 pub(super) const TRIAL_COLUMNS: &str = "id, robot_id, idx, kind, source_trial_id, genome, fitness";
+/// The stored columns of `trial_rows` (schema 2), where `trials` is a view resolving
+/// `genome_of`; and the same columns selected from a schema-1 `trials` table.
+pub(super) const TRIAL_ROW_COLUMNS: &str =
+    "id, robot_id, idx, kind, source_trial_id, genome, genome_of, fitness";
+pub(super) const TRIAL_COLUMNS_AS_ROWS: &str =
+    "id, robot_id, idx, kind, source_trial_id, genome, NULL AS genome_of, fitness";
 
 impl Store {
     /// Every run, by id.

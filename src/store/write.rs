@@ -8,6 +8,20 @@ use crate::ids::{robot_id, trial_id};
 use sqlx::sqlite::Sqlite;
 use sqlx::{Row, Transaction};
 
+/// Stores one trial (binds: id, robot id, index, kind, source trial id, genome, fitness). An
+/// inherited trial whose genome is bit for bit its source's (always, as the engine writes
+/// them) stores NULL and names the trial holding those bytes in `genome_of`: the source, or
+/// the source's own holder when the source is itself a shared copy, so the `trials` view
+/// resolves every genome with one lookup (migrations/0002_inherited_genomes.sql). Comparing
+/// the bytes here, not trusting the kind, keeps every stored value exact whatever is passed.
+pub(super) const INSERT_TRIAL: &str = "INSERT INTO trial_rows \
+    (id, robot_id, idx, kind, source_trial_id, genome, genome_of, fitness) \
+    SELECT ?1, ?2, ?3, ?4, ?5, CASE WHEN h.id IS NULL THEN ?6 END, h.id, ?7 \
+    FROM (SELECT 1) LEFT JOIN (\
+        SELECT g.id FROM trial_rows s JOIN trial_rows g ON g.id = coalesce(s.genome_of, s.id) \
+        WHERE ?4 = 'inherited' AND s.id = ?5 AND g.genome = ?6) h ON 1 \
+    RETURNING id";
+
 /// The ids given to a stored robot and its trials (in the order the trials were passed).
 pub type RobotIds = (i64, Vec<i64>);
 
@@ -188,25 +202,22 @@ impl Store {
         let robot_id: i64 = row.get(0);
         let mut trial_ids = Vec::with_capacity(trials.len());
         for t in trials {
-            let row = sqlx::query(
-                "INSERT INTO trials (id, robot_id, idx, kind, source_trial_id, genome, fitness) \
-                 VALUES (?, ?, ?, ?, ?, ?, ?) RETURNING id",
-            )
-            .bind(trial_id(robot_id, t.idx))
-            .bind(robot_id)
-            .bind(i64::from(t.idx))
-            .bind(t.kind.as_str())
-            .bind(t.source_trial_id)
-            .bind(genome::encode(&t.genome))
-            .bind(t.fitness)
-            .fetch_one(&mut **tx)
-            .await
-            .map_err(|e| {
-                self.err(
-                    format!("{}: trial {}", robot_what(robot, "storing"), t.idx),
-                    e,
-                )
-            })?;
+            let row = sqlx::query(INSERT_TRIAL)
+                .bind(trial_id(robot_id, t.idx))
+                .bind(robot_id)
+                .bind(i64::from(t.idx))
+                .bind(t.kind.as_str())
+                .bind(t.source_trial_id)
+                .bind(genome::encode(&t.genome))
+                .bind(t.fitness)
+                .fetch_one(&mut **tx)
+                .await
+                .map_err(|e| {
+                    self.err(
+                        format!("{}: trial {}", robot_what(robot, "storing"), t.idx),
+                        e,
+                    )
+                })?;
             trial_ids.push(row.get(0));
         }
         Ok((robot_id, trial_ids))
