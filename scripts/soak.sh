@@ -65,7 +65,7 @@ awk -F, 'NR > 1 && $2 != "" {
 }
 END {
     if (last == "") { print "soak: no samples"; exit 1 }
-    printf "RSS at %d s: %.1f MB; at %d s: %.1f MB; ratio %.3f; robots stored %s\n",
+    printf "RSS at %d s: %.1f MiB; at %d s: %.1f MiB; ratio %.3f; robots stored %s\n",
         t10, at10 / 1024, tl, last / 1024, last / at10, robots
 }' "$csv"
 echo "samples: $csv"
