@@ -103,6 +103,14 @@ fn inherited_trials_store_their_genome_once_and_read_back_bit_for_bit() {
         ),
         0
     );
+    // A merge copies the stored rows as they are: the same sharing, the same content.
+    let merged = dir.path().join("merged.db");
+    run_ok(&["merge", s(&merged), s(&db)]);
+    assert_eq!(
+        one(&merged, "SELECT count(*) FROM trial_rows WHERE genome IS NULL"),
+        inherited
+    );
+    assert_eq!(rows(&merged), rows(&db));
     // Replays re-simulate from the resolved genome and reproduce the stored fitness.
     let (robot, trial) = rt().block_on(async {
         let pool = read_only_pool(&db).await;
