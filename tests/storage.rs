@@ -107,7 +107,10 @@ fn inherited_trials_store_their_genome_once_and_read_back_bit_for_bit() {
     let merged = dir.path().join("merged.db");
     run_ok(&["merge", s(&merged), s(&db)]);
     assert_eq!(
-        one(&merged, "SELECT count(*) FROM trial_rows WHERE genome IS NULL"),
+        one(
+            &merged,
+            "SELECT count(*) FROM trial_rows WHERE genome IS NULL"
+        ),
         inherited
     );
     assert_eq!(rows(&merged), rows(&db));
