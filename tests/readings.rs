@@ -697,6 +697,64 @@ fn a_shared_generation_rng_gives_every_robot_of_a_generation_one_stream() {
     }
 }
 
+/// The lifetimes of seeds 0-19 of one learner on `life`, on two threads: seed `s` starts from
+/// a uniform random genome of its own stream (`inclusive`: drawn from [-1, 1] rather than
+/// [-1, 1), as each measurement below was first made) with learner seed `100 + s`.
+fn lifetimes_of_20_seeds(spec: &LearnerSpec, life: &Lifetime, inclusive: bool) -> Vec<Vec<Trial>> {
+    std::thread::scope(|sc| {
+        let hs: Vec<_> = (0..2u64)
+            .map(|half| {
+                sc.spawn(move || {
+                    (0..10u64)
+                        .map(|i| {
+                            let s = 2 * i + half;
+                            let mut rng = seed::rng(seed::derive(s, 0, 0, seed::Purpose::Genome));
+                            let genome = (0..param_count(INPUTS))
+                                .map(|_| {
+                                    if inclusive {
+                                        rng.random_range(-1.0..=1.0)
+                                    } else {
+                                        rng.random_range(-1.0..1.0)
+                                    }
+                                })
+                                .collect();
+                            let start = Seed {
+                                genome,
+                                kind: TrialKind::Initial,
+                                source: None,
+                            };
+                            let mut l = driver::build(spec, life, vec![start], 100 + s).unwrap();
+                            driver::live(l.as_mut(), life)
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        hs.into_iter().flat_map(|h| h.join().unwrap()).collect()
+    })
+}
+
+/// The median of an even-length sample.
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    (v[v.len() / 2 - 1] + v[v.len() / 2]) / 2.0
+}
+
+/// The median over lifetimes of the best fitness among the first `n` trials.
+fn median_best_after(lifetimes: &[Vec<Trial>], n: usize) -> f64 {
+    median(
+        lifetimes
+            .iter()
+            .map(|t| {
+                t[..n]
+                    .iter()
+                    .map(|x| x.fitness.unwrap())
+                    .fold(f64::NEG_INFINITY, f64::max)
+            })
+            .collect(),
+    )
+}
+
 /// Median over 20 seeds of one body's DDPG lifetime (best fitness so far after episodes 1, 10,
 /// 25, 49 and the final re-run) for each reading of the optimiser: the figures in
 /// docs/FIDELITY.md. `cargo test --release --test readings ddpg_curves -- --ignored
@@ -731,52 +789,9 @@ fn ddpg_curves_by_reading() {
             },
         ),
     ];
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        (v[v.len() / 2 - 1] + v[v.len() / 2]) / 2.0
-    };
     for (name, config) in readings {
-        let lifetimes: Vec<Vec<Trial>> = std::thread::scope(|sc| {
-            let hs: Vec<_> = (0..2u64)
-                .map(|half| {
-                    let (life, config) = (&life, &config);
-                    sc.spawn(move || {
-                        (0..10u64)
-                            .map(|i| {
-                                let s = 2 * i + half;
-                                let mut rng =
-                                    seed::rng(seed::derive(s, 0, 0, seed::Purpose::Genome));
-                                let start = Seed {
-                                    genome: (0..param_count(INPUTS))
-                                        .map(|_| rng.random_range(-1.0..=1.0))
-                                        .collect(),
-                                    kind: TrialKind::Initial,
-                                    source: None,
-                                };
-                                let spec = LearnerSpec::Rl(config.clone());
-                                let mut l =
-                                    driver::build(&spec, life, vec![start], 100 + s).unwrap();
-                                driver::live(l.as_mut(), life)
-                            })
-                            .collect::<Vec<_>>()
-                    })
-                })
-                .collect();
-            hs.into_iter().flat_map(|h| h.join().unwrap()).collect()
-        });
-        let best_after = |n: usize| {
-            median(
-                lifetimes
-                    .iter()
-                    .map(|t| {
-                        t[..n]
-                            .iter()
-                            .map(|x| x.fitness.unwrap())
-                            .fold(f64::NEG_INFINITY, f64::max)
-                    })
-                    .collect(),
-            )
-        };
+        let lifetimes = lifetimes_of_20_seeds(&LearnerSpec::Rl(config), &life, true);
+        let best_after = |n| median_best_after(&lifetimes, n);
         let rerun = median(lifetimes.iter().map(|t| t[49].fitness.unwrap()).collect());
         let first = median(lifetimes.iter().map(|t| t[0].fitness.unwrap()).collect());
         println!(
@@ -826,52 +841,9 @@ fn bo_curves_by_reading() {
             },
         ),
     ];
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        (v[v.len() / 2 - 1] + v[v.len() / 2]) / 2.0
-    };
     for (name, config) in readings {
-        let lifetimes: Vec<Vec<Trial>> = std::thread::scope(|sc| {
-            let hs: Vec<_> = (0..2u64)
-                .map(|half| {
-                    let (life, config) = (&life, &config);
-                    sc.spawn(move || {
-                        (0..10u64)
-                            .map(|i| {
-                                let s = 2 * i + half;
-                                let mut rng =
-                                    seed::rng(seed::derive(s, 0, 0, seed::Purpose::Genome));
-                                let start = Seed {
-                                    genome: (0..param_count(INPUTS))
-                                        .map(|_| rng.random_range(-1.0..1.0))
-                                        .collect(),
-                                    kind: TrialKind::Initial,
-                                    source: None,
-                                };
-                                let spec = LearnerSpec::Bo(config.clone());
-                                let mut l =
-                                    driver::build(&spec, life, vec![start], 100 + s).unwrap();
-                                driver::live(l.as_mut(), life)
-                            })
-                            .collect::<Vec<_>>()
-                    })
-                })
-                .collect();
-            hs.into_iter().flat_map(|h| h.join().unwrap()).collect()
-        });
-        let best_after = |n: usize| {
-            median(
-                lifetimes
-                    .iter()
-                    .map(|t| {
-                        t[..n]
-                            .iter()
-                            .map(|x| x.fitness.unwrap())
-                            .fold(f64::NEG_INFINITY, f64::max)
-                    })
-                    .collect(),
-            )
-        };
+        let lifetimes = lifetimes_of_20_seeds(&LearnerSpec::Bo(config), &life, false);
+        let best_after = |n| median_best_after(&lifetimes, n);
         println!(
             "{name}: median best after 10 trials {:.3}, after 50 {:.3}",
             best_after(10),
