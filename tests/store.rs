@@ -463,6 +463,75 @@ async fn a_read_only_directory_and_a_write_protected_database_get_clear_errors()
     }
 }
 
+/// A WAL database needs a `-shm` file beside it even to be read, so in a directory nobody may
+/// write into (an archive, a read-only mount) SQLite cannot open it. Readers then read the
+/// file as immutable, which is exact when its `-wal` holds nothing; with rows still in the
+/// `-wal` they refuse with the read-only error instead of reading a stale file.
+#[tokio::test]
+async fn a_database_in_a_read_only_directory_is_read_unless_its_wal_holds_rows() {
+    use std::os::unix::fs::PermissionsExt;
+    const TEST: &str = "a_database_in_a_read_only_directory_is_read_unless_its_wal_holds_rows";
+    let dir = tempfile::tempdir().unwrap();
+    let volume = dir.path().join("volume");
+    std::fs::create_dir(&volume).unwrap();
+    // Closed: every row is in the main file, no -wal left.
+    let closed = volume.join("closed.db");
+    let s = Store::open(&closed).await.unwrap();
+    s.create_run(&new_run("c", 0)).await.unwrap();
+    s.create_run(&new_run("c", 1)).await.unwrap();
+    s.close().await;
+    // A copy taken while its writer was open: its last run is only in the -wal.
+    let live = db(&dir, "live.db");
+    let s = Store::open(&live).await.unwrap();
+    s.create_run(&new_run("c", 0)).await.unwrap();
+    for ext in ["", "-wal"] {
+        std::fs::copy(
+            format!("{}{ext}", live.display()),
+            format!("{}/pending.db{ext}", volume.display()),
+        )
+        .unwrap();
+    }
+    s.close().await;
+    assert!(
+        std::fs::metadata(volume.join("pending.db-wal"))
+            .unwrap()
+            .len()
+            > 0
+    );
+    let before = std::fs::read(&closed).unwrap();
+    let (ro, _mount) = if common::is_root() {
+        match common::ReadOnlyMount::new(&volume, &dir.path().join("ro")) {
+            Ok(m) => (m.path.clone(), Some(m)),
+            Err(why) => return common::cannot_set_up(TEST, &why),
+        }
+    } else {
+        std::fs::set_permissions(&volume, std::fs::Permissions::from_mode(0o555)).unwrap();
+        (volume.clone(), None)
+    };
+    assert!(
+        std::fs::write(ro.join("probe"), b"x").is_err(),
+        "the directory is writable"
+    );
+
+    let reader = Store::open_read_only(ro.join("closed.db")).await.unwrap();
+    assert_eq!(reader.runs().await.unwrap().len(), 2);
+    reader.close().await;
+    assert!(
+        std::fs::read(&closed).unwrap() == before,
+        "closed.db was modified"
+    );
+    assert!(!volume.join("closed.db-shm").exists() && !volume.join("closed.db-wal").exists());
+
+    let err = Store::open_read_only(ro.join("pending.db"))
+        .await
+        .unwrap_err();
+    assert!(matches!(err, StoreError::ReadOnly { .. }), "{err}");
+    assert!(err.to_string().contains("pending.db"), "{err}");
+    if !common::is_root() {
+        std::fs::set_permissions(&volume, std::fs::Permissions::from_mode(0o755)).unwrap();
+    }
+}
+
 #[tokio::test]
 async fn a_missing_directory_is_named() {
     let dir = tempfile::tempdir().unwrap();

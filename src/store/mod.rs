@@ -120,7 +120,7 @@ impl Store {
             // Inspect through a read-only connection first: a foreign, newer or corrupted
             // database is reported without a single byte written to it (switching to WAL
             // alone would rewrite the header).
-            let probe = Store::connect_read_only(path.clone()).await?;
+            let probe = Store::connect_read_only(path.clone(), false).await?;
             let checked = probe.check_schema(SchemaUse::Upgrade).await;
             let checked = match checked {
                 Ok(()) => probe.quick_check().await,
@@ -170,15 +170,29 @@ impl Store {
         if !check_file(&path)? {
             return Err(StoreError::Missing { path });
         }
-        let store = Store::connect_read_only(path).await?;
-        store.check_schema(SchemaUse::ReadAsIs).await?;
-        Ok(store)
+        let store = Store::connect_read_only(path.clone(), false).await?;
+        match store.check_schema(SchemaUse::ReadAsIs).await {
+            Ok(()) => Ok(store),
+            // A WAL database in a directory this process cannot write (a read-only mount, an
+            // archive): SQLite cannot create the `-shm` file every WAL reader needs. With no
+            // `-wal` content the main file holds every committed row, and no writer can be
+            // running (it would need to create the `-wal` here), so reading it as immutable
+            // is exact. With `-wal` content it would not be: the original error stands.
+            Err(StoreError::ReadOnly { .. }) if !has_wal_content(&path) => {
+                store.pool.close().await;
+                let store = Store::connect_read_only(path, true).await?;
+                store.check_schema(SchemaUse::ReadAsIs).await?;
+                Ok(store)
+            }
+            Err(e) => Err(e),
+        }
     }
 
-    async fn connect_read_only(path: PathBuf) -> Result<Store, StoreError> {
+    async fn connect_read_only(path: PathBuf, immutable: bool) -> Result<Store, StoreError> {
         let options = SqliteConnectOptions::new()
             .filename(&path)
             .read_only(true)
+            .immutable(immutable)
             .create_if_missing(false)
             .busy_timeout(BUSY_TIMEOUT);
         let pool = connect(&path, options).await?;
@@ -371,6 +385,17 @@ fn check_file(path: &Path) -> Result<bool, StoreError> {
 }
 
 /// Opens the pool; its first connection runs the pragmas, so open-time failures surface here.
+/// Whether `DB-wal` beside the database holds anything (committed rows not yet checkpointed
+/// into the main file). An unreadable one counts as holding something.
+fn has_wal_content(path: &Path) -> bool {
+    let mut wal = path.as_os_str().to_owned();
+    wal.push("-wal");
+    match std::fs::metadata(std::path::PathBuf::from(wal)) {
+        Ok(m) => m.len() > 0,
+        Err(e) => e.kind() != std::io::ErrorKind::NotFound,
+    }
+}
+
 async fn connect(path: &Path, options: SqliteConnectOptions) -> Result<SqlitePool, StoreError> {
     SqlitePoolOptions::new()
         .max_connections(MAX_CONNECTIONS)
