@@ -17,7 +17,18 @@ use std::path::{Path, PathBuf};
 /// The held lock; dropping it (or the process ending) releases it.
 #[derive(Debug)]
 pub(crate) struct WriterLock {
-    _file: File,
+    file: File,
+}
+
+impl Drop for WriterLock {
+    /// Unlocks explicitly rather than by closing the file: a `flock` belongs to the open file
+    /// description, which a child process forked meanwhile (any `Command` of this process, in
+    /// the moment between its fork and its exec) shares, so closing only this descriptor could
+    /// leave the database locked for a moment after `close`, and a reopen in that moment
+    /// would be refused. `LOCK_UN` releases it for every sharer at once.
+    fn drop(&mut self) {
+        let _ = self.file.unlock();
+    }
 }
 
 /// The lock file's path for a database: the database path with `.lock` appended.
@@ -76,7 +87,7 @@ impl WriterLock {
             .and_then(|()| file.rewind())
             .and_then(|()| file.write_all(who.as_bytes()))
             .and_then(|()| file.flush());
-        Ok(WriterLock { _file: file })
+        Ok(WriterLock { file })
     }
 }
 
@@ -103,6 +114,41 @@ fn hostname() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// While other threads spawn processes (which share this process's open files between
+    /// their fork and their exec), a dropped lock is free at once: reacquiring it right away
+    /// never meets a child's copy.
+    #[test]
+    fn a_dropped_lock_is_free_at_once_while_children_are_spawned() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("x.db");
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let spawners: Vec<_> = (0..2)
+            .map(|_| {
+                let stop = stop.clone();
+                std::thread::spawn(move || {
+                    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                        let _ = std::process::Command::new("true").status();
+                    }
+                })
+            })
+            .collect();
+        let mut refused = 0;
+        for _ in 0..3000 {
+            match WriterLock::acquire(&db) {
+                Ok(lock) => drop(lock),
+                Err(_) => refused += 1,
+            }
+        }
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        for s in spawners {
+            s.join().unwrap();
+        }
+        assert_eq!(
+            refused, 0,
+            "a released lock was still held by a spawned child"
+        );
+    }
 
     #[test]
     fn a_second_lock_on_the_same_database_is_refused_and_names_the_holder() {
