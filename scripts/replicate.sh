@@ -2,7 +2,10 @@
 # Runs a reduced-scale replication set, one database per environment, then draws its report.
 #   scripts/replicate.sh                        scenarios/replication/ (all 24 conditions, 5 runs each)
 #   SET=replication-bo20 scripts/replicate.sh   scenarios/replication-bo20/ (BO only, 20 runs each)
+#   SET=replication2-paper | replication2-authors | replication2-lifetime   the second round
 # Databases go to ${OUT:-$SET}/, figures and CSV to docs/$SET/ (PNG committed, SVG ignored).
+# BIN=path runs a fixed binary instead of building this checkout (so every database of a set
+# comes from one binary, as docs/REPLICATION.md records); NICE=n runs it under nice; THREADS=n.
 # Interrupt it at any time: running it again resumes every unfinished database and skips
 # finished ones.
 set -euo pipefail
@@ -10,11 +13,16 @@ cd "$(dirname "$0")/.."
 set_name=${SET:-replication}
 out=${OUT:-$set_name}
 mkdir -p "$out"
-cargo build --release
+if [ -z "${BIN:-}" ]; then
+    cargo build --release
+fi
+bin=${BIN:-./target/release/lamarck}
 for f in scenarios/"$set_name"/*.toml; do
     name=$(basename "$f" .toml)
-    echo "== $name"
-    ./target/release/lamarck run "$f" --db "$out/$name.db" ${THREADS:+--threads "$THREADS"}
+    echo "== $name $(date -u +%T)"
+    nice -n "${NICE:-0}" "$bin" run "$f" --db "$out/$name.db" ${THREADS:+--threads "$THREADS"}
 done
-./target/release/lamarck report --db "$out"/*.db --out "docs/$set_name"
-./target/release/lamarck fixed-robots --db "$out/bidirectional-sensor.db" --out "docs/$set_name/fixed"
+"$bin" report --db "$out"/*.db --out "docs/$set_name"
+if [ -f "$out/bidirectional-sensor.db" ]; then
+    "$bin" fixed-robots --db "$out/bidirectional-sensor.db" --out "docs/$set_name/fixed"
+fi
