@@ -149,6 +149,20 @@ impl Condition {
         }
     }
 
+    /// The same condition, label kept, with every override section dropped: built from
+    /// [`Condition::new`], so an override section added there is dropped here too.
+    pub fn without_overrides(&self) -> Condition {
+        Condition {
+            label: self.label.clone(),
+            ..Condition::new(
+                self.learner,
+                self.inheritance,
+                self.environment,
+                self.change,
+            )
+        }
+    }
+
     /// A stable name, e.g. `bo-lamarckian-rugged-c10`, used in the database and reports.
     pub fn name(&self) -> String {
         let l = match self.learner {

@@ -268,16 +268,7 @@ pub(super) fn validate_overrides(
         }
         // The merged scenario must pass the top-level checks (ranges of every value).
         let mut lone = s.for_condition(c);
-        lone.conditions = vec![Condition {
-            learn: None,
-            evolution: None,
-            episode: None,
-            sensing: None,
-            terrain: None,
-            bo: None,
-            ddpg: None,
-            ..c.clone()
-        }];
+        lone.conditions = vec![c.without_overrides()];
         lone.validate(text, origin).map_err(|e| match e {
             ScenarioError::Invalid { field, message, .. } => {
                 let (section, key) = field.split_once('.').unwrap_or(("", field.as_str()));
