@@ -4,8 +4,8 @@
 use lamarck::episode::Goal;
 use lamarck::learn::TrialKind;
 use lamarck::store::{
-    GenStats, GenerationRow, GenerationStats, LineageStore, NewRobot, NewRun, NewTrial, RunState,
-    Store, StoreError, write_generation_stats_csv,
+    GenStats, GenerationRow, GenerationStats, LineageStore, NewRobot, NewRun, NewTrial, RobotIds,
+    RunState, Store, StoreError, StoreHandle, write_generation_stats_csv,
 };
 use std::path::{Path, PathBuf};
 
@@ -891,6 +891,39 @@ async fn let_tasks_send() {
     }
 }
 
+/// Tasks that each insert robot `slot` of generation 0 (fitness = slot, two own trials),
+/// holding their own clone of `handle`.
+fn queue_robots(
+    handle: &StoreHandle,
+    run_id: i64,
+    n: u32,
+) -> tokio::task::JoinSet<Result<RobotIds, StoreError>> {
+    let mut tasks = tokio::task::JoinSet::new();
+    for slot in 0..n {
+        let h = handle.clone();
+        tasks.spawn(async move {
+            h.insert_robot(
+                robot(run_id, 0, slot, None, f64::from(slot)),
+                own_trials(u64::from(slot), &[1.0, 2.0]),
+            )
+            .await
+        });
+    }
+    tasks
+}
+
+/// Every one of the `n` queued robots is stored, in slot order, with its two trials.
+async fn assert_all_stored(store: &Store, run_id: i64, n: u32) {
+    let stored = store.robots(run_id, 0).await.unwrap();
+    assert_eq!(stored.len(), n as usize);
+    assert!(
+        stored
+            .iter()
+            .enumerate()
+            .all(|(i, s)| s.robot.robot.slot == i as u32 && s.trials.len() == 2)
+    );
+}
+
 #[tokio::test]
 async fn shutdown_commits_everything_queued_before_it() {
     let dir = tempfile::tempdir().unwrap();
@@ -902,15 +935,7 @@ async fn shutdown_commits_everything_queued_before_it() {
         .await
         .unwrap();
     let n = 60u32;
-    let mut tasks = tokio::task::JoinSet::new();
-    for slot in 0..n {
-        let h = handle.clone();
-        tasks.spawn(async move {
-            let r = robot(run_id, 0, slot, None, f64::from(slot));
-            h.insert_robot(r, own_trials(u64::from(slot), &[1.0, 2.0]))
-                .await
-        });
-    }
+    let mut tasks = queue_robots(&handle, run_id, n);
     let_tasks_send().await;
     handle.shutdown().await.unwrap();
     let mut ok = 0;
@@ -920,14 +945,7 @@ async fn shutdown_commits_everything_queued_before_it() {
         ok += 1;
     }
     assert_eq!(ok, n);
-    let stored = store.robots(run_id, 0).await.unwrap();
-    assert_eq!(stored.len(), n as usize);
-    assert!(
-        stored
-            .iter()
-            .enumerate()
-            .all(|(i, s)| s.robot.robot.slot == i as u32 && s.trials.len() == 2)
-    );
+    assert_all_stored(&store, run_id, n).await;
     let err = handle.flush().await.unwrap_err();
     assert!(matches!(err, StoreError::WriterStopped { .. }), "{err}");
 }
@@ -986,17 +1004,7 @@ async fn dropping_every_handle_commits_what_was_queued_and_ends_the_writer() {
     // 40 robots queued by tasks holding the only other handles; the original handle is
     // dropped while they wait, so the writer ends only when the last of them has its answer.
     let n = 40u32;
-    let mut tasks = tokio::task::JoinSet::new();
-    for slot in 0..n {
-        let h = handle.clone();
-        tasks.spawn(async move {
-            h.insert_robot(
-                robot(run_id, 0, slot, None, f64::from(slot)),
-                own_trials(u64::from(slot), &[1.0, 2.0]),
-            )
-            .await
-        });
-    }
+    let mut tasks = queue_robots(&handle, run_id, n);
     let_tasks_send().await;
     drop(handle);
     while let Some(res) = tasks.join_next().await {
@@ -1008,14 +1016,7 @@ async fn dropping_every_handle_commits_what_was_queued_and_ends_the_writer() {
         .await
         .expect("the writer task ends once every handle is dropped")
         .expect("the writer task did not panic");
-    let stored = store.robots(run_id, 0).await.unwrap();
-    assert_eq!(stored.len(), n as usize);
-    assert!(
-        stored
-            .iter()
-            .enumerate()
-            .all(|(i, s)| s.robot.robot.slot == i as u32 && s.trials.len() == 2)
-    );
+    assert_all_stored(&store, run_id, n).await;
 }
 
 /// Builds the same content, storing generation 1's robots in the given slot order; with
