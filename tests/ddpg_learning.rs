@@ -182,10 +182,8 @@ const BANDIT_TARGET: f32 = 0.8;
 /// transitions, with the paper's settings apart from `config`.
 fn bandit_error(config: &DdpgConfig, k: u64) -> (f32, f32) {
     const N_ACT: usize = 3;
+    let start = random_seed(1000 + k).genome;
     let mut rng = seed::rng(seed::derive(1000 + k, 0, 0, seed::Purpose::Analysis));
-    let start: Vec<f64> = (0..param_count(INPUTS))
-        .map(|_| rng.random_range(-1.0..1.0))
-        .collect();
     let mut agent = Agent::new(config, N_ACT, INPUTS, &start, k);
     let mut obs = || -> Vec<f32> {
         (0..N_ACT * INPUTS)
@@ -211,12 +209,14 @@ fn bandit_error(config: &DdpgConfig, k: u64) -> (f32, f32) {
         agent.observe(&s, &a, r, &s2);
         s = s2;
     }
-    (before, error(&mut agent, &mut a))
+    let after = error(&mut agent, &mut a);
+    println!("seed {k}: action error {before:.4} -> {after:.4}");
+    (before, after)
 }
 
 /// Pins that the DDPG agent learns, with the paper's settings and a lifetime's transitions:
 /// on 4 seeds the mean action error falls to under a third of its start, and below 0.1 on
-/// every seed (measured: from 0.12-0.36 to 0.034-0.043, a ratio of 0.10-0.30; the floor near
+/// every seed (measured: from 0.14-0.26 to 0.034-0.043, a ratio of 0.14-0.25; the floor near
 /// 0.035 is the spread of actions across random observations). The control with a learning rate of 0, run through
 /// the same loop, leaves every action where it was (ratio exactly 1), so it fails both bounds.
 /// Without a critic that fits the rewards, or an actor step that climbs the critic's action
