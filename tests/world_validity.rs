@@ -119,13 +119,19 @@ fn dropped_blocks_come_to_rest() {
     );
 }
 
+/// An ignored printing test's size setting: the environment variable `name` if it parses,
+/// else `default`.
+fn env_or(name: &str, default: usize) -> usize {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
 #[test]
 #[ignore]
 fn print_creep() {
-    let n: usize = std::env::var("N")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(100);
+    let n = env_or("N", 100);
     let bodies = validity::random_bodies(n, 1010);
     let t = std::time::Instant::now();
     let f = validity::creep(&bodies);
@@ -145,10 +151,7 @@ fn print_worst_creep() {
     use lamarck::brain::Brain;
     use lamarck::episode::{self, EpisodeSpec};
     use lamarck::terrain::Terrain;
-    let n: usize = std::env::var("N")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(100);
+    let n = env_or("N", 100);
     let bodies = validity::random_bodies(n, 1010);
     let mut rows = Vec::new();
     for b in &bodies {
@@ -211,10 +214,7 @@ fn print_worst_creep() {
     if std::env::var("SORT_LATE").is_ok() {
         rows.sort_by(|a, b| (b.6 - b.5).abs().total_cmp(&(a.6 - a.5).abs()));
     }
-    let top: usize = std::env::var("TOP")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(12);
+    let top = env_or("TOP", 12);
     for r in rows.iter().take(top) {
         println!(
             "{} bias {:+} d50 {:+.3} d100 {:+.3} d250 {:+.3} d500 {:+.3} vmax100 {:.4} vmax250 {:.4} vmax500 {:.4}",
@@ -279,10 +279,7 @@ fn print_settle() {
 #[test]
 #[ignore]
 fn print_mirror_landscape() {
-    let n: usize = std::env::var("N")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(100);
+    let n = env_or("N", 100);
     let bodies = validity::random_bodies(n, 1011);
     let t = std::time::Instant::now();
     println!("mirror {:?}", validity::mirror(&bodies, 1012));
