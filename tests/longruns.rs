@@ -102,6 +102,74 @@ fn a_run_killed_by_sigkill_resumes_at_once_without_a_stale_lock() {
     );
 }
 
+/// `status`'s lines for runs in progress with at least one finished generation, as
+/// (generations column, pace, time left): the two columns before `world`.
+fn timed_running(db: &Path) -> Vec<(String, String, String)> {
+    let out = run(&["status", "--db", s(db)]);
+    if !out.status.success() {
+        return Vec::new();
+    }
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let c: Vec<&str> = l.split_whitespace().collect();
+            let n = c.len();
+            let done: u32 = c.get(4)?.split('/').next()?.parse().ok()?;
+            (c[3] == "running" && done >= 1)
+                .then(|| (c[4].to_string(), c[n - 3].to_string(), c[n - 2].to_string()))
+        })
+        .collect()
+}
+
+#[test]
+fn status_shows_a_running_runs_pace_and_time_left_and_the_results_stay_identical() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = longer_tiny(d, 8);
+    let reference = d.join("reference.db");
+    run_ok(&["run", s(&sc), "--db", s(&reference), "--threads", "2"]);
+    // Finished runs show no pace.
+    let finished = stdout_ok(&["status", "--db", s(&reference)]);
+    assert!(
+        finished.lines().skip(1).all(|l| {
+            let c: Vec<&str> = l.split_whitespace().collect();
+            c.len() > 3 && c[c.len() - 3..c.len() - 1] == ["-", "-"]
+        }),
+        "{finished}"
+    );
+
+    let db = d.join("p.db");
+    let mut first = spawn(&["run", s(&sc), "--db", s(&db), "--threads", "2"]);
+    let t0 = Instant::now();
+    // Stop the run once some run has a finished (so timed) generation and is still going.
+    while timed_running(&db).is_empty() {
+        assert!(first.try_wait().unwrap().is_none(), "the run ended first");
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "no generation finished"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    first.kill().unwrap();
+    first.wait().unwrap();
+    let timed = timed_running(&db);
+    assert!(
+        !timed.is_empty(),
+        "a run in progress with a finished generation"
+    );
+    for (gens, pace, left) in &timed {
+        assert_ne!(pace, "-", "a run at {gens} has a pace");
+        assert_ne!(left, "-", "and a time left");
+    }
+    // The timings are not results: the resumed database equals the uninterrupted one.
+    run_ok(&["resume", "--db", s(&db), "--threads", "2"]);
+    assert!(
+        dump(&db) == dump(&reference),
+        "the resumed database differs"
+    );
+}
+
 /// A database's page size, read through a read-only connection.
 fn page_size(db: &Path) -> i64 {
     rt().block_on(async {

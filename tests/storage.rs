@@ -360,7 +360,7 @@ fn a_schema_1_database_reads_merges_resumes_and_upgrades_to_the_same_rows() {
     schema_1_copy(&reference, &cut, Some(2));
     assert!(rows(&cut) != rows(&reference));
     run_ok(&["resume", "--db", s(&cut), "--threads", "2"]);
-    assert!(dump(&cut).starts_with("schema migrations 1,2\n"));
+    assert!(dump(&cut).starts_with("schema migrations 1,2,3\n"));
     assert_eq!(
         rows(&cut),
         rows(&reference),

@@ -1,21 +1,36 @@
 //! The text tables of `status`, `lineage` and `export`, and of the summary after a run: the
 //! presentation of the store's read model, kept beside the commands that print it.
 
-use lamarck::store::{Store, StoreError};
+use lamarck::store::{RunState, Store, StoreError};
 
-/// One line per run: condition, repetition, status, generations, best fitness.
+/// One line per run: condition, repetition, status, generations, best fitness, and for a
+/// run in progress its pace (wall time per generation over its last timed generations) and
+/// the time it has left at that pace.
 pub async fn status_lines(store: &Store) -> Result<Vec<String>, StoreError> {
     let rows = store.status().await?;
+    let paces = store.run_paces().await?;
     // The world version is per file (store::model); a column rather than a line of its own, so
     // that the table stays one header and one line per run for scripts that read it.
     let world = store.world_version().await?;
     let mut out = vec![format!(
-        "{:>4}  {:<34} {:>4}  {:<11} {:>11}  {:>8}  {:>10}  {:>5}",
-        "run", "condition", "rep", "status", "generations", "robots", "best", "world"
+        "{:>4}  {:<34} {:>4}  {:<11} {:>11}  {:>8}  {:>10}  {:>8}  {:>8}  {:>5}",
+        "run",
+        "condition",
+        "rep",
+        "status",
+        "generations",
+        "robots",
+        "best",
+        "pace/gen",
+        "left",
+        "world"
     )];
     for r in rows {
+        let pace = paces
+            .get(&r.run_id)
+            .filter(|_| r.status == RunState::Running);
         out.push(format!(
-            "{:>4}  {:<34} {:>4}  {:<11} {:>5}/{:<5}  {:>8}  {:>10}  {:>5}",
+            "{:>4}  {:<34} {:>4}  {:<11} {:>5}/{:<5}  {:>8}  {:>10}  {:>8}  {:>8}  {:>5}",
             r.run_id,
             r.condition,
             r.repetition,
@@ -26,10 +41,37 @@ pub async fn status_lines(store: &Store) -> Result<Vec<String>, StoreError> {
             r.best_fitness
                 .map(|f| format!("{f:.3}"))
                 .unwrap_or_else(|| "-".into()),
+            pace.map(|p| compact_duration(p.seconds_per_generation))
+                .unwrap_or_else(|| "-".into()),
+            pace.map(|p| compact_duration(p.seconds_left(
+                r.generations_done,
+                r.generations_planned,
+                r.robots
+            )))
+            .unwrap_or_else(|| "-".into()),
             world
         ));
     }
     Ok(out)
+}
+
+/// Seconds as one word ("3d04h", "2h05m", "4m10s", "12s"), so that the status table
+/// stays split by whitespace.
+fn compact_duration(secs: f64) -> String {
+    if !secs.is_finite() {
+        return "?".into();
+    }
+    let s = secs.round().max(0.0) as u64;
+    let (d, h, m, sec) = (s / 86_400, s / 3600 % 24, s / 60 % 60, s % 60);
+    if d > 0 {
+        format!("{d}d{h:02}h")
+    } else if h > 0 {
+        format!("{h}h{m:02}m")
+    } else if m > 0 {
+        format!("{m}m{sec:02}s")
+    } else {
+        format!("{sec}s")
+    }
 }
 
 /// A robot's ancestry, the robot first; empty when there is no such robot.
@@ -68,4 +110,21 @@ pub async fn export_csv(store: &Store) -> Result<String, StoreError> {
     lamarck::store::write_generation_stats_csv(&mut out, &stats)
         .expect("writing to memory cannot fail");
     Ok(String::from_utf8(out).expect("the CSV is UTF-8"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::compact_duration;
+
+    #[test]
+    fn durations_in_the_status_table_are_one_word() {
+        assert_eq!(compact_duration(12.4), "12s");
+        assert_eq!(compact_duration(250.0), "4m10s");
+        assert_eq!(compact_duration(7500.0), "2h05m");
+        assert_eq!(
+            compact_duration(3.0 * 86_400.0 + 4.0 * 3600.0 + 59.0),
+            "3d04h"
+        );
+        assert_eq!(compact_duration(f64::NAN), "?");
+    }
 }

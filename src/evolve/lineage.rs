@@ -15,8 +15,8 @@ use super::robot::{RobotOrder, RobotReport};
 use crate::ids::{robot_id, trial_id};
 use crate::scenario::{Scenario, Task, stable_hash};
 use crate::store::{
-    GenerationRow, GenerationStats, NewRobot, NewRun, NewTrial, Run, RunState, Store, StoreHandle,
-    StoredRobot, TrialRow,
+    GenerationRow, GenerationStats, GenerationTiming, NewRobot, NewRun, NewTrial, Run, RunState,
+    Store, StoreHandle, StoredRobot, TrialRow,
 };
 use std::path::Path;
 
@@ -308,6 +308,27 @@ impl Lineage {
         };
         self.writer()
             .finish_generation(run_id, generation as u32, stats)
+            .await?;
+        Ok(())
+    }
+
+    /// Stores how long a generation took on the wall clock and how many of its robots were
+    /// computed in that time (its timing, which no result depends on).
+    pub async fn record_timing(
+        &self,
+        run_id: i64,
+        generation: usize,
+        elapsed: std::time::Duration,
+        robots: usize,
+        population: usize,
+    ) -> Result<(), EvolveError> {
+        let timing = GenerationTiming {
+            seconds: elapsed.as_secs_f64(),
+            robots: robots as u32,
+            population: population as u32,
+        };
+        self.writer()
+            .record_generation_timing(run_id, generation as u32, timing)
             .await?;
         Ok(())
     }

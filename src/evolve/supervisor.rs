@@ -176,6 +176,9 @@ pub async fn supervise(ctx: Arc<RunContext>, progress: Arc<Progress>) -> Result<
             population,
         });
         let env = Arc::new(env);
+        // Wall time, for `status`'s pace only (stored apart from the results).
+        let started = std::time::Instant::now();
+        let computed = members.iter().filter(|m| m.is_none()).count();
         let mut actors = JoinSet::new();
         for (slot, m) in members.iter().enumerate() {
             if m.is_some() {
@@ -230,6 +233,11 @@ pub async fn supervise(ctx: Arc<RunContext>, progress: Arc<Progress>) -> Result<
         ctx.lineage
             .finish_generation(run_id, generation, &members)
             .await?;
+        if computed > 0 {
+            ctx.lineage
+                .record_timing(run_id, generation, started.elapsed(), computed, population)
+                .await?;
+        }
         progress.generations_done.fetch_add(1, Ordering::Relaxed);
         parents = Arc::new(members);
     }

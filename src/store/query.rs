@@ -1,8 +1,9 @@
 //! The CLI's questions: run status, a robot's ancestry, per-generation statistics.
 
-use super::rows::{GenStats, LineageStep, RunState, RunStatus};
+use super::rows::{GenStats, GenerationTiming, LineageStep, RunPace, RunState, RunStatus};
 use super::{Store, StoreError};
 use sqlx::Row;
+use std::collections::BTreeMap;
 use std::io::Write;
 
 impl Store {
@@ -37,6 +38,46 @@ impl Store {
                 })
             })
             .collect()
+    }
+
+    /// Each run's recent pace ([`RunPace`]) from its stored generation timings; runs without
+    /// one are absent, and so is every run of a database older than schema 3 (which has no
+    /// timings table: it is read as it is, not upgraded).
+    pub async fn run_paces(&self) -> Result<BTreeMap<i64, RunPace>, StoreError> {
+        let what = "reading generation timings";
+        let has_table: i64 = sqlx::query_scalar(
+            "SELECT count(*) FROM sqlite_master \
+             WHERE type = 'table' AND name = 'generation_timings'",
+        )
+        .fetch_one(&self.pool)
+        .await
+        .map_err(|e| self.err(what, e))?;
+        if has_table == 0 {
+            return Ok(BTreeMap::new());
+        }
+        let rows = sqlx::query(
+            "SELECT run_id, seconds, robots, population FROM generation_timings \
+             ORDER BY run_id, generation",
+        )
+        .fetch_all(&self.pool)
+        .await
+        .map_err(|e| self.err(what, e))?;
+        let mut timings: BTreeMap<i64, Vec<GenerationTiming>> = BTreeMap::new();
+        for r in &rows {
+            let count = |col: &str| u32::try_from(r.get::<i64, _>(col)).unwrap_or(0);
+            timings
+                .entry(r.get("run_id"))
+                .or_default()
+                .push(GenerationTiming {
+                    seconds: r.get("seconds"),
+                    robots: count("robots"),
+                    population: count("population"),
+                });
+        }
+        Ok(timings
+            .into_iter()
+            .filter_map(|(run, t)| RunPace::from_timings(&t).map(|p| (run, p)))
+            .collect())
     }
 
     /// The ancestry of a robot: the robot first, then its parent, back to generation 0.

@@ -84,6 +84,69 @@ pub struct GenerationStats {
     pub mean_before: Option<f64>,
 }
 
+/// How long one generation of a run took on the wall clock. Not a result: it is stored
+/// apart from the results (`generation_timings`), which identity dumps leave out, so that
+/// `status` can show a running run's pace without making the results depend on the machine.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GenerationTiming {
+    /// Wall seconds from the generation's start (or from the resume) to its end.
+    pub seconds: f64,
+    /// Robots computed in those seconds (fewer than the population after a resume).
+    pub robots: u32,
+    /// The generation's population, so a partly timed generation scales to a whole one.
+    pub population: u32,
+}
+
+/// A run's recent pace, from its stored generation timings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunPace {
+    /// Mean wall seconds per whole generation over the last timed generations (at most
+    /// [`RunPace::WINDOW`]), each partly timed one scaled by population / robots computed.
+    pub seconds_per_generation: f64,
+    /// The population of the last timed generation.
+    pub population: u32,
+    /// How many generations the mean is over.
+    pub generations_timed: u32,
+}
+
+impl RunPace {
+    /// Generations the pace is averaged over: recent enough to follow a run whose robots
+    /// speed up or slow down as bodies evolve, long enough to smooth one slow generation.
+    pub const WINDOW: usize = 5;
+
+    /// The pace of one run from its timings, latest last; `None` without a usable one.
+    pub fn from_timings(timings: &[GenerationTiming]) -> Option<RunPace> {
+        let recent: Vec<&GenerationTiming> = timings
+            .iter()
+            .rev()
+            .filter(|t| t.robots > 0 && t.population > 0 && t.seconds.is_finite())
+            .take(Self::WINDOW)
+            .collect();
+        let last = recent.first()?;
+        let total: f64 = recent
+            .iter()
+            .map(|t| t.seconds * f64::from(t.population) / f64::from(t.robots))
+            .sum();
+        Some(RunPace {
+            seconds_per_generation: total / recent.len() as f64,
+            population: last.population,
+            generations_timed: recent.len() as u32,
+        })
+    }
+
+    /// Wall seconds until a run with `done` of `planned` generations finished and `robots`
+    /// stored in all is finished, at this pace (the unfinished generation counts by the
+    /// share of its robots still missing).
+    pub fn seconds_left(&self, done: u32, planned: u32, robots: u64) -> f64 {
+        let population = u64::from(self.population.max(1));
+        let in_current = robots
+            .saturating_sub(u64::from(done) * population)
+            .min(population);
+        let left = f64::from(planned.saturating_sub(done)) - in_current as f64 / population as f64;
+        left.max(0.0) * self.seconds_per_generation
+    }
+}
+
 /// One generation of a run: its environment, and its statistics once finished.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GenerationRow {
@@ -257,4 +320,52 @@ pub struct GenStats {
     pub best: f64,
     /// Mean before-learning fitness over the robots that have one.
     pub mean_before: Option<f64>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{GenerationTiming, RunPace};
+
+    fn t(seconds: f64, robots: u32) -> GenerationTiming {
+        GenerationTiming {
+            seconds,
+            robots,
+            population: 10,
+        }
+    }
+
+    #[test]
+    fn the_pace_is_the_mean_of_the_last_timed_generations_each_scaled_to_a_whole_one() {
+        // Six generations: the first (100 s) falls out of the window of five; the last was
+        // resumed with 5 of its 10 robots left, so its 30 s count as 60.
+        let timings = [
+            t(100.0, 10),
+            t(10.0, 10),
+            t(20.0, 10),
+            t(30.0, 10),
+            t(40.0, 10),
+        ];
+        let mut all = timings.to_vec();
+        all.push(t(30.0, 5));
+        let p = RunPace::from_timings(&all).unwrap();
+        assert_eq!(p.generations_timed, 5);
+        assert_eq!(
+            p.seconds_per_generation,
+            (20.0 + 30.0 + 40.0 + 10.0 + 60.0) / 5.0
+        );
+        assert_eq!(p.population, 10);
+        // Timings that computed no robot say nothing about the pace.
+        assert_eq!(RunPace::from_timings(&[t(5.0, 0)]), None);
+        assert_eq!(RunPace::from_timings(&[]), None);
+    }
+
+    #[test]
+    fn the_time_left_counts_the_unfinished_generation_by_its_missing_robots() {
+        let p = RunPace::from_timings(&[t(60.0, 10)]).unwrap();
+        // 3 of 10 generations done, 4 robots of the fourth stored: 6.6 generations left.
+        assert!((p.seconds_left(3, 10, 34) - 6.6 * 60.0).abs() < 1e-9);
+        assert_eq!(p.seconds_left(10, 10, 100), 0.0);
+        // More robots than planned (a bigger population in an edited file) never goes negative.
+        assert_eq!(p.seconds_left(10, 10, 500), 0.0);
+    }
 }

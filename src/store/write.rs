@@ -2,7 +2,9 @@
 //! half a robot or half a batch.
 
 use super::genome;
-use super::rows::{GenerationRow, GenerationStats, NewRobot, NewRun, NewTrial, RunState};
+use super::rows::{
+    GenerationRow, GenerationStats, GenerationTiming, NewRobot, NewRun, NewTrial, RunState,
+};
 use super::{Store, StoreError};
 use crate::ids::{robot_id, trial_id};
 use sqlx::sqlite::Sqlite;
@@ -132,6 +134,39 @@ impl Store {
         if done.rows_affected() == 0 {
             return Err(self.not_found(format!("generation {generation} of run {run_id}")));
         }
+        Ok(())
+    }
+
+    /// Stores how long a finished generation took (`generation_timings`, schema 3): for
+    /// `status`'s pace only, never read back by a run, so it cannot change a result.
+    pub async fn record_generation_timing(
+        &self,
+        run_id: i64,
+        generation: u32,
+        timing: &GenerationTiming,
+    ) -> Result<(), StoreError> {
+        let what = format!("storing the timing of generation {generation} of run {run_id}");
+        if !(timing.seconds.is_finite() && timing.seconds >= 0.0) {
+            return Err(StoreError::BadValue {
+                path: self.path.to_path_buf(),
+                what: format!(
+                    "{what}: {} seconds; a finite time >= 0 is required",
+                    timing.seconds
+                ),
+            });
+        }
+        sqlx::query(
+            "INSERT OR REPLACE INTO generation_timings (run_id, generation, seconds, robots, \
+             population) VALUES (?, ?, ?, ?, ?)",
+        )
+        .bind(run_id)
+        .bind(i64::from(generation))
+        .bind(timing.seconds)
+        .bind(i64::from(timing.robots))
+        .bind(i64::from(timing.population))
+        .execute(&self.pool)
+        .await
+        .map_err(|e| self.err(what, e))?;
         Ok(())
     }
 

@@ -6,7 +6,9 @@
 //! were sent (a generation before its robots, a robot before `finish_generation`), and
 //! robots that finish together are committed in one transaction (one fsync instead of many).
 
-use super::rows::{GenerationRow, GenerationStats, NewRobot, NewRun, NewTrial, RunState};
+use super::rows::{
+    GenerationRow, GenerationStats, GenerationTiming, NewRobot, NewRun, NewTrial, RunState,
+};
 use super::write::RobotIds;
 use super::{Store, StoreError};
 use std::path::PathBuf;
@@ -27,6 +29,7 @@ enum Command {
     SetRunStatus(i64, RunState, Reply<()>),
     InsertGeneration(GenerationRow, Reply<()>),
     FinishGeneration(i64, u32, GenerationStats, Reply<()>),
+    RecordTiming(i64, u32, GenerationTiming, Reply<()>),
     InsertRobot(NewRobot, Vec<NewTrial>, Reply<RobotIds>),
     /// Answered once every earlier request is committed.
     Flush(Reply<()>),
@@ -124,6 +127,9 @@ impl LineageStore {
             Command::FinishGeneration(id, g, stats, reply) => {
                 let _ = reply.send(s.finish_generation(id, g, &stats).await);
             }
+            Command::RecordTiming(id, g, timing, reply) => {
+                let _ = reply.send(s.record_generation_timing(id, g, &timing).await);
+            }
             Command::InsertRobot(robot, trials, reply) => {
                 let _ = reply.send(s.insert_robot(&robot, &trials).await);
             }
@@ -210,6 +216,17 @@ impl StoreHandle {
         stats: GenerationStats,
     ) -> Result<(), StoreError> {
         self.call(|r| Command::FinishGeneration(run_id, generation, stats, r))
+            .await
+    }
+
+    /// [`Store::record_generation_timing`] through the writer.
+    pub async fn record_generation_timing(
+        &self,
+        run_id: i64,
+        generation: u32,
+        timing: GenerationTiming,
+    ) -> Result<(), StoreError> {
+        self.call(|r| Command::RecordTiming(run_id, generation, timing, r))
             .await
     }
 
