@@ -41,3 +41,13 @@ pub fn print_lines<S: std::fmt::Display>(lines: impl IntoIterator<Item = S>) -> 
     out.flush()?;
     Ok(())
 }
+
+/// Seconds split into whole days, hours, minutes and seconds (rounded to the second), for the
+/// progress bar's ETA and the status table's pace; `None` for a non-finite value.
+pub fn duration_parts(secs: f64) -> Option<(u64, u64, u64, u64)> {
+    if !secs.is_finite() {
+        return None;
+    }
+    let s = secs.round().max(0.0) as u64;
+    Some((s / 86_400, s / 3600 % 24, s / 60 % 60, s % 60))
+}

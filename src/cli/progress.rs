@@ -175,11 +175,9 @@ impl Rate {
 
 /// Seconds as "6 d 2 h 13 min", "2 h 05 min", "4 min 10 s" or "12 s".
 fn format_eta(secs: f64) -> String {
-    if !secs.is_finite() {
+    let Some((d, h, m, sec)) = super::common::duration_parts(secs) else {
         return "?".into();
-    }
-    let s = secs.round().max(0.0) as u64;
-    let (d, h, m, sec) = (s / 86_400, s / 3600 % 24, s / 60 % 60, s % 60);
+    };
     if d > 0 {
         format!("{d} d {h} h {m:02} min")
     } else if h > 0 {

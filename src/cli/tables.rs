@@ -58,11 +58,9 @@ pub async fn status_lines(store: &Store) -> Result<Vec<String>, StoreError> {
 /// Seconds as one word ("3d04h", "2h05m", "4m10s", "12s"), so that the status table
 /// stays split by whitespace.
 fn compact_duration(secs: f64) -> String {
-    if !secs.is_finite() {
+    let Some((d, h, m, sec)) = super::common::duration_parts(secs) else {
         return "?".into();
-    }
-    let s = secs.round().max(0.0) as u64;
-    let (d, h, m, sec) = (s / 86_400, s / 3600 % 24, s / 60 % 60, s % 60);
+    };
     if d > 0 {
         format!("{d}d{h:02}h")
     } else if h > 0 {
