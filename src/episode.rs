@@ -79,6 +79,20 @@ pub struct Sensing {
     /// 1.0 is lamarck's (SPEC) value; the authors' `tanh(v/10)` in voxels per EvoGym second
     /// is 0.3 m/s in lamarck's units (EvoGym's 500 steps last 1.5 s, lamarck's 5 s).
     pub velocity_scale: f64,
+    /// A corner touches the terrain (input 27) when its ball's surface is at most this many
+    /// metres from the terrain surface. Lamarck's default is [`crate::world::TOUCH_TOLERANCE`]
+    /// (2 mm); the authors' `robot/touch_sensor_util.py: detect_ground_contact` counts a corner
+    /// at most 0.005 voxel (0.5 mm) above the ground. Left out of the canonical text at its
+    /// default, so scenarios that set other `[sensing]` fields keep their identity.
+    #[serde(skip_serializing_if = "is_default_touch_tolerance")]
+    pub touch_tolerance: f64,
+}
+
+/// The default touch tolerance as the scenario field's type (f64 metres).
+pub const DEFAULT_TOUCH_TOLERANCE: f64 = 0.002;
+
+fn is_default_touch_tolerance(v: &f64) -> bool {
+    *v == DEFAULT_TOUCH_TOLERANCE
 }
 
 impl Default for Sensing {
@@ -86,26 +100,30 @@ impl Default for Sensing {
         Sensing {
             direction_encoding: DirectionEncoding::PlusMinusOne,
             velocity_scale: 1.0,
+            touch_tolerance: DEFAULT_TOUCH_TOLERANCE,
         }
     }
 }
 
 /// What [`World::sense`] needs besides the world: the direction-sensor value (none without
-/// the sensor) and the velocity scale.
+/// the sensor), the velocity scale and the touch tolerance.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SenseOptions {
     /// The direction-sensor input, if the robot has the sensor.
     pub direction: Option<f32>,
     /// Velocity inputs are `tanh(v̄ / velocity_scale)`, v̄ in m/s.
     pub velocity_scale: f32,
+    /// Touch (input 27): a corner's ball is at most this many metres from the terrain.
+    pub touch_tolerance: f32,
 }
 
 impl From<Option<f32>> for SenseOptions {
-    /// A direction value with the default velocity scale.
+    /// A direction value with the default velocity scale and touch tolerance.
     fn from(direction: Option<f32>) -> Self {
         SenseOptions {
             direction,
             velocity_scale: 1.0,
+            touch_tolerance: crate::world::TOUCH_TOLERANCE,
         }
     }
 }
@@ -149,6 +167,8 @@ impl EpisodeSpec {
         SenseOptions {
             direction: self.direction(),
             velocity_scale: self.sensing.velocity_scale as f32,
+            // 0.002 as f32 is exactly `TOUCH_TOLERANCE`, so the default stays bit-identical.
+            touch_tolerance: self.sensing.touch_tolerance as f32,
         }
     }
 }

@@ -55,8 +55,8 @@ fn velocity_scale_changes_only_the_velocity_inputs_by_the_tanh_law() {
     w.sense(None, &mut a);
     w.sense(
         SenseOptions {
-            direction: None,
             velocity_scale: 0.3,
+            ..SenseOptions::from(None)
         },
         &mut b,
     );
@@ -352,6 +352,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     assert_eq!(s.evolution.body_mutation, BodyMutation::RetryEach);
     assert_eq!(s.sensing.direction_encoding, DirectionEncoding::OneZero);
     assert_eq!(s.sensing.velocity_scale, 0.3);
+    assert_eq!(s.sensing.touch_tolerance, 0.0005);
     assert_eq!(s.terrain.flat_start, 11);
     assert_eq!(s.ddpg.optimise, Optimise::Weights);
     assert_eq!(s.ddpg.batch_draw, BatchDraw::PerTransition);
@@ -394,7 +395,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     // hand is the same scenario.
     let by_hand = BASE.replace(
         "generations = 2\n",
-        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\ntransition_steps = 4\n\n[learn]\nshared_generation_rng = true\n",
+        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\ntouch_tolerance = 0.0005\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\ntransition_steps = 4\n\n[learn]\nshared_generation_rng = true\n",
     );
     assert_eq!(canonical_text(&s), canonical_text(&parse(&by_hand)));
     assert!(!canonical_text(&s).contains("profile"));
@@ -421,6 +422,7 @@ fn a_scenario_without_profile_keeps_its_canonical_text() {
         "lbfgsb",
         "[learn]",
         "shared_generation_rng",
+        "touch_tolerance",
     ] {
         assert!(!text.contains(new), "{new} appears in\n{text}");
     }
@@ -545,6 +547,79 @@ fn a_misplaced_or_misspelt_override_names_file_line_and_field() {
     assert!(e.contains("sensing.velocity_scale"), "{e}");
 }
 
+#[test]
+fn touch_tolerance_reaches_the_sensor_is_checked_and_stays_out_of_old_canonical_texts() {
+    let with = |value: &str| {
+        BASE.replacen(
+            "[[condition]]",
+            &format!("[sensing]\ntouch_tolerance = {value}\n\n[[condition]]"),
+            1,
+        )
+    };
+    let s = parse(&with("0.0005"));
+    let c = &s.conditions[0];
+    assert_eq!(
+        s.episode_spec(c, Goal::Right)
+            .sense_options()
+            .touch_tolerance,
+        0.0005
+    );
+    // The default is the world's constant, bit for bit.
+    let plain = parse(BASE);
+    assert_eq!(
+        plain
+            .episode_spec(c, Goal::Right)
+            .sense_options()
+            .touch_tolerance,
+        lamarck::world::TOUCH_TOLERANCE
+    );
+    assert!(
+        s.differences_from_paper()
+            .iter()
+            .any(|l| l == "sensing.touch_tolerance = 0.0005 (paper text: 0.002)"),
+        "{:#?}",
+        s.differences_from_paper()
+    );
+    for bad in ["-0.001", "nan", "inf"] {
+        let e = Scenario::parse(&with(bad), "t.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("t.toml:10") && e.contains("sensing.touch_tolerance") && e.contains("≥ 0"),
+            "{bad}: {e}"
+        );
+    }
+    // Per condition, on that condition only.
+    let o = format!("{BASE}label = \"t\"\n[condition.sensing]\ntouch_tolerance = 0.0005\n");
+    let s = parse(&o);
+    assert_eq!(
+        s.for_condition(&s.conditions[1]).sensing.touch_tolerance,
+        0.0005
+    );
+    assert_eq!(
+        s.for_condition(&s.conditions[0]).sensing.touch_tolerance,
+        0.002
+    );
+    let e = Scenario::parse(
+        &format!("{BASE}[condition.sensing]\ntouch_tolerance = -1.0\n"),
+        "n.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("n.toml:20") && e.contains("condition.sensing.touch_tolerance"),
+        "{e}"
+    );
+    // A scenario that sets another [sensing] field keeps its canonical text.
+    let v = parse(&BASE.replacen(
+        "[[condition]]",
+        "[sensing]\nvelocity_scale = 0.3\n\n[[condition]]",
+        1,
+    ));
+    assert!(!canonical_text(&v).contains("touch_tolerance"));
+    assert!(canonical_text(&v).contains("velocity_scale = 0.3"));
+}
+
 mod common;
 
 /// Runs a scenario text into a fresh database and returns its per-generation export.
@@ -594,7 +669,7 @@ fn an_override_and_a_profile_reach_the_run_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
     // A condition override of every reading gives the same run as the same values set at the
     // top level (same condition name, so the same seeds): the override reaches the run.
-    let values = "[condition.learn]\nshared_generation_rng = true\n[condition.bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n[condition.evolution]\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n[condition.sensing]\nvelocity_scale = 0.3\n[condition.terrain]\nflat_start = 11\n";
+    let values = "[condition.learn]\nshared_generation_rng = true\n[condition.bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n[condition.evolution]\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n[condition.sensing]\nvelocity_scale = 0.3\ntouch_tolerance = 0.0005\n[condition.terrain]\nflat_start = 11\n";
     let overridden = run_export(dir.path(), "over", &format!("{SMALL}{COND}{values}"));
     let top = run_export(
         dir.path(),

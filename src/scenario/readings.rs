@@ -33,6 +33,7 @@ impl Profile {
                 ("evolution", "body_mutation", Str("retry-each".into())),
                 ("sensing", "direction_encoding", Str("one-zero".into())),
                 ("sensing", "velocity_scale", Float(0.3)),
+                ("sensing", "touch_tolerance", Float(0.0005)),
                 ("terrain", "flat_start", Integer(11)),
                 ("ddpg", "optimise", Str("weights".into())),
                 ("ddpg", "batch_draw", Str("per-transition".into())),
@@ -96,6 +97,14 @@ pub(super) fn validate_sections(s: &Scenario) -> Result<(), (&'static str, &'sta
             "sensing",
             "velocity_scale",
             format!("is {v}, must be a number > 0 (m/s)"),
+        ));
+    }
+    let t = s.sensing.touch_tolerance;
+    if !(t >= 0.0 && t.is_finite()) {
+        return Err((
+            "sensing",
+            "touch_tolerance",
+            format!("is {t}, must be a number ≥ 0 (metres beyond the corner ball's surface)"),
         ));
     }
     let f = s.terrain.flat_start;
@@ -374,6 +383,15 @@ fn section_differences(
         }
         t
     };
+    // And the sensing ones.
+    let sensing = |x: &crate::episode::Sensing| {
+        let mut t = flat(x);
+        t.insert(
+            "touch_tolerance".into(),
+            toml::Value::Float(x.touch_tolerance),
+        );
+        t
+    };
     let ddpg = |d: &crate::learn::ddpg::DdpgConfig| {
         let mut t = flat(d);
         if let Ok(v) = toml::Value::try_from(d.optimise) {
@@ -399,7 +417,7 @@ fn section_differences(
             evolution(&s.evolution),
         ),
         ("episode", flat(&base.episode), flat(&s.episode)),
-        ("sensing", flat(&base.sensing), flat(&s.sensing)),
+        ("sensing", sensing(&base.sensing), sensing(&s.sensing)),
         ("terrain", flat(&base.terrain), flat(&s.terrain)),
         ("bo", bo(&base.bo), bo(&s.bo)),
         ("ddpg", ddpg_of(base), ddpg_of(s)),

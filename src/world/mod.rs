@@ -14,7 +14,8 @@
 //!   through its own diagonals); an edge shared by two actuators that both actuate it takes the
 //!   mean target, as SPEC says.
 //! - Touch (input 27) is an exact geometric test against the terrain columns, not rapier's
-//!   contact list: a corner touches when its ball is within [`TOUCH_TOLERANCE`] of the surface.
+//!   contact list: a corner touches when its ball is within [`TOUCH_TOLERANCE`] of the surface
+//!   (scenario field `sensing.touch_tolerance`).
 //!   It is cheaper, deterministic by construction and does not depend on speculative contacts.
 //! - Inversion guard: after each step's forces are reset, any voxel whose area falls below
 //!   [`AREA_GUARD`]·L² gets a one-sided force along the area gradient of its corners, pushing the
@@ -59,7 +60,8 @@ pub const GRAVITY: f32 = 9.81;
 pub const BALL_RADIUS: f32 = 0.01;
 /// Mass of each corner point, kg.
 pub const CORNER_MASS: f32 = 0.05;
-/// A corner touches the terrain when its ball is at most this far from the surface (metres).
+/// A corner touches the terrain when its ball is at most this far from the surface (metres):
+/// the default of the scenario field `sensing.touch_tolerance`.
 pub const TOUCH_TOLERANCE: f32 = 0.002;
 /// Below this fraction of L² a voxel's area is pushed back up by the inversion guard.
 pub const AREA_GUARD: f32 = 0.35;
@@ -421,7 +423,11 @@ impl World {
             let vi = self
                 .voxel_at(r as isize, c as isize)
                 .expect("actuator voxel");
-            o[27] = if self.voxel_touching(vi) { 1.0 } else { 0.0 };
+            o[27] = if self.voxel_touching(vi, opts.touch_tolerance) {
+                1.0
+            } else {
+                0.0
+            };
             let mut i = 28;
             if let Some(d) = direction {
                 o[i] = d;
@@ -439,16 +445,16 @@ impl World {
         self.lattice.voxel_of_cell[r as usize * GRID + c as usize]
     }
 
-    fn corner_touching(&self, i: usize) -> bool {
+    fn corner_touching(&self, i: usize, tolerance: f32) -> bool {
         let [x, y] = self.pos[i];
-        self.ground.signed_distance(x, y) <= BALL_RADIUS + TOUCH_TOLERANCE
+        self.ground.signed_distance(x, y) <= BALL_RADIUS + tolerance
     }
 
-    fn voxel_touching(&self, vi: usize) -> bool {
+    fn voxel_touching(&self, vi: usize, tolerance: f32) -> bool {
         self.lattice.voxels[vi]
             .2
             .iter()
-            .any(|&i| self.corner_touching(i))
+            .any(|&i| self.corner_touching(i, tolerance))
     }
 
     /// Mean x of all corner masses, in metres.
@@ -510,10 +516,11 @@ impl World {
             .collect()
     }
 
-    /// Whether the voxel at `(row, col)` touches the terrain (input 27), `None` if empty.
+    /// Whether the voxel at `(row, col)` touches the terrain (input 27) at the default
+    /// [`TOUCH_TOLERANCE`], `None` if empty.
     pub fn voxel_touches(&self, row: usize, col: usize) -> Option<bool> {
         let vi = self.voxel_at(row as isize, col as isize)?;
-        Some(self.voxel_touching(vi))
+        Some(self.voxel_touching(vi, TOUCH_TOLERANCE))
     }
 
     /// Signed distance from each corner's centre to the terrain surface, metres (negative
@@ -569,4 +576,64 @@ pub fn quad_area(p: &[[f32; 2]; 4]) -> f32 {
         s += a[0] * b[1] - b[0] * a[1];
     }
     s / 2.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::episode::SenseOptions;
+
+    /// Input 27 of every actuator under `tolerance`.
+    fn touch_inputs(w: &World, tolerance: f32) -> Vec<f32> {
+        let n = w.actuator_count();
+        let mut o = vec![0.0f32; n * crate::brain::INPUTS];
+        let opts = SenseOptions {
+            touch_tolerance: tolerance,
+            ..SenseOptions::from(None)
+        };
+        w.sense(opts, &mut o);
+        o.chunks_exact(crate::brain::INPUTS)
+            .map(|a| a[27])
+            .collect()
+    }
+
+    #[test]
+    fn touch_tolerance_is_the_gap_allowed_beyond_the_ball_surface() {
+        // One actuator in the bottom row, another one row up (never touching).
+        let body = Body::parse("00000/00000/00300/01110/11311").unwrap();
+        let lifted = |lift| {
+            World::with_setup(
+                &body,
+                &Terrain::Flat,
+                &WorldParams::default(),
+                &Setup {
+                    lift,
+                    ..Setup::default()
+                },
+            )
+        };
+        // Before any step the bottom balls sit exactly `lift` above the surface.
+        let w = lifted(0.001);
+        assert_eq!(touch_inputs(&w, TOUCH_TOLERANCE), vec![0.0, 1.0]);
+        assert_eq!(touch_inputs(&w, 0.0005), vec![0.0, 0.0]);
+        assert_eq!(touch_inputs(&w, 0.0011), vec![0.0, 1.0]);
+        let w = lifted(0.0);
+        assert_eq!(touch_inputs(&w, 0.0), vec![0.0, 1.0]);
+        // The default options are the default constant.
+        assert_eq!(SenseOptions::from(None).touch_tolerance, TOUCH_TOLERANCE);
+        // Resting contact sinks a little into the ground, so the authors' 0.5 mm still reads
+        // touch for a body at rest (their test also counts resting EvoGym corners, which
+        // penalty contacts push slightly inside the ground).
+        let mut w = lifted(0.0);
+        for _ in 0..100 {
+            w.step();
+        }
+        assert_eq!(touch_inputs(&w, 0.0005), vec![0.0, 1.0]);
+        let gap = w
+            .corner_clearances()
+            .iter()
+            .fold(f32::INFINITY, |a, &b| a.min(b))
+            - BALL_RADIUS;
+        assert!(gap <= 0.0005, "lowest ball surface {gap} m from the ground");
+    }
 }
