@@ -69,6 +69,19 @@ pub enum DirectionEncoding {
     OneZero,
 }
 
+/// How the area inputs (0-8) measure a voxel. The paper does not say; SPEC's "area" is the
+/// polygon's, the authors' code multiplies two edge lengths.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AreaMode {
+    /// The quad's shoelace area / L² (lamarck's default).
+    #[default]
+    Shoelace,
+    /// |TL−TR|·|TL−BL| / L², top edge times left edge (authors' `robot/sensors.py:
+    /// rectangle_size`): the same for rectangles, larger under shear.
+    Edges,
+}
+
 /// Sensor-encoding choices (scenario section `[sensing]`); `Default` is lamarck's reading.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -86,6 +99,13 @@ pub struct Sensing {
     /// default, so scenarios that set other `[sensing]` fields keep their identity.
     #[serde(skip_serializing_if = "is_default_touch_tolerance")]
     pub touch_tolerance: f64,
+    /// How the area inputs measure a voxel; left out of the canonical text at its default.
+    #[serde(skip_serializing_if = "is_default_area_mode")]
+    pub area_mode: AreaMode,
+}
+
+fn is_default_area_mode(v: &AreaMode) -> bool {
+    *v == AreaMode::default()
 }
 
 /// The default touch tolerance as the scenario field's type (f64 metres).
@@ -101,6 +121,7 @@ impl Default for Sensing {
             direction_encoding: DirectionEncoding::PlusMinusOne,
             velocity_scale: 1.0,
             touch_tolerance: DEFAULT_TOUCH_TOLERANCE,
+            area_mode: AreaMode::Shoelace,
         }
     }
 }
@@ -115,6 +136,8 @@ pub struct SenseOptions {
     pub velocity_scale: f32,
     /// Touch (input 27): a corner's ball is at most this many metres from the terrain.
     pub touch_tolerance: f32,
+    /// How the area inputs (0-8) measure a voxel.
+    pub area_mode: AreaMode,
 }
 
 impl From<Option<f32>> for SenseOptions {
@@ -124,6 +147,7 @@ impl From<Option<f32>> for SenseOptions {
             direction,
             velocity_scale: 1.0,
             touch_tolerance: crate::world::TOUCH_TOLERANCE,
+            area_mode: AreaMode::Shoelace,
         }
     }
 }
@@ -169,6 +193,7 @@ impl EpisodeSpec {
             velocity_scale: self.sensing.velocity_scale as f32,
             // 0.002 as f32 is exactly `TOUCH_TOLERANCE`, so the default stays bit-identical.
             touch_tolerance: self.sensing.touch_tolerance as f32,
+            area_mode: self.sensing.area_mode,
         }
     }
 }

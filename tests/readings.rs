@@ -4,7 +4,7 @@
 
 use lamarck::body::{Body, BodyMutation, MIN_VOXELS};
 use lamarck::brain::{HIDDEN, INPUTS, param_count};
-use lamarck::episode::{DirectionEncoding, EpisodeSpec, Goal, SenseOptions, Sensing};
+use lamarck::episode::{AreaMode, DirectionEncoding, EpisodeSpec, Goal, SenseOptions, Sensing};
 use lamarck::evolve::lineage::{canonical_text, scenario_hash};
 use lamarck::learn::acquisition::{LbfgsbStarts, Unconverged};
 use lamarck::learn::bo::BoConfig;
@@ -75,6 +75,81 @@ fn velocity_scale_changes_only_the_velocity_inputs_by_the_tanh_law() {
         }
     }
     assert!(moved > 0, "the test body should be moving");
+}
+
+#[test]
+fn area_mode_edges_changes_only_the_area_inputs_to_top_times_left_edge() {
+    let body = Body::parse("00000/00000/03330/04340/11111").unwrap();
+    let mut w = World::new(&body, &Terrain::Flat, &WorldParams::default());
+    let n = w.actuator_count();
+    // Alternating actions shear the voxels.
+    for t in 0..20 {
+        let u: Vec<f32> = (0..n)
+            .map(|i| if (i + t / 5) % 2 == 0 { 1.6 } else { 0.6 })
+            .collect();
+        w.set_actions(&u);
+        w.step();
+    }
+    let mut a = vec![0.0f32; n * INPUTS];
+    let mut b = vec![0.0f32; n * INPUTS];
+    w.sense(None, &mut a);
+    w.sense(
+        SenseOptions {
+            area_mode: AreaMode::Edges,
+            ..SenseOptions::from(None)
+        },
+        &mut b,
+    );
+    // The actuator at body cell (2, 1) has every neighbour's quad; the 3×3 neighbourhood is
+    // row offset outer, column offset inner, top-left first.
+    let quads = w.voxel_quads();
+    let cells: Vec<(usize, usize)> = (0..25)
+        .filter(|&i| body.cells()[i].is_filled())
+        .map(|i| (i / 5, i % 5))
+        .collect();
+    let quad = |r: usize, c: usize| quads[cells.iter().position(|&x| x == (r, c)).unwrap()].1;
+    let l2 = lamarck::world::VOXEL * lamarck::world::VOXEL;
+    let mut differ = 0;
+    for (k, (r, c)) in [
+        (1, 0),
+        (1, 1),
+        (1, 2),
+        (2, 0),
+        (2, 1),
+        (2, 2),
+        (3, 0),
+        (3, 1),
+        (3, 2),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let (got_a, got_b) = (a[k], b[k]);
+        if body.cells()[r * 5 + c].is_filled() {
+            let q = quad(r, c);
+            assert_eq!(
+                got_a,
+                lamarck::world::quad_area(&q) / l2,
+                "shoelace, input {k}"
+            );
+            assert_eq!(
+                got_b,
+                lamarck::world::edge_area(&q) / l2,
+                "edges, input {k}"
+            );
+            if (got_a - got_b).abs() > 1e-4 {
+                differ += 1;
+            }
+        } else {
+            assert_eq!((got_a, got_b), (0.0, 0.0), "empty neighbour {k}");
+        }
+    }
+    assert!(differ > 0, "the gait should shear some voxel");
+    for (i, (&x, &y)) in a.iter().zip(&b).enumerate() {
+        if i % INPUTS >= 9 {
+            assert_eq!(x, y, "input {i} is not an area and must not change");
+        }
+    }
 }
 
 #[test]
@@ -353,6 +428,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     assert_eq!(s.sensing.direction_encoding, DirectionEncoding::OneZero);
     assert_eq!(s.sensing.velocity_scale, 0.3);
     assert_eq!(s.sensing.touch_tolerance, 0.0005);
+    assert_eq!(s.sensing.area_mode, AreaMode::Edges);
     assert_eq!(s.terrain.flat_start, 11);
     assert_eq!(s.ddpg.optimise, Optimise::Weights);
     assert_eq!(s.ddpg.batch_draw, BatchDraw::PerTransition);
@@ -395,7 +471,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     // hand is the same scenario.
     let by_hand = BASE.replace(
         "generations = 2\n",
-        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\ntouch_tolerance = 0.0005\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\ntransition_steps = 4\n\n[learn]\nshared_generation_rng = true\n",
+        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\ntouch_tolerance = 0.0005\narea_mode = \"edges\"\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\ntransition_steps = 4\n\n[learn]\nshared_generation_rng = true\n",
     );
     assert_eq!(canonical_text(&s), canonical_text(&parse(&by_hand)));
     assert!(!canonical_text(&s).contains("profile"));
@@ -423,6 +499,7 @@ fn a_scenario_without_profile_keeps_its_canonical_text() {
         "[learn]",
         "shared_generation_rng",
         "touch_tolerance",
+        "area_mode",
     ] {
         assert!(!text.contains(new), "{new} appears in\n{text}");
     }
@@ -548,7 +625,8 @@ fn a_misplaced_or_misspelt_override_names_file_line_and_field() {
 }
 
 #[test]
-fn touch_tolerance_reaches_the_sensor_is_checked_and_stays_out_of_old_canonical_texts() {
+fn touch_tolerance_and_area_mode_reach_the_sensor_are_checked_and_stay_out_of_old_canonical_texts()
+{
     let with = |value: &str| {
         BASE.replacen(
             "[[condition]]",
@@ -610,6 +688,45 @@ fn touch_tolerance_reaches_the_sensor_is_checked_and_stays_out_of_old_canonical_
         e.contains("n.toml:20") && e.contains("condition.sensing.touch_tolerance"),
         "{e}"
     );
+    // area_mode: reaches the sensor, per condition, and a bad value names what is valid.
+    let s = parse(&format!(
+        "{BASE}label = \"e\"\n[condition.sensing]\narea_mode = \"edges\"\n"
+    ));
+    assert_eq!(
+        s.episode_spec(&s.conditions[1], Goal::Right)
+            .sense_options()
+            .area_mode,
+        AreaMode::Edges
+    );
+    assert_eq!(
+        s.episode_spec(&s.conditions[0], Goal::Right)
+            .sense_options()
+            .area_mode,
+        AreaMode::Shoelace
+    );
+    assert!(
+        s.differences_from_paper().iter().any(|l| l
+            == "condition rl-lamarckian-bidirectional-sensor+e: sensing.area_mode = \"edges\" (scenario: \"shoelace\")"),
+        "{:#?}",
+        s.differences_from_paper()
+    );
+    let e = Scenario::parse(
+        &BASE.replacen(
+            "[[condition]]",
+            "[sensing]\narea_mode = \"polygon\"\n\n[[condition]]",
+            1,
+        ),
+        "a.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("a.toml")
+            && e.contains("area_mode")
+            && e.contains("shoelace")
+            && e.contains("edges"),
+        "{e}"
+    );
     // A scenario that sets another [sensing] field keeps its canonical text.
     let v = parse(&BASE.replacen(
         "[[condition]]",
@@ -617,6 +734,7 @@ fn touch_tolerance_reaches_the_sensor_is_checked_and_stays_out_of_old_canonical_
         1,
     ));
     assert!(!canonical_text(&v).contains("touch_tolerance"));
+    assert!(!canonical_text(&v).contains("area_mode"));
     assert!(canonical_text(&v).contains("velocity_scale = 0.3"));
 }
 
@@ -669,7 +787,7 @@ fn an_override_and_a_profile_reach_the_run_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
     // A condition override of every reading gives the same run as the same values set at the
     // top level (same condition name, so the same seeds): the override reaches the run.
-    let values = "[condition.learn]\nshared_generation_rng = true\n[condition.bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n[condition.evolution]\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n[condition.sensing]\nvelocity_scale = 0.3\ntouch_tolerance = 0.0005\n[condition.terrain]\nflat_start = 11\n";
+    let values = "[condition.learn]\nshared_generation_rng = true\n[condition.bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n[condition.evolution]\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n[condition.sensing]\nvelocity_scale = 0.3\ntouch_tolerance = 0.0005\narea_mode = \"edges\"\n[condition.terrain]\nflat_start = 11\n";
     let overridden = run_export(dir.path(), "over", &format!("{SMALL}{COND}{values}"));
     let top = run_export(
         dir.path(),

@@ -34,6 +34,7 @@ impl Profile {
                 ("sensing", "direction_encoding", Str("one-zero".into())),
                 ("sensing", "velocity_scale", Float(0.3)),
                 ("sensing", "touch_tolerance", Float(0.0005)),
+                ("sensing", "area_mode", Str("edges".into())),
                 ("terrain", "flat_start", Integer(11)),
                 ("ddpg", "optimise", Str("weights".into())),
                 ("ddpg", "batch_draw", Str("per-transition".into())),
@@ -390,6 +391,9 @@ fn section_differences(
             "touch_tolerance".into(),
             toml::Value::Float(x.touch_tolerance),
         );
+        if let Ok(v) = toml::Value::try_from(x.area_mode) {
+            t.insert("area_mode".into(), v);
+        }
         t
     };
     let ddpg = |d: &crate::learn::ddpg::DdpgConfig| {

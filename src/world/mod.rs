@@ -402,7 +402,12 @@ impl World {
                     match voxel {
                         Some(vi) => {
                             let corners = self.lattice.voxels[vi].2;
-                            o[k] = quad_area(&corners.map(|i| self.pos[i])) / (VOXEL * VOXEL);
+                            let quad = corners.map(|i| self.pos[i]);
+                            let area = match opts.area_mode {
+                                crate::episode::AreaMode::Shoelace => quad_area(&quad),
+                                crate::episode::AreaMode::Edges => edge_area(&quad),
+                            };
+                            o[k] = area / (VOXEL * VOXEL);
                             let (mut vx, mut vy) = (0.0, 0.0);
                             for &i in &corners {
                                 vx += vel[i][0];
@@ -578,6 +583,14 @@ pub fn quad_area(p: &[[f32; 2]; 4]) -> f32 {
     s / 2.0
 }
 
+/// Top edge times left edge of a quad given as top-left, top-right, bottom-right, bottom-left:
+/// the authors' "rectangle size" (`robot/sensors.py: rectangle_size`). It equals the area of a
+/// rectangle, exceeds it under shear and never goes negative, even for an inverted voxel.
+pub fn edge_area(p: &[[f32; 2]; 4]) -> f32 {
+    let len = |a: [f32; 2], b: [f32; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+    len(p[0], p[1]) * len(p[0], p[3])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -595,6 +608,34 @@ mod tests {
         o.chunks_exact(crate::brain::INPUTS)
             .map(|a| a[27])
             .collect()
+    }
+
+    #[test]
+    fn edge_area_agrees_with_the_shoelace_on_rectangles_only() {
+        // A 0.1 × 0.05 rectangle, tilted by 30°: both give 0.005.
+        let (c, s) = (30f32.to_radians().cos(), 30f32.to_radians().sin());
+        let rot = |x: f32, y: f32| [x * c - y * s + 0.3, x * s + y * c + 0.2];
+        let rect = [rot(0.0, 0.05), rot(0.1, 0.05), rot(0.1, 0.0), rot(0.0, 0.0)];
+        assert!(
+            (quad_area(&rect) - 0.005).abs() < 1e-7,
+            "{}",
+            quad_area(&rect)
+        );
+        assert!(
+            (edge_area(&rect) - 0.005).abs() < 1e-7,
+            "{}",
+            edge_area(&rect)
+        );
+        // Sheared: the top edge moved 0.02 right. Shoelace keeps base × height = 0.01; the
+        // authors' product uses the slanted left edge, 0.1 × √(0.02² + 0.1²).
+        let sheared = [[0.02, 0.1], [0.12, 0.1], [0.1, 0.0], [0.0, 0.0]];
+        assert!((quad_area(&sheared) - 0.01).abs() < 1e-7);
+        let slanted = 0.1 * (0.02f32 * 0.02 + 0.1 * 0.1).sqrt();
+        assert!((edge_area(&sheared) - slanted).abs() < 1e-7);
+        assert!(edge_area(&sheared) > quad_area(&sheared) * 1.015);
+        // An inverted voxel: negative shoelace area, positive edge product.
+        let inverted = [[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1]];
+        assert!(quad_area(&inverted) < 0.0 && edge_area(&inverted) > 0.0);
     }
 
     #[test]
