@@ -321,3 +321,56 @@ pub fn evaluate_genome(
     let mut brain = Brain::decode(genome, spec.inputs())?;
     Ok(run(body, terrain, spec, &mut brain, None))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::Placement;
+
+    /// Every actuator at 0.6 or 1.6, switching every 25 steps.
+    struct Square;
+
+    impl Controller for Square {
+        fn control(&mut self, step: &ControlStep<'_>, actions: &mut [f32]) {
+            let u = if (step.step / 25) % 2 == 0 { 1.6 } else { 0.6 };
+            actions.fill(u);
+        }
+    }
+
+    #[test]
+    fn under_grid_placement_the_fall_is_part_of_the_fitness_from_step_0() {
+        // Two empty bottom rows: under grid the body starts 2 voxels up and falls.
+        let body = Body::parse("03330/01010/01010/00000/00000").unwrap();
+        for (placement, start_gap) in [(Placement::Bbox, 0.0), (Placement::Grid, 2.0)] {
+            let spec = EpisodeSpec {
+                steps: 120,
+                world: WorldParams {
+                    placement,
+                    ..WorldParams::default()
+                },
+                ..EpisodeSpec::default()
+            };
+            let mut xs = Vec::new();
+            let mut gaps = Vec::new();
+            let mut watch = |w: &World| {
+                xs.push(w.mean_x());
+                let low = w
+                    .corner_clearances()
+                    .iter()
+                    .fold(f32::INFINITY, |a, &b| a.min(b));
+                gaps.push((low - crate::world::BALL_RADIUS) / VOXEL);
+            };
+            let fitness = run(&body, &Terrain::Flat, &spec, &mut Square, Some(&mut watch));
+            assert!(
+                (gaps[0] - start_gap).abs() < 1e-4,
+                "{placement:?}: {}",
+                gaps[0]
+            );
+            // Landed well before the end.
+            assert!(gaps[60].abs() < 0.05, "{placement:?}: {}", gaps[60]);
+            // Fitness is the mean-x displacement from the world as built (step 0), as the
+            // authors' `calculate_objective_value` measures it, fall included.
+            assert_eq!(fitness, (xs[xs.len() - 1] - xs[0]) / VOXEL as f64);
+        }
+    }
+}

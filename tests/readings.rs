@@ -11,10 +11,11 @@ use lamarck::learn::bo::BoConfig;
 use lamarck::learn::ddpg::{BatchDraw, DdpgConfig, Optimise};
 use lamarck::learn::driver::{self, LearnerSpec};
 use lamarck::learn::{Lifetime, Seed, Trial, TrialKind};
+use lamarck::scenario::EpisodeConfig;
 use lamarck::scenario::Scenario;
 use lamarck::seed;
 use lamarck::terrain::{RuggedProfile, Terrain};
-use lamarck::world::{World, WorldParams};
+use lamarck::world::{Placement, World, WorldParams};
 use rand::RngExt;
 
 const BASE: &str = r#"
@@ -429,6 +430,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     assert_eq!(s.sensing.velocity_scale, 0.3);
     assert_eq!(s.sensing.touch_tolerance, 0.0005);
     assert_eq!(s.sensing.area_mode, AreaMode::Edges);
+    assert_eq!(s.episode.placement, Placement::Grid);
     assert_eq!(s.terrain.flat_start, 11);
     assert_eq!(s.ddpg.optimise, Optimise::Weights);
     assert_eq!(s.ddpg.batch_draw, BatchDraw::PerTransition);
@@ -455,7 +457,13 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
         },
         plain.ddpg
     );
-    assert_eq!(s.episode, plain.episode);
+    assert_eq!(
+        EpisodeConfig {
+            placement: plain.episode.placement,
+            ..s.episode.clone()
+        },
+        plain.episode
+    );
 
     let explicit = BASE.replace(
         "generations = 2\n",
@@ -471,7 +479,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     // hand is the same scenario.
     let by_hand = BASE.replace(
         "generations = 2\n",
-        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\ntouch_tolerance = 0.0005\narea_mode = \"edges\"\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\ntransition_steps = 4\n\n[learn]\nshared_generation_rng = true\n",
+        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\ntouch_tolerance = 0.0005\narea_mode = \"edges\"\n\n[episode]\nplacement = \"grid\"\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\ntransition_steps = 4\n\n[learn]\nshared_generation_rng = true\n",
     );
     assert_eq!(canonical_text(&s), canonical_text(&parse(&by_hand)));
     assert!(!canonical_text(&s).contains("profile"));
@@ -500,6 +508,7 @@ fn a_scenario_without_profile_keeps_its_canonical_text() {
         "shared_generation_rng",
         "touch_tolerance",
         "area_mode",
+        "placement",
     ] {
         assert!(!text.contains(new), "{new} appears in\n{text}");
     }
@@ -738,6 +747,47 @@ fn touch_tolerance_and_area_mode_reach_the_sensor_are_checked_and_stay_out_of_ol
     assert!(canonical_text(&v).contains("velocity_scale = 0.3"));
 }
 
+#[test]
+fn placement_reaches_the_world_per_condition_and_a_bad_value_names_the_valid_ones() {
+    let s = parse(&format!(
+        "{BASE}label = \"g\"\n[condition.episode]\nplacement = \"grid\"\n"
+    ));
+    let (bo, rl) = (&s.conditions[0], &s.conditions[1]);
+    assert_eq!(
+        s.episode_spec(rl, Goal::Right).world.placement,
+        Placement::Grid
+    );
+    assert_eq!(
+        s.episode_spec(bo, Goal::Right).world.placement,
+        Placement::Bbox
+    );
+    assert!(
+        s.differences_from_paper().iter().any(|l| l
+            == "condition rl-lamarckian-bidirectional-sensor+g: episode.placement = \"grid\" (scenario: \"bbox\")"),
+        "{:#?}",
+        s.differences_from_paper()
+    );
+    // The override survives the canonical text; the top level's default stays out of it.
+    let text = canonical_text(&s);
+    assert_eq!(parse(&text).conditions, s.conditions);
+    let top = parse(&BASE.replacen("[[condition]]", "[episode]\nsteps = 50\n\n[[condition]]", 1));
+    assert!(!canonical_text(&top).contains("placement"));
+    let e = Scenario::parse(
+        &BASE.replacen(
+            "[[condition]]",
+            "[episode]\nplacement = \"array\"\n\n[[condition]]",
+            1,
+        ),
+        "p.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("p.toml") && e.contains("placement") && e.contains("bbox") && e.contains("grid"),
+        "{e}"
+    );
+}
+
 mod common;
 
 /// Runs a scenario text into a fresh database and returns its per-generation export.
@@ -787,7 +837,7 @@ fn an_override_and_a_profile_reach_the_run_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
     // A condition override of every reading gives the same run as the same values set at the
     // top level (same condition name, so the same seeds): the override reaches the run.
-    let values = "[condition.learn]\nshared_generation_rng = true\n[condition.bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n[condition.evolution]\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n[condition.sensing]\nvelocity_scale = 0.3\ntouch_tolerance = 0.0005\narea_mode = \"edges\"\n[condition.terrain]\nflat_start = 11\n";
+    let values = "[condition.learn]\nshared_generation_rng = true\n[condition.bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n[condition.evolution]\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n[condition.sensing]\nvelocity_scale = 0.3\ntouch_tolerance = 0.0005\narea_mode = \"edges\"\n[condition.episode]\nplacement = \"grid\"\n[condition.terrain]\nflat_start = 11\n";
     let overridden = run_export(dir.path(), "over", &format!("{SMALL}{COND}{values}"));
     let top = run_export(
         dir.path(),

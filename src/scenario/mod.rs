@@ -14,7 +14,7 @@ use crate::episode::{EpisodeSpec, Sensing};
 use crate::learn::LearnerSpec;
 use crate::learn::bo::BoConfig;
 use crate::learn::ddpg::DdpgConfig;
-use crate::world::WorldParams;
+use crate::world::{Placement, WorldParams};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::Path;
@@ -240,6 +240,12 @@ pub struct EpisodeConfig {
     pub control_every: usize,
     /// Ground friction coefficient (default 1.0).
     pub friction: f64,
+    /// Where the body starts: `bbox` (default, its filled cells on the surface) or `grid`
+    /// (the authors' code: the whole 5×5 array, so bodies with empty bottom rows fall first).
+    /// Left out of the canonical text at its default, so existing scenarios keep their
+    /// identity.
+    #[serde(skip_serializing_if = "readings::is_default")]
+    pub placement: Placement,
 }
 
 impl Default for EpisodeConfig {
@@ -248,6 +254,7 @@ impl Default for EpisodeConfig {
             steps: 500,
             control_every: 5,
             friction: 1.0,
+            placement: Placement::Bbox,
         }
     }
 }
@@ -534,6 +541,7 @@ impl Scenario {
             sensor: c.sensor(),
             world: WorldParams {
                 friction: s.episode.friction as f32,
+                placement: s.episode.placement,
             },
             sensing: s.sensing.clone(),
         }

@@ -35,6 +35,7 @@ impl Profile {
                 ("sensing", "velocity_scale", Float(0.3)),
                 ("sensing", "touch_tolerance", Float(0.0005)),
                 ("sensing", "area_mode", Str("edges".into())),
+                ("episode", "placement", Str("grid".into())),
                 ("terrain", "flat_start", Integer(11)),
                 ("ddpg", "optimise", Str("weights".into())),
                 ("ddpg", "batch_draw", Str("per-transition".into())),
@@ -384,7 +385,14 @@ fn section_differences(
         }
         t
     };
-    // And the sensing ones.
+    // And the episode and sensing ones.
+    let episode = |x: &super::EpisodeConfig| {
+        let mut t = flat(x);
+        if let Ok(v) = toml::Value::try_from(x.placement) {
+            t.insert("placement".into(), v);
+        }
+        t
+    };
     let sensing = |x: &crate::episode::Sensing| {
         let mut t = flat(x);
         t.insert(
@@ -420,7 +428,7 @@ fn section_differences(
             evolution(&base.evolution),
             evolution(&s.evolution),
         ),
-        ("episode", flat(&base.episode), flat(&s.episode)),
+        ("episode", episode(&base.episode), episode(&s.episode)),
         ("sensing", sensing(&base.sensing), sensing(&s.sensing)),
         ("terrain", flat(&base.terrain), flat(&s.terrain)),
         ("bo", bo(&base.bo), bo(&s.bo)),

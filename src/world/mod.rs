@@ -101,12 +101,35 @@ const TERRAIN_GROUP: Group = Group::GROUP_2;
 pub struct WorldParams {
     /// Ground friction coefficient (scenario field, default 1.0).
     pub friction: f32,
+    /// Where the body starts (scenario field `episode.placement`, default [`Placement::Bbox`]).
+    pub placement: Placement,
 }
 
 impl Default for WorldParams {
     fn default() -> Self {
-        WorldParams { friction: 1.0 }
+        WorldParams {
+            friction: 1.0,
+            placement: Placement::Bbox,
+        }
     }
+}
+
+/// How the body is placed at the start. SPEC places the body itself; EvoGym (the authors'
+/// code) places the whole 5×5 design array, empty rows and columns included.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Placement {
+    /// The bounding box of the filled cells stands on the surface at the terrain's start
+    /// ([`Terrain::start`]): column 1 on rugged ground, centred on flat ground (lamarck's
+    /// default).
+    #[default]
+    Bbox,
+    /// The whole 5×5 array's bottom-left corner is at the terrain's start surface: column 1 on
+    /// rugged ground (EvoGym `add_from_array` at (1, 1) on the 1-high flat start), x = 0 on
+    /// flat ground (at (100, 1) on the authors' 200-wide, 1-high floor: the array's left edge
+    /// at the floor's middle). Empty bottom rows leave the body in the air, so it falls;
+    /// empty left columns shift it right.
+    Grid,
 }
 
 /// Set-ups beyond SPEC's world, for tests and tools: the default is SPEC's world.
@@ -201,7 +224,6 @@ impl World {
             physics.colliders.insert(collider);
         }
 
-        // Placement: bottom-left of the body's bounding box at terrain.start(width).
         let filled: Vec<(usize, usize)> = (0..GRID * GRID)
             .filter(|&i| body.cells()[i].is_filled())
             .map(|i| (i / GRID, i % GRID))
@@ -209,15 +231,29 @@ impl World {
         let min_c = filled.iter().map(|p| p.1).min().unwrap_or(0);
         let max_c = filled.iter().map(|p| p.1).max().unwrap_or(0);
         let max_r = filled.iter().map(|p| p.0).max().unwrap_or(0);
-        let (sx, sy) = terrain.start(max_c - min_c + 1);
+        // The placed box's bottom-left at (sx, sy) voxels; `left` is its first grid column and
+        // `bottom` the grid-point row of its bottom edge.
+        let (sx, sy, left, bottom) = match params.placement {
+            Placement::Bbox => {
+                let (sx, sy) = terrain.start(max_c - min_c + 1);
+                (sx, sy, min_c as f32, max_r as f32 + 1.0)
+            }
+            Placement::Grid => {
+                let (sx, sy) = match terrain {
+                    Terrain::Flat => (0.0, 0.0),
+                    Terrain::Rugged(_) => terrain.start(GRID),
+                };
+                (sx, sy, 0.0, GRID as f32)
+            }
+        };
         let base_x = sx as f32 * VOXEL;
         let base_y = sy as f32 * VOXEL + BALL_RADIUS + setup.lift;
 
         let mut corners = Vec::with_capacity(lattice.points.len());
         let mut pos = Vec::with_capacity(lattice.points.len());
         for &(r, c) in &lattice.points {
-            let x = base_x + (c as f32 - min_c as f32) * VOXEL;
-            let y = base_y + (max_r as f32 + 1.0 - r as f32) * VOXEL;
+            let x = base_x + (c as f32 - left) * VOXEL;
+            let y = base_y + (bottom - r as f32) * VOXEL;
             let pinned = setup.pin_left && c == min_c;
             let rb = if pinned {
                 RigidBodyBuilder::fixed()
@@ -636,6 +672,64 @@ mod tests {
         // An inverted voxel: negative shoelace area, positive edge product.
         let inverted = [[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1]];
         assert!(quad_area(&inverted) < 0.0 && edge_area(&inverted) > 0.0);
+    }
+
+    fn placed(body: &str, terrain: &Terrain, placement: Placement) -> World {
+        let params = WorldParams {
+            placement,
+            ..WorldParams::default()
+        };
+        World::new(&Body::parse(body).unwrap(), terrain, &params)
+    }
+
+    /// Lowest corner's height above the surface and leftmost corner's x, in voxels.
+    fn low_left(w: &World) -> (f32, f32) {
+        let gap = w
+            .corner_clearances()
+            .iter()
+            .fold(f32::INFINITY, |a, &b| a.min(b))
+            - BALL_RADIUS;
+        let x = w
+            .corner_positions()
+            .iter()
+            .fold(f32::INFINITY, |a, p| a.min(p[0]));
+        (gap / VOXEL, x / VOXEL)
+    }
+
+    #[test]
+    fn grid_placement_keeps_empty_bottom_rows_and_left_columns() {
+        let rugged = Terrain::Rugged(crate::terrain::RuggedProfile::random(
+            &mut crate::seed::rng(7),
+        ));
+        // Two empty bottom rows and one empty left column.
+        let body = "00333/00101/00101/00000/00000";
+        let near =
+            |(a, b): (f32, f32), (c, d): (f32, f32)| (a - c).abs() < 1e-5 && (b - d).abs() < 1e-5;
+        // Rugged: the box at column 1, bbox on the surface, grid 2 voxels up and 2 columns
+        // right (the array's bottom-left at column 1, on the surface).
+        let b = low_left(&placed(body, &rugged, Placement::Bbox));
+        let g = low_left(&placed(body, &rugged, Placement::Grid));
+        assert!(near(b, (0.0, 1.0)), "{b:?}");
+        assert!(near(g, (2.0, 3.0)), "{g:?}");
+        // Flat: bbox centred on x = 0 (3 columns wide), grid with the array's left edge at 0.
+        let b = low_left(&placed(body, &Terrain::Flat, Placement::Bbox));
+        let g = low_left(&placed(body, &Terrain::Flat, Placement::Grid));
+        assert!(near(b, (0.0, -1.5)), "{b:?}");
+        assert!(near(g, (2.0, 2.0)), "{g:?}");
+        // A body that fills the bottom row and left column starts in the same place either
+        // way on rugged ground: the same positions, bit for bit.
+        let full = "00000/00000/03330/01010/11111";
+        assert_eq!(
+            placed(full, &rugged, Placement::Bbox).corner_positions(),
+            placed(full, &rugged, Placement::Grid).corner_positions()
+        );
+        // Under grid the hollow body falls: after 60 steps it rests on the ground.
+        let mut w = placed(body, &rugged, Placement::Grid);
+        for _ in 0..60 {
+            w.step();
+        }
+        let (gap, _) = low_left(&w);
+        assert!(gap.abs() < 0.01, "landed gap {gap} voxels");
     }
 
     #[test]
