@@ -1,6 +1,7 @@
 //! The commands that analyse finished databases: `report`, `compare`, `fixed-robots`, `replay`.
 
 use super::common::{print, runtime, threads_or_default};
+use lamarck::report::stats::Smoothing;
 use lamarck::report::{
     FixedConfig, ReplayConfig, ReplayOutput, ReportConfig, ReportError, TrialChoice,
 };
@@ -40,6 +41,21 @@ pub struct ReportArgs {
     /// Smoothing window on bidirectional ground, in generations.
     #[arg(long, default_value_t = 2)]
     window_bidirectional: usize,
+    /// Which centred window smooths the curves: `centred-2xw` (a window of w generations,
+    /// the outermost two at half weight when w is even) or `authors` (the authors' plotting
+    /// code: the unweighted mean of 2·⌊w/2⌋ + 1 generations, truncated at the ends).
+    #[arg(long, value_enum, default_value_t = SmoothingArg::Centred2xw)]
+    smoothing: SmoothingArg,
+}
+
+/// `--smoothing` values.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum SmoothingArg {
+    /// Lamarck's centred "2×w" moving average.
+    #[value(name = "centred-2xw")]
+    Centred2xw,
+    /// The authors' `analysis/baseline_plot.py: smooth`.
+    Authors,
 }
 
 /// `lamarck fixed-robots`'s arguments.
@@ -122,6 +138,10 @@ pub fn report(a: ReportArgs) -> anyhow::Result<ExitCode> {
     let cfg = ReportConfig {
         window_rugged: a.window_rugged,
         window_bidirectional: a.window_bidirectional,
+        smoothing: match a.smoothing {
+            SmoothingArg::Centred2xw => Smoothing::Centred2xw,
+            SmoothingArg::Authors => Smoothing::Authors,
+        },
         ..ReportConfig::new(a.dbs, a.out)
     };
     print_summary(lamarck::report::report(&cfg))

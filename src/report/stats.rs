@@ -20,6 +20,13 @@
 //! taken over what remains (the weights are renormalised), so the smoothed series has the
 //! same length and the first and last points are not pulled towards zero. `w ≤ 1` leaves the
 //! series unchanged.
+//!
+//! # The authors' window
+//! [`Smoothing::Authors`] is the authors' plotting code instead (`analysis/baseline_plot.py:
+//! smooth`): `half = ⌊w / 2⌋` and the plain mean of generations `g − half … g + half`, truncated
+//! at the ends. So their "window size of 4 generations" averages 5 points with equal weights,
+//! and `w = 2` averages 3. It is a report option (`lamarck report --smoothing authors`), not a
+//! scenario field: it changes only how stored results are drawn.
 
 /// The `p`-quantile (`p ∈ [0, 1]`) of `sorted` (ascending, non-empty, no NaN) by linear
 /// interpolation between order statistics (numpy's default; see the module doc).
@@ -65,14 +72,39 @@ impl Band {
     }
 }
 
+/// Which centred moving window smooths the curves (see the module doc).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Smoothing {
+    /// Lamarck's: a `w`-generation window, the classical "2×w" average for even `w`.
+    #[default]
+    Centred2xw,
+    /// The authors' plotting code: `2·⌊w/2⌋ + 1` points with equal weights.
+    Authors,
+}
+
+impl Smoothing {
+    /// The name of the `--smoothing` option value.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Smoothing::Centred2xw => "centred-2xw",
+            Smoothing::Authors => "authors",
+        }
+    }
+}
+
 /// The weights of a centred window of `w` generations, from offset `−m` to `+m`.
 pub fn window_weights(w: usize) -> Vec<f64> {
+    window_weights_with(w, Smoothing::Centred2xw)
+}
+
+/// The weights of `mode`'s centred window of `w` generations, from offset `−m` to `+m`.
+pub fn window_weights_with(w: usize, mode: Smoothing) -> Vec<f64> {
     if w <= 1 {
         return vec![1.0];
     }
     let m = w / 2;
     let mut out = vec![1.0; 2 * m + 1];
-    if w.is_multiple_of(2) {
+    if mode == Smoothing::Centred2xw && w.is_multiple_of(2) {
         out[0] = 0.5;
         out[2 * m] = 0.5;
     }
@@ -81,7 +113,12 @@ pub fn window_weights(w: usize) -> Vec<f64> {
 
 /// `series` smoothed with a centred moving window of `w` generations (see the module doc).
 pub fn smooth(series: &[f64], w: usize) -> Vec<f64> {
-    let weights = window_weights(w);
+    smooth_with(series, w, Smoothing::Centred2xw)
+}
+
+/// `series` smoothed with `mode`'s centred moving window of `w` generations.
+pub fn smooth_with(series: &[f64], w: usize, mode: Smoothing) -> Vec<f64> {
+    let weights = window_weights_with(w, mode);
     let m = (weights.len() / 2) as isize;
     let n = series.len() as isize;
     (0..n)
@@ -146,5 +183,31 @@ mod tests {
         assert_eq!(s[0], (1.0 - 0.5) / 1.5);
         assert_eq!(smooth(&alt, 1), alt.to_vec());
         assert!(smooth(&[], 4).is_empty());
+    }
+
+    #[test]
+    fn the_authors_window_is_an_unweighted_mean_of_2_half_plus_1_points_truncated_at_the_ends() {
+        use Smoothing::Authors;
+        assert_eq!(window_weights_with(4, Authors), vec![1.0; 5]);
+        assert_eq!(window_weights_with(2, Authors), vec![1.0; 3]);
+        assert_eq!(window_weights_with(5, Authors), vec![1.0; 5]);
+        assert_eq!(window_weights_with(1, Authors), vec![1.0]);
+        let x = [0.0, 10.0, 0.0, 0.0, 20.0, 0.0];
+        let a = smooth_with(&x, 4, Authors);
+        // g = 0: mean of x0..x2; g = 1: x0..x3; g = 2: x0..x4; g = 3: x1..x5; g = 4: x2..x5;
+        // g = 5: x3..x5.
+        let want = [10.0 / 3.0, 2.5, 6.0, 6.0, 5.0, 20.0 / 3.0];
+        for (g, (&got, &w)) in a.iter().zip(&want).enumerate() {
+            assert!((got - w).abs() < 1e-12, "g = {g}: {got} vs {w}");
+        }
+        // Lamarck's 2×w window weighs the same interior point differently: at g = 2,
+        // (½·0 + 10 + 0 + 0 + ½·20) / 4 = 5, not 6.
+        assert_eq!(smooth(&x, 4)[2], 5.0);
+        // w = 2: the mean of three neighbours, so an alternating series does not cancel.
+        let alt = [1.0, -1.0, 1.0, -1.0, 1.0];
+        let s = smooth_with(&alt, 2, Authors);
+        assert!((s[1] - 1.0 / 3.0).abs() < 1e-12 && (s[2] + 1.0 / 3.0).abs() < 1e-12);
+        assert_eq!(s[0], 0.0);
+        assert_eq!(smooth_with(&alt, 1, Authors), alt.to_vec());
     }
 }

@@ -32,7 +32,7 @@
 //!   generation): runs, raw median/q25/q75 and their smoothed values.
 
 use super::chart::{Chart, ChartLine, Dash, LinePoint, Panel, write_chart};
-use super::stats::{Band, smooth};
+use super::stats::{Band, Smoothing, smooth_with};
 use super::{ReportError, csv_num, ensure_dir, open_all};
 use crate::scenario::{Condition, EnvironmentKind, Inheritance, LearnerKind};
 use plotters::style::RGBColor;
@@ -51,6 +51,8 @@ pub struct ReportConfig {
     pub window_rugged: usize,
     /// Smoothing window on bidirectional ground, generations (paper: 2).
     pub window_bidirectional: usize,
+    /// Which centred window (lamarck's "2×w" average, or the authors' plotting code's).
+    pub smoothing: Smoothing,
 }
 
 impl ReportConfig {
@@ -61,6 +63,7 @@ impl ReportConfig {
             out,
             window_rugged: 4,
             window_bidirectional: 2,
+            smoothing: Smoothing::Centred2xw,
         }
     }
 }
@@ -129,6 +132,8 @@ pub struct Series {
     pub kind: SeriesKind,
     /// Smoothing window, generations.
     pub window: usize,
+    /// Which centred window smoothed it.
+    pub smoothing: Smoothing,
     /// Runs of the condition.
     pub runs: usize,
     /// One point per generation, from 0.
@@ -157,12 +162,16 @@ impl std::fmt::Display for ReportSummary {
         for s in &self.series {
             writeln!(
                 f,
-                "  {:<36} {:<15} {:>3} runs, {:>4} generations, window {}",
+                "  {:<36} {:<15} {:>3} runs, {:>4} generations, window {}{}",
                 s.condition,
                 s.kind.as_str(),
                 s.runs,
                 s.points.len(),
-                s.window
+                s.window,
+                match s.smoothing {
+                    Smoothing::Centred2xw => "",
+                    Smoothing::Authors => " (authors' smoothing)",
+                }
             )?;
         }
         for p in &self.files {
@@ -236,10 +245,14 @@ pub async fn load_curves(dbs: &[PathBuf]) -> Result<(Vec<RunCurve>, Vec<String>)
 }
 
 /// Median and band per generation across `runs` (each a per-generation series, `None` where a
-/// run has no value), then smoothed with a centred window of `window` generations. The series
-/// runs from generation 0 to the last generation any run has a value for; a generation where
-/// no run has one ends it.
-pub fn series_points(runs: &[Vec<Option<f64>>], window: usize) -> Vec<SeriesPoint> {
+/// run has no value), then smoothed with `smoothing`'s centred window of `window` generations.
+/// The series runs from generation 0 to the last generation any run has a value for; a
+/// generation where no run has one ends it.
+pub fn series_points(
+    runs: &[Vec<Option<f64>>],
+    window: usize,
+    smoothing: Smoothing,
+) -> Vec<SeriesPoint> {
     let len = runs.iter().map(Vec::len).max().unwrap_or(0);
     let mut raw: Vec<(usize, Band)> = Vec::with_capacity(len);
     for g in 0..len {
@@ -253,8 +266,13 @@ pub fn series_points(runs: &[Vec<Option<f64>>], window: usize) -> Vec<SeriesPoin
         }
         raw.push((values.len(), Band::of(&values)));
     }
-    let pick =
-        |f: fn(&Band) -> f64| smooth(&raw.iter().map(|(_, b)| f(b)).collect::<Vec<_>>(), window);
+    let pick = |f: fn(&Band) -> f64| {
+        smooth_with(
+            &raw.iter().map(|(_, b)| f(b)).collect::<Vec<_>>(),
+            window,
+            smoothing,
+        )
+    };
     let (m, lo, hi) = (pick(|b| b.median), pick(|b| b.q25), pick(|b| b.q75));
     raw.iter()
         .enumerate()
@@ -357,7 +375,7 @@ pub fn build_series(curves: &[RunCurve], cfg: &ReportConfig) -> Vec<(Condition, 
                     SeriesKind::BeforeLearning => r.before.clone(),
                 })
                 .collect();
-            let points = series_points(&values, window);
+            let points = series_points(&values, window, cfg.smoothing);
             if points.is_empty() {
                 continue;
             }
@@ -368,6 +386,7 @@ pub fn build_series(curves: &[RunCurve], cfg: &ReportConfig) -> Vec<(Condition, 
                     condition: c.name(),
                     kind,
                     window,
+                    smoothing: cfg.smoothing,
                     runs: runs.len(),
                     points,
                 },
@@ -401,7 +420,8 @@ const X_LABEL: &str = "Generation";
 const Y_FITNESS: &str = "Mean population fitness (voxel lengths)";
 const Y_BEFORE: &str = "Mean before-learning fitness (voxel lengths)";
 
-fn notes(kind: SeriesKind, window: usize) -> Vec<String> {
+/// The chart's notes; `(window, smoothing)` of its series.
+fn notes(kind: SeriesKind, (window, smoothing): (usize, Smoothing)) -> Vec<String> {
     let what = match kind {
         SeriesKind::Fitness => "Per run: the population's mean fitness in each generation.",
         SeriesKind::BeforeLearning => {
@@ -410,14 +430,20 @@ fn notes(kind: SeriesKind, window: usize) -> Vec<String> {
     };
     vec![
         what.into(),
-        format!(
-            "Lines: median across runs; bands: 25th-75th percentile; both smoothed with a centred window of {window} generations."
-        ),
+        match smoothing {
+            Smoothing::Centred2xw => format!(
+                "Lines: median across runs; bands: 25th-75th percentile; both smoothed with a centred window of {window} generations."
+            ),
+            Smoothing::Authors => format!(
+                "Lines: median across runs; bands: 25th-75th percentile; both smoothed as the authors' plots (window {window}: the unweighted mean of {} generations, centred).",
+                2 * (window / 2) + 1
+            ),
+        },
         "Fitness: distance travelled towards the goal in voxel lengths (0.1 m).".into(),
     ]
 }
 
-/// The panel of one environment's `kind` series (and its window), if it has any; legend
+/// The panel of one environment's `kind` series (and its window and smoothing), if it has any; legend
 /// labels carry the run counts when `counts`.
 fn env_panel(
     series: &[(Condition, Series)],
@@ -425,12 +451,13 @@ fn env_panel(
     example: &Condition,
     kind: SeriesKind,
     counts: bool,
-) -> Option<(Panel, usize)> {
+) -> Option<(Panel, (usize, Smoothing))> {
     let mine: Vec<&(Condition, Series)> = series
         .iter()
         .filter(|(_, s)| s.environment == env && s.kind == kind)
         .collect();
-    let window = mine.first()?.1.window;
+    let first = &mine.first()?.1;
+    let window = (first.window, first.smoothing);
     let lines = mine
         .iter()
         .map(|(c, s)| {
@@ -506,7 +533,7 @@ pub fn write_report(
     }
     // The paper's fig:rugged and fig:bidirectional: one panel per environment of a family.
     for (family, rugged) in [("rugged", true), ("bidirectional", false)] {
-        let panels: Vec<(Panel, usize)> = envs
+        let panels: Vec<(Panel, (usize, Smoothing))> = envs
             .iter()
             .filter(|(_, c)| (c.environment == EnvironmentKind::Rugged) == rugged)
             .filter_map(|(env, c)| env_panel(series, env, c, SeriesKind::Fitness, false))
@@ -556,7 +583,10 @@ pub fn write_report(
             })
             .collect();
         let chart = Chart {
-            notes: notes(SeriesKind::BeforeLearning, both[0].1.window),
+            notes: notes(
+                SeriesKind::BeforeLearning,
+                (both[0].1.window, both[0].1.smoothing),
+            ),
             x_label: X_LABEL.into(),
             y_label: Y_BEFORE.into(),
             x_numbers: true,
@@ -666,13 +696,62 @@ mod tests {
             vec![Some(3.0), Some(4.0)],
             vec![Some(5.0), None, Some(7.0)],
         ];
-        let p = series_points(&runs, 1);
+        let p = series_points(&runs, 1, Smoothing::Centred2xw);
         assert_eq!(p.len(), 3);
         assert_eq!(p.iter().map(|p| p.runs).collect::<Vec<_>>(), vec![3, 2, 2]);
         assert_eq!(p[0].raw.median, 3.0);
         assert_eq!(p[1].raw.median, 3.0);
         assert_eq!(p[2].raw.q25, 4.0);
         assert_eq!(p[2].raw, p[2].smoothed);
+    }
+
+    #[test]
+    fn the_report_config_chooses_the_smoothing_of_every_series_and_its_caption() {
+        let curve = |rep: u32, mean: Vec<f64>| RunCurve {
+            db: PathBuf::from("a.db"),
+            run_id: rep as i64,
+            scenario_hash: "h".into(),
+            condition: Condition::new(
+                LearnerKind::Bo,
+                Inheritance::Darwinian,
+                EnvironmentKind::Rugged,
+                0.1,
+            ),
+            repetition: rep,
+            generations: mean.len() as u32,
+            before: vec![None; mean.len()],
+            mean,
+        };
+        // One run: the median is the run itself.
+        let curves = [curve(0, vec![0.0, 10.0, 0.0, 0.0, 20.0, 0.0])];
+        let cfg = |smoothing| ReportConfig {
+            smoothing,
+            ..ReportConfig::new(Vec::new(), ".".into())
+        };
+        let medians = |smoothing| {
+            let s = build_series(&curves, &cfg(smoothing));
+            assert_eq!(s.len(), 1);
+            assert_eq!(s[0].1.smoothing, smoothing);
+            s[0].1
+                .points
+                .iter()
+                .map(|p| p.smoothed.median)
+                .collect::<Vec<_>>()
+        };
+        // Window 4 on rugged: the authors' mean of 5 at g = 2 is 6, lamarck's 2×4 average 5.
+        assert_eq!(medians(Smoothing::Authors)[2], 6.0);
+        assert_eq!(medians(Smoothing::Centred2xw)[2], 5.0);
+        let s = build_series(&curves, &cfg(Smoothing::Authors));
+        let c = s[0].0.clone();
+        let chart = environment_chart(&s, "rugged-c10", &c, SeriesKind::Fitness).unwrap();
+        assert!(
+            chart
+                .notes
+                .iter()
+                .any(|n| n.contains("authors") && n.contains("5 generations")),
+            "{:?}",
+            chart.notes
+        );
     }
 
     #[test]
