@@ -431,6 +431,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     assert_eq!(s.sensing.touch_tolerance, 0.0005);
     assert_eq!(s.sensing.area_mode, AreaMode::Edges);
     assert_eq!(s.episode.placement, Placement::Grid);
+    assert!(!s.world.merge_diagonal_corners);
     assert_eq!(s.terrain.flat_start, 11);
     assert_eq!(s.ddpg.optimise, Optimise::Weights);
     assert_eq!(s.ddpg.batch_draw, BatchDraw::PerTransition);
@@ -479,7 +480,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     // hand is the same scenario.
     let by_hand = BASE.replace(
         "generations = 2\n",
-        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\ntouch_tolerance = 0.0005\narea_mode = \"edges\"\n\n[episode]\nplacement = \"grid\"\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\ntransition_steps = 4\n\n[learn]\nshared_generation_rng = true\n",
+        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\ntouch_tolerance = 0.0005\narea_mode = \"edges\"\n\n[episode]\nplacement = \"grid\"\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\ntransition_steps = 4\n\n[learn]\nshared_generation_rng = true\n\n[world]\nmerge_diagonal_corners = false\n",
     );
     assert_eq!(canonical_text(&s), canonical_text(&parse(&by_hand)));
     assert!(!canonical_text(&s).contains("profile"));
@@ -509,6 +510,8 @@ fn a_scenario_without_profile_keeps_its_canonical_text() {
         "touch_tolerance",
         "area_mode",
         "placement",
+        "merge_diagonal_corners",
+        "[world]",
     ] {
         assert!(!text.contains(new), "{new} appears in\n{text}");
     }
@@ -788,6 +791,51 @@ fn placement_reaches_the_world_per_condition_and_a_bad_value_names_the_valid_one
     );
 }
 
+#[test]
+fn merge_diagonal_corners_reaches_the_world_per_condition() {
+    let s = parse(&format!(
+        "{BASE}label = \"m\"\n[condition.world]\nmerge_diagonal_corners = false\n"
+    ));
+    let (bo, rl) = (&s.conditions[0], &s.conditions[1]);
+    assert!(!s.episode_spec(rl, Goal::Right).world.merge_diagonal_corners);
+    assert!(s.episode_spec(bo, Goal::Right).world.merge_diagonal_corners);
+    assert!(
+        s.differences_from_paper().iter().any(|l| l
+            == "condition rl-lamarckian-bidirectional-sensor+m: world.merge_diagonal_corners = false (scenario: true)"),
+        "{:#?}",
+        s.differences_from_paper()
+    );
+    assert_eq!(parse(&canonical_text(&s)).conditions, s.conditions);
+    let top = parse(&BASE.replacen(
+        "[[condition]]",
+        "[world]\nmerge_diagonal_corners = false\n\n[[condition]]",
+        1,
+    ));
+    assert!(
+        top.differences_from_paper()
+            .iter()
+            .any(|l| l == "world.merge_diagonal_corners = false (paper text: true)")
+    );
+    assert!(canonical_text(&top).contains("[world]\nmerge_diagonal_corners = false"));
+    let e = Scenario::parse(
+        &format!("{BASE}[condition.world]\nmerge_diagonal_corners = \"no\"\n"),
+        "w.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("w.toml:20") && e.contains("condition.world.merge_diagonal_corners"),
+        "{e}"
+    );
+    let e = Scenario::parse(
+        &format!("{BASE}[condition.world]\nmerge_corners = false\n"),
+        "u.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("condition.world.merge_corners"), "{e}");
+}
+
 mod common;
 
 /// Runs a scenario text into a fresh database and returns its per-generation export.
@@ -837,7 +885,7 @@ fn an_override_and_a_profile_reach_the_run_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
     // A condition override of every reading gives the same run as the same values set at the
     // top level (same condition name, so the same seeds): the override reaches the run.
-    let values = "[condition.learn]\nshared_generation_rng = true\n[condition.bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n[condition.evolution]\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n[condition.sensing]\nvelocity_scale = 0.3\ntouch_tolerance = 0.0005\narea_mode = \"edges\"\n[condition.episode]\nplacement = \"grid\"\n[condition.terrain]\nflat_start = 11\n";
+    let values = "[condition.learn]\nshared_generation_rng = true\n[condition.bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n[condition.evolution]\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n[condition.sensing]\nvelocity_scale = 0.3\ntouch_tolerance = 0.0005\narea_mode = \"edges\"\n[condition.episode]\nplacement = \"grid\"\n[condition.world]\nmerge_diagonal_corners = false\n[condition.terrain]\nflat_start = 11\n";
     let overridden = run_export(dir.path(), "over", &format!("{SMALL}{COND}{values}"));
     let top = run_export(
         dir.path(),

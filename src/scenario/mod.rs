@@ -7,7 +7,7 @@
 
 mod readings;
 
-pub use readings::{LearnConfig, Profile, TerrainConfig};
+pub use readings::{LearnConfig, Profile, TerrainConfig, WorldConfig};
 
 use crate::body::BodyMutation;
 use crate::episode::{EpisodeSpec, Sensing};
@@ -123,6 +123,9 @@ pub struct Condition {
     /// Override of `[learn]`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub learn: Option<toml::Table>,
+    /// Override of `[world]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub world: Option<toml::Table>,
 }
 
 impl Condition {
@@ -146,6 +149,7 @@ impl Condition {
             bo: None,
             ddpg: None,
             learn: None,
+            world: None,
         }
     }
 
@@ -305,6 +309,9 @@ pub struct Scenario {
     /// Settings common to both learners; left out of the canonical text at the default.
     #[serde(default, skip_serializing_if = "readings::is_default")]
     pub learn: LearnConfig,
+    /// World-topology settings; left out of the canonical text at the default.
+    #[serde(default, skip_serializing_if = "readings::is_default")]
+    pub world: WorldConfig,
     /// The conditions, as `[[condition]]` tables.
     #[serde(rename = "condition", default)]
     pub conditions: Vec<Condition>,
@@ -542,6 +549,7 @@ impl Scenario {
             world: WorldParams {
                 friction: s.episode.friction as f32,
                 placement: s.episode.placement,
+                merge_diagonal_corners: s.world.merge_diagonal_corners,
             },
             sensing: s.sensing.clone(),
         }

@@ -36,6 +36,7 @@ impl Profile {
                 ("sensing", "touch_tolerance", Float(0.0005)),
                 ("sensing", "area_mode", Str("edges".into())),
                 ("episode", "placement", Str("grid".into())),
+                ("world", "merge_diagonal_corners", Boolean(false)),
                 ("terrain", "flat_start", Integer(11)),
                 ("ddpg", "optimise", Str("weights".into())),
                 ("ddpg", "batch_draw", Str("per-transition".into())),
@@ -71,6 +72,24 @@ impl Default for TerrainConfig {
     fn default() -> Self {
         TerrainConfig {
             flat_start: crate::terrain::FLAT_START,
+        }
+    }
+}
+
+/// World-topology settings (section `[world]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WorldConfig {
+    /// Whether two voxels that meet only at a corner (both cells beside that corner empty)
+    /// share one corner mass there (default true, SPEC §2) or get one each (false, EvoGym's
+    /// `ObjectCreator.cpp: read_object_from_array`, the authors' simulator).
+    pub merge_diagonal_corners: bool,
+}
+
+impl Default for WorldConfig {
+    fn default() -> Self {
+        WorldConfig {
+            merge_diagonal_corners: true,
         }
     }
 }
@@ -141,8 +160,9 @@ fn merged<T: Serialize + DeserializeOwned>(
 }
 
 /// The sections a condition may override, with their tables.
-fn overrides(c: &Condition) -> [(&'static str, Option<&toml::Table>); 7] {
+fn overrides(c: &Condition) -> [(&'static str, Option<&toml::Table>); 8] {
     [
+        ("world", c.world.as_ref()),
         ("learn", c.learn.as_ref()),
         ("evolution", c.evolution.as_ref()),
         ("episode", c.episode.as_ref()),
@@ -273,6 +293,7 @@ pub(super) fn validate_overrides(
                 "terrain" => merged(&s.terrain, table).map(|_| ()),
                 "bo" => merged(&s.bo, table).map(|_| ()),
                 "learn" => merged(&s.learn, table).map(|_| ()),
+                "world" => merged(&s.world, table).map(|_| ()),
                 _ => merged(&s.ddpg, table).map(|_| ()),
             };
             result.map_err(|(key, m)| err(section, &key, m))?;
@@ -326,6 +347,9 @@ impl Scenario {
         if let Some(t) = &c.learn {
             apply(merged(&self.learn, t).map(|v| s.learn = v));
         }
+        if let Some(t) = &c.world {
+            apply(merged(&self.world, t).map(|v| s.world = v));
+        }
         s
     }
 
@@ -342,6 +366,7 @@ impl Scenario {
             sensing: Default::default(),
             terrain: Default::default(),
             learn: Default::default(),
+            world: Default::default(),
             ..self.clone()
         };
         let mut out = section_differences(&paper, self, "", "paper text");
@@ -434,6 +459,7 @@ fn section_differences(
         ("bo", bo(&base.bo), bo(&s.bo)),
         ("ddpg", ddpg_of(base), ddpg_of(s)),
         ("learn", flat(&base.learn), flat(&s.learn)),
+        ("world", flat(&base.world), flat(&s.world)),
     ];
     let mut out = Vec::new();
     for (section, b, v) in pairs {

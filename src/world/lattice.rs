@@ -3,8 +3,13 @@
 //! rest length.
 //!
 //! Grid points are indexed `(row, col)` with `row, col ∈ 0..=5`, row 0 at the top (the body grid's
-//! convention). Every voxel corner at the same grid point is one shared corner, and an edge shared
-//! by two voxels is one spring, so the lattice is built from sets keyed by grid point.
+//! convention). Every voxel corner at the same grid point is one shared corner (SPEC §2), and an
+//! edge shared by two voxels is one spring, so the lattice is built from sets keyed by grid point.
+//!
+//! [`Lattice::with_corners`] can instead keep two voxels that touch only diagonally (both
+//! common orthogonal neighbours empty) apart at that point, each with its own corner mass, as
+//! EvoGym does (`ObjectCreator.cpp: read_object_from_array` links corners only through an
+//! orthogonal neighbour): scenario field `world.merge_diagonal_corners = false`.
 
 use crate::body::{Body, GRID, Voxel};
 
@@ -90,23 +95,44 @@ pub struct Lattice {
 }
 
 impl Lattice {
-    /// Builds the lattice of `body`.
+    /// Builds the lattice of `body`, every corner at one grid point shared (SPEC §2).
     pub fn new(body: &Body) -> Lattice {
-        let mut point_index = [[usize::MAX; POINTS]; POINTS];
+        Lattice::with_corners(body, true)
+    }
+
+    /// Builds the lattice of `body`; with `merge_diagonal = false`, two voxels that meet only
+    /// at a corner (the other two cells at that grid point empty) get a corner mass each
+    /// there, the upper voxel's first (see the module doc).
+    pub fn with_corners(body: &Body, merge_diagonal: bool) -> Lattice {
+        // The corner index of each of the 4 cells around a grid point: top-left, top-right,
+        // bottom-left, bottom-right of the point.
+        let mut point_index = [[[usize::MAX; 4]; POINTS]; POINTS];
         let mut points = Vec::new();
         // Row-major over grid points, so corner order is a pure function of the body.
         for (r, row) in point_index.iter_mut().enumerate() {
-            for (c, slot) in row.iter_mut().enumerate() {
-                let touches = [
-                    (r as isize - 1, c as isize - 1),
-                    (r as isize - 1, c as isize),
-                ]
-                .into_iter()
-                .chain([(r as isize, c as isize - 1), (r as isize, c as isize)])
-                .any(|(vr, vc)| body.get_signed(vr, vc).is_filled());
-                if touches {
-                    *slot = points.len();
-                    points.push((r, c));
+            for (c, slots) in row.iter_mut().enumerate() {
+                let (r, c) = (r as isize, c as isize);
+                let filled = [(r - 1, c - 1), (r - 1, c), (r, c - 1), (r, c)]
+                    .map(|(vr, vc)| body.get_signed(vr, vc).is_filled());
+                if !filled.iter().any(|&f| f) {
+                    continue;
+                }
+                let point = (r as usize, c as usize);
+                let apart = !merge_diagonal
+                    && (filled == [true, false, false, true]
+                        || filled == [false, true, true, false]);
+                if apart {
+                    // Top-left and top-right cells (the upper voxel) get the first mass, the
+                    // lower voxel the second.
+                    slots[0] = points.len();
+                    slots[1] = points.len();
+                    points.push(point);
+                    slots[2] = points.len();
+                    slots[3] = points.len();
+                    points.push(point);
+                } else {
+                    *slots = [points.len(); 4];
+                    points.push(point);
                 }
             }
         }
@@ -123,11 +149,13 @@ impl Lattice {
                     voxels.push((
                         (r, c),
                         v,
+                        // The voxel is the bottom-right cell of its top-left corner's point, and
+                        // so on round.
                         [
-                            point_index[r][c],
-                            point_index[r][c + 1],
-                            point_index[r + 1][c + 1],
-                            point_index[r + 1][c],
+                            point_index[r][c][3],
+                            point_index[r][c + 1][2],
+                            point_index[r + 1][c + 1][0],
+                            point_index[r + 1][c][1],
                         ],
                     ));
                 }
@@ -265,6 +293,56 @@ mod tests {
         assert_eq!(edges, 60);
         assert_eq!(l.springs.len(), 110);
         assert_eq!(l.voxels.len(), 25);
+    }
+
+    #[test]
+    fn diagonal_only_corners_split_when_asked_and_nowhere_else() {
+        // A ring: (2, 1) and (3, 2) meet only at grid point (3, 2), where (2, 2) and (3, 1)
+        // are empty; every other point has an orthogonal pair or one voxel.
+        let body = Body::parse("00000/01110/03010/00110/00000").unwrap();
+        let merged = Lattice::new(&body);
+        let split = Lattice::with_corners(&body, false);
+        assert_eq!((merged.points.len(), split.points.len()), (15, 16));
+        let at = |l: &Lattice, p| l.points.iter().filter(|&&q| q == p).count();
+        assert_eq!((at(&merged, (3, 2)), at(&split, (3, 2))), (1, 2));
+        assert!(
+            split
+                .points
+                .iter()
+                .all(|&p| p == (3, 2) || at(&split, p) == 1)
+        );
+        let corner = |l: &Lattice, cell: (usize, usize), k: usize| {
+            l.voxels.iter().find(|v| v.0 == cell).unwrap().2[k]
+        };
+        // Merged: (2, 1)'s bottom-right is (3, 2)'s top-left. Split: two masses, the upper
+        // voxel's first, at the same grid point.
+        assert_eq!(corner(&merged, (2, 1), 2), corner(&merged, (3, 2), 0));
+        let (upper, lower) = (corner(&split, (2, 1), 2), corner(&split, (3, 2), 0));
+        assert_eq!(lower, upper + 1);
+        assert_eq!(split.points[upper], split.points[lower]);
+        // The same springs, each voxel's corners a point apart, and no spring joins the two.
+        assert_eq!(split.springs.len(), merged.springs.len());
+        assert!(
+            !split
+                .springs
+                .iter()
+                .any(|s| (s.a, s.b) == (upper, lower) || (s.a, s.b) == (lower, upper))
+        );
+        for (_, _, c) in &split.voxels {
+            let p = c.map(|i| split.points[i]);
+            assert_eq!((p[1].1 - p[0].1, p[3].0 - p[0].0), (1, 1), "{p:?}");
+        }
+        // The other diagonal pair (top-right and bottom-left of point (3, 2)) splits too.
+        let other = Body::parse("00000/00000/00310/01010/01110").unwrap();
+        let l = Lattice::with_corners(&other, false);
+        assert_eq!(l.points.len(), Lattice::new(&other).points.len() + 1);
+        assert_eq!(at(&l, (3, 2)), 2);
+        // A body without such a point is the same lattice either way.
+        let full = Body::parse("11111/11111/11311/11111/11111").unwrap();
+        assert_eq!(
+            Lattice::with_corners(&full, false).points,
+            Lattice::new(&full).points
+        );
     }
 
     #[test]

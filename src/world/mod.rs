@@ -103,6 +103,10 @@ pub struct WorldParams {
     pub friction: f32,
     /// Where the body starts (scenario field `episode.placement`, default [`Placement::Bbox`]).
     pub placement: Placement,
+    /// Whether two voxels that meet only at a corner share one corner mass there (SPEC §2,
+    /// the default) or get one each, as in EvoGym (scenario field
+    /// `world.merge_diagonal_corners`; see [`lattice`]).
+    pub merge_diagonal_corners: bool,
 }
 
 impl Default for WorldParams {
@@ -110,6 +114,7 @@ impl Default for WorldParams {
         WorldParams {
             friction: 1.0,
             placement: Placement::Bbox,
+            merge_diagonal_corners: true,
         }
     }
 }
@@ -193,7 +198,7 @@ impl World {
         params: &WorldParams,
         setup: &Setup,
     ) -> World {
-        let lattice = Lattice::new(body);
+        let lattice = Lattice::with_corners(body, params.merge_diagonal_corners);
         let ground = Ground::new(terrain, VOXEL);
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::new(0.0, -setup.gravity);
@@ -730,6 +735,45 @@ mod tests {
         }
         let (gap, _) = low_left(&w);
         assert!(gap.abs() < 0.01, "landed gap {gap} voxels");
+    }
+
+    #[test]
+    fn unmerged_diagonal_corners_are_two_masses_that_move_apart() {
+        // A ring whose voxels (2, 1) and (3, 2) meet only at grid point (3, 2).
+        let body = Body::parse("00000/01110/03010/00110/00000").unwrap();
+        let build = |merge_diagonal_corners| {
+            let params = WorldParams {
+                merge_diagonal_corners,
+                ..WorldParams::default()
+            };
+            let mut w = World::new(&body, &Terrain::Flat, &params);
+            for t in 0..100 {
+                w.set_actions(&[if (t / 10) % 2 == 0 { 1.6 } else { 0.6 }]);
+                w.step();
+            }
+            w
+        };
+        let merged = build(true);
+        let split = build(false);
+        assert_eq!(
+            split.corner_positions().len(),
+            merged.corner_positions().len() + 1
+        );
+        let at = |w: &World| -> Vec<[f32; 2]> {
+            w.corner_grid_points()
+                .iter()
+                .zip(w.corner_positions())
+                .filter(|(p, _)| **p == (3, 2))
+                .map(|(_, &x)| x)
+                .collect()
+        };
+        assert_eq!(at(&merged).len(), 1);
+        let two = at(&split);
+        assert_eq!(two.len(), 2);
+        let gap = (two[0][0] - two[1][0]).hypot(two[0][1] - two[1][1]);
+        assert!(gap > 0.001, "the two corner masses stayed {gap} m apart");
+        // Each voxel still has its own four corners, so every area stays positive.
+        assert!(split.voxel_areas().iter().all(|&a| a > 0.0));
     }
 
     #[test]
