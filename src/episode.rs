@@ -332,7 +332,11 @@ mod tests {
 
     impl Controller for Square {
         fn control(&mut self, step: &ControlStep<'_>, actions: &mut [f32]) {
-            let u = if (step.step / 25) % 2 == 0 { 1.6 } else { 0.6 };
+            let u = if (step.step / 25).is_multiple_of(2) {
+                1.6
+            } else {
+                0.6
+            };
             actions.fill(u);
         }
     }
