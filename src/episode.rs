@@ -69,6 +69,19 @@ pub enum DirectionEncoding {
     OneZero,
 }
 
+/// How the area inputs (0-8) measure a voxel. The paper does not say; SPEC's "area" is the
+/// polygon's, the authors' code multiplies two edge lengths.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AreaMode {
+    /// The quad's shoelace area / L² (lamarck's default).
+    #[default]
+    Shoelace,
+    /// |TL−TR|·|TL−BL| / L², top edge times left edge (authors' `robot/sensors.py:
+    /// rectangle_size`): the same for rectangles, larger under shear.
+    Edges,
+}
+
 /// Sensor-encoding choices (scenario section `[sensing]`); `Default` is lamarck's reading.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -79,6 +92,27 @@ pub struct Sensing {
     /// 1.0 is lamarck's (SPEC) value; the authors' `tanh(v/10)` in voxels per EvoGym second
     /// is 0.3 m/s in lamarck's units (EvoGym's 500 steps last 1.5 s, lamarck's 5 s).
     pub velocity_scale: f64,
+    /// A corner touches the terrain (input 27) when its ball's surface is at most this many
+    /// metres from the terrain surface. Lamarck's default is [`crate::world::TOUCH_TOLERANCE`]
+    /// (2 mm); the authors' `robot/touch_sensor_util.py: detect_ground_contact` counts a corner
+    /// at most 0.005 voxel (0.5 mm) above the ground. Left out of the canonical text at its
+    /// default, so scenarios that set other `[sensing]` fields keep their identity.
+    #[serde(skip_serializing_if = "is_default_touch_tolerance")]
+    pub touch_tolerance: f64,
+    /// How the area inputs measure a voxel; left out of the canonical text at its default.
+    #[serde(skip_serializing_if = "is_default_area_mode")]
+    pub area_mode: AreaMode,
+}
+
+fn is_default_area_mode(v: &AreaMode) -> bool {
+    *v == AreaMode::default()
+}
+
+/// The default touch tolerance as the scenario field's type (f64 metres).
+pub const DEFAULT_TOUCH_TOLERANCE: f64 = 0.002;
+
+fn is_default_touch_tolerance(v: &f64) -> bool {
+    *v == DEFAULT_TOUCH_TOLERANCE
 }
 
 impl Default for Sensing {
@@ -86,26 +120,34 @@ impl Default for Sensing {
         Sensing {
             direction_encoding: DirectionEncoding::PlusMinusOne,
             velocity_scale: 1.0,
+            touch_tolerance: DEFAULT_TOUCH_TOLERANCE,
+            area_mode: AreaMode::Shoelace,
         }
     }
 }
 
 /// What [`World::sense`] needs besides the world: the direction-sensor value (none without
-/// the sensor) and the velocity scale.
+/// the sensor), the velocity scale and the touch tolerance.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SenseOptions {
     /// The direction-sensor input, if the robot has the sensor.
     pub direction: Option<f32>,
     /// Velocity inputs are `tanh(v̄ / velocity_scale)`, v̄ in m/s.
     pub velocity_scale: f32,
+    /// Touch (input 27): a corner's ball is at most this many metres from the terrain.
+    pub touch_tolerance: f32,
+    /// How the area inputs (0-8) measure a voxel.
+    pub area_mode: AreaMode,
 }
 
 impl From<Option<f32>> for SenseOptions {
-    /// A direction value with the default velocity scale.
+    /// A direction value with the default velocity scale and touch tolerance.
     fn from(direction: Option<f32>) -> Self {
         SenseOptions {
             direction,
             velocity_scale: 1.0,
+            touch_tolerance: crate::world::TOUCH_TOLERANCE,
+            area_mode: AreaMode::Shoelace,
         }
     }
 }
@@ -149,6 +191,9 @@ impl EpisodeSpec {
         SenseOptions {
             direction: self.direction(),
             velocity_scale: self.sensing.velocity_scale as f32,
+            // 0.002 as f32 is exactly `TOUCH_TOLERANCE`, so the default stays bit-identical.
+            touch_tolerance: self.sensing.touch_tolerance as f32,
+            area_mode: self.sensing.area_mode,
         }
     }
 }
@@ -275,4 +320,61 @@ pub fn evaluate_genome(
 ) -> Result<f64, crate::brain::GenomeError> {
     let mut brain = Brain::decode(genome, spec.inputs())?;
     Ok(run(body, terrain, spec, &mut brain, None))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::Placement;
+
+    /// Every actuator at 0.6 or 1.6, switching every 25 steps.
+    struct Square;
+
+    impl Controller for Square {
+        fn control(&mut self, step: &ControlStep<'_>, actions: &mut [f32]) {
+            let u = if (step.step / 25).is_multiple_of(2) {
+                1.6
+            } else {
+                0.6
+            };
+            actions.fill(u);
+        }
+    }
+
+    #[test]
+    fn under_grid_placement_the_fall_is_part_of_the_fitness_from_step_0() {
+        // Two empty bottom rows: under grid the body starts 2 voxels up and falls.
+        let body = Body::parse("03330/01010/01010/00000/00000").unwrap();
+        for (placement, start_gap) in [(Placement::Bbox, 0.0), (Placement::Grid, 2.0)] {
+            let spec = EpisodeSpec {
+                steps: 120,
+                world: WorldParams {
+                    placement,
+                    ..WorldParams::default()
+                },
+                ..EpisodeSpec::default()
+            };
+            let mut xs = Vec::new();
+            let mut gaps = Vec::new();
+            let mut watch = |w: &World| {
+                xs.push(w.mean_x());
+                let low = w
+                    .corner_clearances()
+                    .iter()
+                    .fold(f32::INFINITY, |a, &b| a.min(b));
+                gaps.push((low - crate::world::BALL_RADIUS) / VOXEL);
+            };
+            let fitness = run(&body, &Terrain::Flat, &spec, &mut Square, Some(&mut watch));
+            assert!(
+                (gaps[0] - start_gap).abs() < 1e-4,
+                "{placement:?}: {}",
+                gaps[0]
+            );
+            // Landed well before the end.
+            assert!(gaps[60].abs() < 0.05, "{placement:?}: {}", gaps[60]);
+            // Fitness is the mean-x displacement from the world as built (step 0), as the
+            // authors' `calculate_objective_value` measures it, fall included.
+            assert_eq!(fitness, (xs[xs.len() - 1] - xs[0]) / VOXEL as f64);
+        }
+    }
 }

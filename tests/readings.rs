@@ -4,17 +4,18 @@
 
 use lamarck::body::{Body, BodyMutation, MIN_VOXELS};
 use lamarck::brain::{HIDDEN, INPUTS, param_count};
-use lamarck::episode::{DirectionEncoding, EpisodeSpec, Goal, SenseOptions, Sensing};
+use lamarck::episode::{AreaMode, DirectionEncoding, EpisodeSpec, Goal, SenseOptions, Sensing};
 use lamarck::evolve::lineage::{canonical_text, scenario_hash};
 use lamarck::learn::acquisition::{LbfgsbStarts, Unconverged};
 use lamarck::learn::bo::BoConfig;
 use lamarck::learn::ddpg::{BatchDraw, DdpgConfig, Optimise};
 use lamarck::learn::driver::{self, LearnerSpec};
 use lamarck::learn::{Lifetime, Seed, Trial, TrialKind};
+use lamarck::scenario::EpisodeConfig;
 use lamarck::scenario::Scenario;
 use lamarck::seed;
 use lamarck::terrain::{RuggedProfile, Terrain};
-use lamarck::world::{World, WorldParams};
+use lamarck::world::{Placement, World, WorldParams};
 use rand::RngExt;
 
 const BASE: &str = r#"
@@ -55,8 +56,8 @@ fn velocity_scale_changes_only_the_velocity_inputs_by_the_tanh_law() {
     w.sense(None, &mut a);
     w.sense(
         SenseOptions {
-            direction: None,
             velocity_scale: 0.3,
+            ..SenseOptions::from(None)
         },
         &mut b,
     );
@@ -75,6 +76,81 @@ fn velocity_scale_changes_only_the_velocity_inputs_by_the_tanh_law() {
         }
     }
     assert!(moved > 0, "the test body should be moving");
+}
+
+#[test]
+fn area_mode_edges_changes_only_the_area_inputs_to_top_times_left_edge() {
+    let body = Body::parse("00000/00000/03330/04340/11111").unwrap();
+    let mut w = World::new(&body, &Terrain::Flat, &WorldParams::default());
+    let n = w.actuator_count();
+    // Alternating actions shear the voxels.
+    for t in 0..20 {
+        let u: Vec<f32> = (0..n)
+            .map(|i| if (i + t / 5) % 2 == 0 { 1.6 } else { 0.6 })
+            .collect();
+        w.set_actions(&u);
+        w.step();
+    }
+    let mut a = vec![0.0f32; n * INPUTS];
+    let mut b = vec![0.0f32; n * INPUTS];
+    w.sense(None, &mut a);
+    w.sense(
+        SenseOptions {
+            area_mode: AreaMode::Edges,
+            ..SenseOptions::from(None)
+        },
+        &mut b,
+    );
+    // The actuator at body cell (2, 1) has every neighbour's quad; the 3×3 neighbourhood is
+    // row offset outer, column offset inner, top-left first.
+    let quads = w.voxel_quads();
+    let cells: Vec<(usize, usize)> = (0..25)
+        .filter(|&i| body.cells()[i].is_filled())
+        .map(|i| (i / 5, i % 5))
+        .collect();
+    let quad = |r: usize, c: usize| quads[cells.iter().position(|&x| x == (r, c)).unwrap()].1;
+    let l2 = lamarck::world::VOXEL * lamarck::world::VOXEL;
+    let mut differ = 0;
+    for (k, (r, c)) in [
+        (1, 0),
+        (1, 1),
+        (1, 2),
+        (2, 0),
+        (2, 1),
+        (2, 2),
+        (3, 0),
+        (3, 1),
+        (3, 2),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let (got_a, got_b) = (a[k], b[k]);
+        if body.cells()[r * 5 + c].is_filled() {
+            let q = quad(r, c);
+            assert_eq!(
+                got_a,
+                lamarck::world::quad_area(&q) / l2,
+                "shoelace, input {k}"
+            );
+            assert_eq!(
+                got_b,
+                lamarck::world::edge_area(&q) / l2,
+                "edges, input {k}"
+            );
+            if (got_a - got_b).abs() > 1e-4 {
+                differ += 1;
+            }
+        } else {
+            assert_eq!((got_a, got_b), (0.0, 0.0), "empty neighbour {k}");
+        }
+    }
+    assert!(differ > 0, "the gait should shear some voxel");
+    for (i, (&x, &y)) in a.iter().zip(&b).enumerate() {
+        if i % INPUTS >= 9 {
+            assert_eq!(x, y, "input {i} is not an area and must not change");
+        }
+    }
 }
 
 #[test]
@@ -352,6 +428,10 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     assert_eq!(s.evolution.body_mutation, BodyMutation::RetryEach);
     assert_eq!(s.sensing.direction_encoding, DirectionEncoding::OneZero);
     assert_eq!(s.sensing.velocity_scale, 0.3);
+    assert_eq!(s.sensing.touch_tolerance, 0.0005);
+    assert_eq!(s.sensing.area_mode, AreaMode::Edges);
+    assert_eq!(s.episode.placement, Placement::Grid);
+    assert!(!s.world.merge_diagonal_corners);
     assert_eq!(s.terrain.flat_start, 11);
     assert_eq!(s.ddpg.optimise, Optimise::Weights);
     assert_eq!(s.ddpg.batch_draw, BatchDraw::PerTransition);
@@ -378,7 +458,13 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
         },
         plain.ddpg
     );
-    assert_eq!(s.episode, plain.episode);
+    assert_eq!(
+        EpisodeConfig {
+            placement: plain.episode.placement,
+            ..s.episode.clone()
+        },
+        plain.episode
+    );
 
     let explicit = BASE.replace(
         "generations = 2\n",
@@ -394,7 +480,7 @@ fn the_authors_code_profile_sets_every_field_and_explicit_fields_win() {
     // hand is the same scenario.
     let by_hand = BASE.replace(
         "generations = 2\n",
-        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\ntransition_steps = 4\n\n[learn]\nshared_generation_rng = true\n",
+        "generations = 2\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n\n[bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n\n[sensing]\ndirection_encoding = \"one-zero\"\nvelocity_scale = 0.3\ntouch_tolerance = 0.0005\narea_mode = \"edges\"\n\n[episode]\nplacement = \"grid\"\n\n[terrain]\nflat_start = 11\n\n[ddpg]\noptimise = \"weights\"\nbatch_draw = \"per-transition\"\ntransition_steps = 4\n\n[learn]\nshared_generation_rng = true\n\n[world]\nmerge_diagonal_corners = false\n",
     );
     assert_eq!(canonical_text(&s), canonical_text(&parse(&by_hand)));
     assert!(!canonical_text(&s).contains("profile"));
@@ -421,6 +507,11 @@ fn a_scenario_without_profile_keeps_its_canonical_text() {
         "lbfgsb",
         "[learn]",
         "shared_generation_rng",
+        "touch_tolerance",
+        "area_mode",
+        "placement",
+        "merge_diagonal_corners",
+        "[world]",
     ] {
         assert!(!text.contains(new), "{new} appears in\n{text}");
     }
@@ -545,6 +636,206 @@ fn a_misplaced_or_misspelt_override_names_file_line_and_field() {
     assert!(e.contains("sensing.velocity_scale"), "{e}");
 }
 
+#[test]
+fn touch_tolerance_and_area_mode_reach_the_sensor_are_checked_and_stay_out_of_old_canonical_texts()
+{
+    let with = |value: &str| {
+        BASE.replacen(
+            "[[condition]]",
+            &format!("[sensing]\ntouch_tolerance = {value}\n\n[[condition]]"),
+            1,
+        )
+    };
+    let s = parse(&with("0.0005"));
+    let c = &s.conditions[0];
+    assert_eq!(
+        s.episode_spec(c, Goal::Right)
+            .sense_options()
+            .touch_tolerance,
+        0.0005
+    );
+    // The default is the world's constant, bit for bit.
+    let plain = parse(BASE);
+    assert_eq!(
+        plain
+            .episode_spec(c, Goal::Right)
+            .sense_options()
+            .touch_tolerance,
+        lamarck::world::TOUCH_TOLERANCE
+    );
+    assert!(
+        s.differences_from_paper()
+            .iter()
+            .any(|l| l == "sensing.touch_tolerance = 0.0005 (paper text: 0.002)"),
+        "{:#?}",
+        s.differences_from_paper()
+    );
+    for bad in ["-0.001", "nan", "inf"] {
+        let e = Scenario::parse(&with(bad), "t.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("t.toml:10") && e.contains("sensing.touch_tolerance") && e.contains("≥ 0"),
+            "{bad}: {e}"
+        );
+    }
+    // Per condition, on that condition only.
+    let o = format!("{BASE}label = \"t\"\n[condition.sensing]\ntouch_tolerance = 0.0005\n");
+    let s = parse(&o);
+    assert_eq!(
+        s.for_condition(&s.conditions[1]).sensing.touch_tolerance,
+        0.0005
+    );
+    assert_eq!(
+        s.for_condition(&s.conditions[0]).sensing.touch_tolerance,
+        0.002
+    );
+    let e = Scenario::parse(
+        &format!("{BASE}[condition.sensing]\ntouch_tolerance = -1.0\n"),
+        "n.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("n.toml:20") && e.contains("condition.sensing.touch_tolerance"),
+        "{e}"
+    );
+    // area_mode: reaches the sensor, per condition, and a bad value names what is valid.
+    let s = parse(&format!(
+        "{BASE}label = \"e\"\n[condition.sensing]\narea_mode = \"edges\"\n"
+    ));
+    assert_eq!(
+        s.episode_spec(&s.conditions[1], Goal::Right)
+            .sense_options()
+            .area_mode,
+        AreaMode::Edges
+    );
+    assert_eq!(
+        s.episode_spec(&s.conditions[0], Goal::Right)
+            .sense_options()
+            .area_mode,
+        AreaMode::Shoelace
+    );
+    assert!(
+        s.differences_from_paper().iter().any(|l| l
+            == "condition rl-lamarckian-bidirectional-sensor+e: sensing.area_mode = \"edges\" (scenario: \"shoelace\")"),
+        "{:#?}",
+        s.differences_from_paper()
+    );
+    let e = Scenario::parse(
+        &BASE.replacen(
+            "[[condition]]",
+            "[sensing]\narea_mode = \"polygon\"\n\n[[condition]]",
+            1,
+        ),
+        "a.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("a.toml")
+            && e.contains("area_mode")
+            && e.contains("shoelace")
+            && e.contains("edges"),
+        "{e}"
+    );
+    // A scenario that sets another [sensing] field keeps its canonical text.
+    let v = parse(&BASE.replacen(
+        "[[condition]]",
+        "[sensing]\nvelocity_scale = 0.3\n\n[[condition]]",
+        1,
+    ));
+    assert!(!canonical_text(&v).contains("touch_tolerance"));
+    assert!(!canonical_text(&v).contains("area_mode"));
+    assert!(canonical_text(&v).contains("velocity_scale = 0.3"));
+}
+
+#[test]
+fn placement_reaches_the_world_per_condition_and_a_bad_value_names_the_valid_ones() {
+    let s = parse(&format!(
+        "{BASE}label = \"g\"\n[condition.episode]\nplacement = \"grid\"\n"
+    ));
+    let (bo, rl) = (&s.conditions[0], &s.conditions[1]);
+    assert_eq!(
+        s.episode_spec(rl, Goal::Right).world.placement,
+        Placement::Grid
+    );
+    assert_eq!(
+        s.episode_spec(bo, Goal::Right).world.placement,
+        Placement::Bbox
+    );
+    assert!(
+        s.differences_from_paper().iter().any(|l| l
+            == "condition rl-lamarckian-bidirectional-sensor+g: episode.placement = \"grid\" (scenario: \"bbox\")"),
+        "{:#?}",
+        s.differences_from_paper()
+    );
+    // The override survives the canonical text; the top level's default stays out of it.
+    let text = canonical_text(&s);
+    assert_eq!(parse(&text).conditions, s.conditions);
+    let top = parse(&BASE.replacen("[[condition]]", "[episode]\nsteps = 50\n\n[[condition]]", 1));
+    assert!(!canonical_text(&top).contains("placement"));
+    let e = Scenario::parse(
+        &BASE.replacen(
+            "[[condition]]",
+            "[episode]\nplacement = \"array\"\n\n[[condition]]",
+            1,
+        ),
+        "p.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("p.toml") && e.contains("placement") && e.contains("bbox") && e.contains("grid"),
+        "{e}"
+    );
+}
+
+#[test]
+fn merge_diagonal_corners_reaches_the_world_per_condition() {
+    let s = parse(&format!(
+        "{BASE}label = \"m\"\n[condition.world]\nmerge_diagonal_corners = false\n"
+    ));
+    let (bo, rl) = (&s.conditions[0], &s.conditions[1]);
+    assert!(!s.episode_spec(rl, Goal::Right).world.merge_diagonal_corners);
+    assert!(s.episode_spec(bo, Goal::Right).world.merge_diagonal_corners);
+    assert!(
+        s.differences_from_paper().iter().any(|l| l
+            == "condition rl-lamarckian-bidirectional-sensor+m: world.merge_diagonal_corners = false (scenario: true)"),
+        "{:#?}",
+        s.differences_from_paper()
+    );
+    assert_eq!(parse(&canonical_text(&s)).conditions, s.conditions);
+    let top = parse(&BASE.replacen(
+        "[[condition]]",
+        "[world]\nmerge_diagonal_corners = false\n\n[[condition]]",
+        1,
+    ));
+    assert!(
+        top.differences_from_paper()
+            .iter()
+            .any(|l| l == "world.merge_diagonal_corners = false (paper text: true)")
+    );
+    assert!(canonical_text(&top).contains("[world]\nmerge_diagonal_corners = false"));
+    let e = Scenario::parse(
+        &format!("{BASE}[condition.world]\nmerge_diagonal_corners = \"no\"\n"),
+        "w.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("w.toml:20") && e.contains("condition.world.merge_diagonal_corners"),
+        "{e}"
+    );
+    let e = Scenario::parse(
+        &format!("{BASE}[condition.world]\nmerge_corners = false\n"),
+        "u.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("condition.world.merge_corners"), "{e}");
+}
+
 mod common;
 
 /// Runs a scenario text into a fresh database and returns its per-generation export.
@@ -594,7 +885,7 @@ fn an_override_and_a_profile_reach_the_run_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
     // A condition override of every reading gives the same run as the same values set at the
     // top level (same condition name, so the same seeds): the override reaches the run.
-    let values = "[condition.learn]\nshared_generation_rng = true\n[condition.bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n[condition.evolution]\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n[condition.sensing]\nvelocity_scale = 0.3\n[condition.terrain]\nflat_start = 11\n";
+    let values = "[condition.learn]\nshared_generation_rng = true\n[condition.bo]\nlength_scale = 20.0\nlbfgsb_starts = \"random-only\"\nlbfgsb_unconverged = \"drop\"\n[condition.evolution]\ngenome_sigma = 0.2\nbody_mutation = \"retry-each\"\n[condition.sensing]\nvelocity_scale = 0.3\ntouch_tolerance = 0.0005\narea_mode = \"edges\"\n[condition.episode]\nplacement = \"grid\"\n[condition.world]\nmerge_diagonal_corners = false\n[condition.terrain]\nflat_start = 11\n";
     let overridden = run_export(dir.path(), "over", &format!("{SMALL}{COND}{values}"));
     let top = run_export(
         dir.path(),

@@ -7,14 +7,14 @@
 
 mod readings;
 
-pub use readings::{LearnConfig, Profile, TerrainConfig};
+pub use readings::{LearnConfig, Profile, TerrainConfig, WorldConfig};
 
 use crate::body::BodyMutation;
 use crate::episode::{EpisodeSpec, Sensing};
 use crate::learn::LearnerSpec;
 use crate::learn::bo::BoConfig;
 use crate::learn::ddpg::DdpgConfig;
-use crate::world::WorldParams;
+use crate::world::{Placement, WorldParams};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::Path;
@@ -123,6 +123,9 @@ pub struct Condition {
     /// Override of `[learn]`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub learn: Option<toml::Table>,
+    /// Override of `[world]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub world: Option<toml::Table>,
 }
 
 impl Condition {
@@ -146,6 +149,7 @@ impl Condition {
             bo: None,
             ddpg: None,
             learn: None,
+            world: None,
         }
     }
 
@@ -240,6 +244,12 @@ pub struct EpisodeConfig {
     pub control_every: usize,
     /// Ground friction coefficient (default 1.0).
     pub friction: f64,
+    /// Where the body starts: `bbox` (default, its filled cells on the surface) or `grid`
+    /// (the authors' code: the whole 5×5 array, so bodies with empty bottom rows fall first).
+    /// Left out of the canonical text at its default, so existing scenarios keep their
+    /// identity.
+    #[serde(skip_serializing_if = "readings::is_default")]
+    pub placement: Placement,
 }
 
 impl Default for EpisodeConfig {
@@ -248,6 +258,7 @@ impl Default for EpisodeConfig {
             steps: 500,
             control_every: 5,
             friction: 1.0,
+            placement: Placement::Bbox,
         }
     }
 }
@@ -298,6 +309,9 @@ pub struct Scenario {
     /// Settings common to both learners; left out of the canonical text at the default.
     #[serde(default, skip_serializing_if = "readings::is_default")]
     pub learn: LearnConfig,
+    /// World-topology settings; left out of the canonical text at the default.
+    #[serde(default, skip_serializing_if = "readings::is_default")]
+    pub world: WorldConfig,
     /// The conditions, as `[[condition]]` tables.
     #[serde(rename = "condition", default)]
     pub conditions: Vec<Condition>,
@@ -534,6 +548,8 @@ impl Scenario {
             sensor: c.sensor(),
             world: WorldParams {
                 friction: s.episode.friction as f32,
+                placement: s.episode.placement,
+                merge_diagonal_corners: s.world.merge_diagonal_corners,
             },
             sensing: s.sensing.clone(),
         }

@@ -33,6 +33,10 @@ impl Profile {
                 ("evolution", "body_mutation", Str("retry-each".into())),
                 ("sensing", "direction_encoding", Str("one-zero".into())),
                 ("sensing", "velocity_scale", Float(0.3)),
+                ("sensing", "touch_tolerance", Float(0.0005)),
+                ("sensing", "area_mode", Str("edges".into())),
+                ("episode", "placement", Str("grid".into())),
+                ("world", "merge_diagonal_corners", Boolean(false)),
                 ("terrain", "flat_start", Integer(11)),
                 ("ddpg", "optimise", Str("weights".into())),
                 ("ddpg", "batch_draw", Str("per-transition".into())),
@@ -72,6 +76,24 @@ impl Default for TerrainConfig {
     }
 }
 
+/// World-topology settings (section `[world]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WorldConfig {
+    /// Whether two voxels that meet only at a corner (both cells beside that corner empty)
+    /// share one corner mass there (default true, SPEC §2) or get one each (false, EvoGym's
+    /// `ObjectCreator.cpp: read_object_from_array`, the authors' simulator).
+    pub merge_diagonal_corners: bool,
+}
+
+impl Default for WorldConfig {
+    fn default() -> Self {
+        WorldConfig {
+            merge_diagonal_corners: true,
+        }
+    }
+}
+
 /// Lifetime-learning settings common to both learners (section `[learn]`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -96,6 +118,14 @@ pub(super) fn validate_sections(s: &Scenario) -> Result<(), (&'static str, &'sta
             "sensing",
             "velocity_scale",
             format!("is {v}, must be a number > 0 (m/s)"),
+        ));
+    }
+    let t = s.sensing.touch_tolerance;
+    if !(t >= 0.0 && t.is_finite()) {
+        return Err((
+            "sensing",
+            "touch_tolerance",
+            format!("is {t}, must be a number ≥ 0 (metres beyond the corner ball's surface)"),
         ));
     }
     let f = s.terrain.flat_start;
@@ -130,8 +160,9 @@ fn merged<T: Serialize + DeserializeOwned>(
 }
 
 /// The sections a condition may override, with their tables.
-fn overrides(c: &Condition) -> [(&'static str, Option<&toml::Table>); 7] {
+fn overrides(c: &Condition) -> [(&'static str, Option<&toml::Table>); 8] {
     [
+        ("world", c.world.as_ref()),
         ("learn", c.learn.as_ref()),
         ("evolution", c.evolution.as_ref()),
         ("episode", c.episode.as_ref()),
@@ -262,6 +293,7 @@ pub(super) fn validate_overrides(
                 "terrain" => merged(&s.terrain, table).map(|_| ()),
                 "bo" => merged(&s.bo, table).map(|_| ()),
                 "learn" => merged(&s.learn, table).map(|_| ()),
+                "world" => merged(&s.world, table).map(|_| ()),
                 _ => merged(&s.ddpg, table).map(|_| ()),
             };
             result.map_err(|(key, m)| err(section, &key, m))?;
@@ -315,6 +347,9 @@ impl Scenario {
         if let Some(t) = &c.learn {
             apply(merged(&self.learn, t).map(|v| s.learn = v));
         }
+        if let Some(t) = &c.world {
+            apply(merged(&self.world, t).map(|v| s.world = v));
+        }
         s
     }
 
@@ -331,6 +366,7 @@ impl Scenario {
             sensing: Default::default(),
             terrain: Default::default(),
             learn: Default::default(),
+            world: Default::default(),
             ..self.clone()
         };
         let mut out = section_differences(&paper, self, "", "paper text");
@@ -374,6 +410,25 @@ fn section_differences(
         }
         t
     };
+    // And the episode and sensing ones.
+    let episode = |x: &super::EpisodeConfig| {
+        let mut t = flat(x);
+        if let Ok(v) = toml::Value::try_from(x.placement) {
+            t.insert("placement".into(), v);
+        }
+        t
+    };
+    let sensing = |x: &crate::episode::Sensing| {
+        let mut t = flat(x);
+        t.insert(
+            "touch_tolerance".into(),
+            toml::Value::Float(x.touch_tolerance),
+        );
+        if let Ok(v) = toml::Value::try_from(x.area_mode) {
+            t.insert("area_mode".into(), v);
+        }
+        t
+    };
     let ddpg = |d: &crate::learn::ddpg::DdpgConfig| {
         let mut t = flat(d);
         if let Ok(v) = toml::Value::try_from(d.optimise) {
@@ -398,12 +453,13 @@ fn section_differences(
             evolution(&base.evolution),
             evolution(&s.evolution),
         ),
-        ("episode", flat(&base.episode), flat(&s.episode)),
-        ("sensing", flat(&base.sensing), flat(&s.sensing)),
+        ("episode", episode(&base.episode), episode(&s.episode)),
+        ("sensing", sensing(&base.sensing), sensing(&s.sensing)),
         ("terrain", flat(&base.terrain), flat(&s.terrain)),
         ("bo", bo(&base.bo), bo(&s.bo)),
         ("ddpg", ddpg_of(base), ddpg_of(s)),
         ("learn", flat(&base.learn), flat(&s.learn)),
+        ("world", flat(&base.world), flat(&s.world)),
     ];
     let mut out = Vec::new();
     for (section, b, v) in pairs {

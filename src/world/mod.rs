@@ -14,7 +14,8 @@
 //!   through its own diagonals); an edge shared by two actuators that both actuate it takes the
 //!   mean target, as SPEC says.
 //! - Touch (input 27) is an exact geometric test against the terrain columns, not rapier's
-//!   contact list: a corner touches when its ball is within [`TOUCH_TOLERANCE`] of the surface.
+//!   contact list: a corner touches when its ball is within [`TOUCH_TOLERANCE`] of the surface
+//!   (scenario field `sensing.touch_tolerance`).
 //!   It is cheaper, deterministic by construction and does not depend on speculative contacts.
 //! - Inversion guard: after each step's forces are reset, any voxel whose area falls below
 //!   [`AREA_GUARD`]·L² gets a one-sided force along the area gradient of its corners, pushing the
@@ -59,7 +60,8 @@ pub const GRAVITY: f32 = 9.81;
 pub const BALL_RADIUS: f32 = 0.01;
 /// Mass of each corner point, kg.
 pub const CORNER_MASS: f32 = 0.05;
-/// A corner touches the terrain when its ball is at most this far from the surface (metres).
+/// A corner touches the terrain when its ball is at most this far from the surface (metres):
+/// the default of the scenario field `sensing.touch_tolerance`.
 pub const TOUCH_TOLERANCE: f32 = 0.002;
 /// Below this fraction of L² a voxel's area is pushed back up by the inversion guard.
 pub const AREA_GUARD: f32 = 0.35;
@@ -99,12 +101,40 @@ const TERRAIN_GROUP: Group = Group::GROUP_2;
 pub struct WorldParams {
     /// Ground friction coefficient (scenario field, default 1.0).
     pub friction: f32,
+    /// Where the body starts (scenario field `episode.placement`, default [`Placement::Bbox`]).
+    pub placement: Placement,
+    /// Whether two voxels that meet only at a corner share one corner mass there (SPEC §2,
+    /// the default) or get one each, as in EvoGym (scenario field
+    /// `world.merge_diagonal_corners`; see [`lattice`]).
+    pub merge_diagonal_corners: bool,
 }
 
 impl Default for WorldParams {
     fn default() -> Self {
-        WorldParams { friction: 1.0 }
+        WorldParams {
+            friction: 1.0,
+            placement: Placement::Bbox,
+            merge_diagonal_corners: true,
+        }
     }
+}
+
+/// How the body is placed at the start. SPEC places the body itself; EvoGym (the authors'
+/// code) places the whole 5×5 design array, empty rows and columns included.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Placement {
+    /// The bounding box of the filled cells stands on the surface at the terrain's start
+    /// ([`Terrain::start`]): column 1 on rugged ground, centred on flat ground (lamarck's
+    /// default).
+    #[default]
+    Bbox,
+    /// The whole 5×5 array's bottom-left corner is at the terrain's start surface: column 1 on
+    /// rugged ground (EvoGym `add_from_array` at (1, 1) on the 1-high flat start), x = 0 on
+    /// flat ground (at (100, 1) on the authors' 200-wide, 1-high floor: the array's left edge
+    /// at the floor's middle). Empty bottom rows leave the body in the air, so it falls;
+    /// empty left columns shift it right.
+    Grid,
 }
 
 /// Set-ups beyond SPEC's world, for tests and tools: the default is SPEC's world.
@@ -168,7 +198,7 @@ impl World {
         params: &WorldParams,
         setup: &Setup,
     ) -> World {
-        let lattice = Lattice::new(body);
+        let lattice = Lattice::with_corners(body, params.merge_diagonal_corners);
         let ground = Ground::new(terrain, VOXEL);
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::new(0.0, -setup.gravity);
@@ -199,7 +229,6 @@ impl World {
             physics.colliders.insert(collider);
         }
 
-        // Placement: bottom-left of the body's bounding box at terrain.start(width).
         let filled: Vec<(usize, usize)> = (0..GRID * GRID)
             .filter(|&i| body.cells()[i].is_filled())
             .map(|i| (i / GRID, i % GRID))
@@ -207,15 +236,29 @@ impl World {
         let min_c = filled.iter().map(|p| p.1).min().unwrap_or(0);
         let max_c = filled.iter().map(|p| p.1).max().unwrap_or(0);
         let max_r = filled.iter().map(|p| p.0).max().unwrap_or(0);
-        let (sx, sy) = terrain.start(max_c - min_c + 1);
+        // The placed box's bottom-left at (sx, sy) voxels; `left` is its first grid column and
+        // `bottom` the grid-point row of its bottom edge.
+        let (sx, sy, left, bottom) = match params.placement {
+            Placement::Bbox => {
+                let (sx, sy) = terrain.start(max_c - min_c + 1);
+                (sx, sy, min_c as f32, max_r as f32 + 1.0)
+            }
+            Placement::Grid => {
+                let (sx, sy) = match terrain {
+                    Terrain::Flat => (0.0, 0.0),
+                    Terrain::Rugged(_) => terrain.start(GRID),
+                };
+                (sx, sy, 0.0, GRID as f32)
+            }
+        };
         let base_x = sx as f32 * VOXEL;
         let base_y = sy as f32 * VOXEL + BALL_RADIUS + setup.lift;
 
         let mut corners = Vec::with_capacity(lattice.points.len());
         let mut pos = Vec::with_capacity(lattice.points.len());
         for &(r, c) in &lattice.points {
-            let x = base_x + (c as f32 - min_c as f32) * VOXEL;
-            let y = base_y + (max_r as f32 + 1.0 - r as f32) * VOXEL;
+            let x = base_x + (c as f32 - left) * VOXEL;
+            let y = base_y + (bottom - r as f32) * VOXEL;
             let pinned = setup.pin_left && c == min_c;
             let rb = if pinned {
                 RigidBodyBuilder::fixed()
@@ -400,7 +443,12 @@ impl World {
                     match voxel {
                         Some(vi) => {
                             let corners = self.lattice.voxels[vi].2;
-                            o[k] = quad_area(&corners.map(|i| self.pos[i])) / (VOXEL * VOXEL);
+                            let quad = corners.map(|i| self.pos[i]);
+                            let area = match opts.area_mode {
+                                crate::episode::AreaMode::Shoelace => quad_area(&quad),
+                                crate::episode::AreaMode::Edges => edge_area(&quad),
+                            };
+                            o[k] = area / (VOXEL * VOXEL);
                             let (mut vx, mut vy) = (0.0, 0.0);
                             for &i in &corners {
                                 vx += vel[i][0];
@@ -421,7 +469,11 @@ impl World {
             let vi = self
                 .voxel_at(r as isize, c as isize)
                 .expect("actuator voxel");
-            o[27] = if self.voxel_touching(vi) { 1.0 } else { 0.0 };
+            o[27] = if self.voxel_touching(vi, opts.touch_tolerance) {
+                1.0
+            } else {
+                0.0
+            };
             let mut i = 28;
             if let Some(d) = direction {
                 o[i] = d;
@@ -439,16 +491,16 @@ impl World {
         self.lattice.voxel_of_cell[r as usize * GRID + c as usize]
     }
 
-    fn corner_touching(&self, i: usize) -> bool {
+    fn corner_touching(&self, i: usize, tolerance: f32) -> bool {
         let [x, y] = self.pos[i];
-        self.ground.signed_distance(x, y) <= BALL_RADIUS + TOUCH_TOLERANCE
+        self.ground.signed_distance(x, y) <= BALL_RADIUS + tolerance
     }
 
-    fn voxel_touching(&self, vi: usize) -> bool {
+    fn voxel_touching(&self, vi: usize, tolerance: f32) -> bool {
         self.lattice.voxels[vi]
             .2
             .iter()
-            .any(|&i| self.corner_touching(i))
+            .any(|&i| self.corner_touching(i, tolerance))
     }
 
     /// Mean x of all corner masses, in metres.
@@ -510,10 +562,11 @@ impl World {
             .collect()
     }
 
-    /// Whether the voxel at `(row, col)` touches the terrain (input 27), `None` if empty.
+    /// Whether the voxel at `(row, col)` touches the terrain (input 27) at the default
+    /// [`TOUCH_TOLERANCE`], `None` if empty.
     pub fn voxel_touches(&self, row: usize, col: usize) -> Option<bool> {
         let vi = self.voxel_at(row as isize, col as isize)?;
-        Some(self.voxel_touching(vi))
+        Some(self.voxel_touching(vi, TOUCH_TOLERANCE))
     }
 
     /// Signed distance from each corner's centre to the terrain surface, metres (negative
@@ -569,4 +622,197 @@ pub fn quad_area(p: &[[f32; 2]; 4]) -> f32 {
         s += a[0] * b[1] - b[0] * a[1];
     }
     s / 2.0
+}
+
+/// Top edge times left edge of a quad given as top-left, top-right, bottom-right, bottom-left:
+/// the authors' "rectangle size" (`robot/sensors.py: rectangle_size`). It equals the area of a
+/// rectangle, exceeds it under shear and never goes negative, even for an inverted voxel.
+pub fn edge_area(p: &[[f32; 2]; 4]) -> f32 {
+    let len = |a: [f32; 2], b: [f32; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+    len(p[0], p[1]) * len(p[0], p[3])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::episode::SenseOptions;
+
+    /// Input 27 of every actuator under `tolerance`.
+    fn touch_inputs(w: &World, tolerance: f32) -> Vec<f32> {
+        let n = w.actuator_count();
+        let mut o = vec![0.0f32; n * crate::brain::INPUTS];
+        let opts = SenseOptions {
+            touch_tolerance: tolerance,
+            ..SenseOptions::from(None)
+        };
+        w.sense(opts, &mut o);
+        o.chunks_exact(crate::brain::INPUTS)
+            .map(|a| a[27])
+            .collect()
+    }
+
+    #[test]
+    fn edge_area_agrees_with_the_shoelace_on_rectangles_only() {
+        // A 0.1 × 0.05 rectangle, tilted by 30°: both give 0.005.
+        let (c, s) = (30f32.to_radians().cos(), 30f32.to_radians().sin());
+        let rot = |x: f32, y: f32| [x * c - y * s + 0.3, x * s + y * c + 0.2];
+        let rect = [rot(0.0, 0.05), rot(0.1, 0.05), rot(0.1, 0.0), rot(0.0, 0.0)];
+        assert!(
+            (quad_area(&rect) - 0.005).abs() < 1e-7,
+            "{}",
+            quad_area(&rect)
+        );
+        assert!(
+            (edge_area(&rect) - 0.005).abs() < 1e-7,
+            "{}",
+            edge_area(&rect)
+        );
+        // Sheared: the top edge moved 0.02 right. Shoelace keeps base × height = 0.01; the
+        // authors' product uses the slanted left edge, 0.1 × √(0.02² + 0.1²).
+        let sheared = [[0.02, 0.1], [0.12, 0.1], [0.1, 0.0], [0.0, 0.0]];
+        assert!((quad_area(&sheared) - 0.01).abs() < 1e-7);
+        let slanted = 0.1 * (0.02f32 * 0.02 + 0.1 * 0.1).sqrt();
+        assert!((edge_area(&sheared) - slanted).abs() < 1e-7);
+        assert!(edge_area(&sheared) > quad_area(&sheared) * 1.015);
+        // An inverted voxel: negative shoelace area, positive edge product.
+        let inverted = [[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1]];
+        assert!(quad_area(&inverted) < 0.0 && edge_area(&inverted) > 0.0);
+    }
+
+    fn placed(body: &str, terrain: &Terrain, placement: Placement) -> World {
+        let params = WorldParams {
+            placement,
+            ..WorldParams::default()
+        };
+        World::new(&Body::parse(body).unwrap(), terrain, &params)
+    }
+
+    /// Lowest corner's height above the surface and leftmost corner's x, in voxels.
+    fn low_left(w: &World) -> (f32, f32) {
+        let gap = w
+            .corner_clearances()
+            .iter()
+            .fold(f32::INFINITY, |a, &b| a.min(b))
+            - BALL_RADIUS;
+        let x = w
+            .corner_positions()
+            .iter()
+            .fold(f32::INFINITY, |a, p| a.min(p[0]));
+        (gap / VOXEL, x / VOXEL)
+    }
+
+    #[test]
+    fn grid_placement_keeps_empty_bottom_rows_and_left_columns() {
+        let rugged = Terrain::Rugged(crate::terrain::RuggedProfile::random(
+            &mut crate::seed::rng(7),
+        ));
+        // Two empty bottom rows and one empty left column.
+        let body = "00333/00101/00101/00000/00000";
+        let near =
+            |(a, b): (f32, f32), (c, d): (f32, f32)| (a - c).abs() < 1e-5 && (b - d).abs() < 1e-5;
+        // Rugged: the box at column 1, bbox on the surface, grid 2 voxels up and 2 columns
+        // right (the array's bottom-left at column 1, on the surface).
+        let b = low_left(&placed(body, &rugged, Placement::Bbox));
+        let g = low_left(&placed(body, &rugged, Placement::Grid));
+        assert!(near(b, (0.0, 1.0)), "{b:?}");
+        assert!(near(g, (2.0, 3.0)), "{g:?}");
+        // Flat: bbox centred on x = 0 (3 columns wide), grid with the array's left edge at 0.
+        let b = low_left(&placed(body, &Terrain::Flat, Placement::Bbox));
+        let g = low_left(&placed(body, &Terrain::Flat, Placement::Grid));
+        assert!(near(b, (0.0, -1.5)), "{b:?}");
+        assert!(near(g, (2.0, 2.0)), "{g:?}");
+        // A body that fills the bottom row and left column starts in the same place either
+        // way on rugged ground: the same positions, bit for bit.
+        let full = "00000/00000/03330/01010/11111";
+        assert_eq!(
+            placed(full, &rugged, Placement::Bbox).corner_positions(),
+            placed(full, &rugged, Placement::Grid).corner_positions()
+        );
+        // Under grid the hollow body falls: after 60 steps it rests on the ground.
+        let mut w = placed(body, &rugged, Placement::Grid);
+        for _ in 0..60 {
+            w.step();
+        }
+        let (gap, _) = low_left(&w);
+        assert!(gap.abs() < 0.01, "landed gap {gap} voxels");
+    }
+
+    #[test]
+    fn unmerged_diagonal_corners_are_two_masses_that_move_apart() {
+        // A ring whose voxels (2, 1) and (3, 2) meet only at grid point (3, 2).
+        let body = Body::parse("00000/01110/03010/00110/00000").unwrap();
+        let build = |merge_diagonal_corners| {
+            let params = WorldParams {
+                merge_diagonal_corners,
+                ..WorldParams::default()
+            };
+            let mut w = World::new(&body, &Terrain::Flat, &params);
+            for t in 0..100 {
+                w.set_actions(&[if (t / 10) % 2 == 0 { 1.6 } else { 0.6 }]);
+                w.step();
+            }
+            w
+        };
+        let merged = build(true);
+        let split = build(false);
+        assert_eq!(
+            split.corner_positions().len(),
+            merged.corner_positions().len() + 1
+        );
+        let at = |w: &World| -> Vec<[f32; 2]> {
+            w.corner_grid_points()
+                .iter()
+                .zip(w.corner_positions())
+                .filter(|(p, _)| **p == (3, 2))
+                .map(|(_, &x)| x)
+                .collect()
+        };
+        assert_eq!(at(&merged).len(), 1);
+        let two = at(&split);
+        assert_eq!(two.len(), 2);
+        let gap = (two[0][0] - two[1][0]).hypot(two[0][1] - two[1][1]);
+        assert!(gap > 0.001, "the two corner masses stayed {gap} m apart");
+        // Each voxel still has its own four corners, so every area stays positive.
+        assert!(split.voxel_areas().iter().all(|&a| a > 0.0));
+    }
+
+    #[test]
+    fn touch_tolerance_is_the_gap_allowed_beyond_the_ball_surface() {
+        // One actuator in the bottom row, another one row up (never touching).
+        let body = Body::parse("00000/00000/00300/01110/11311").unwrap();
+        let lifted = |lift| {
+            World::with_setup(
+                &body,
+                &Terrain::Flat,
+                &WorldParams::default(),
+                &Setup {
+                    lift,
+                    ..Setup::default()
+                },
+            )
+        };
+        // Before any step the bottom balls sit exactly `lift` above the surface.
+        let w = lifted(0.001);
+        assert_eq!(touch_inputs(&w, TOUCH_TOLERANCE), vec![0.0, 1.0]);
+        assert_eq!(touch_inputs(&w, 0.0005), vec![0.0, 0.0]);
+        assert_eq!(touch_inputs(&w, 0.0011), vec![0.0, 1.0]);
+        let w = lifted(0.0);
+        assert_eq!(touch_inputs(&w, 0.0), vec![0.0, 1.0]);
+        // The default options are the default constant.
+        assert_eq!(SenseOptions::from(None).touch_tolerance, TOUCH_TOLERANCE);
+        // Resting contact sinks a little into the ground, so the authors' 0.5 mm still reads
+        // touch for a body at rest (their test also counts resting EvoGym corners, which
+        // penalty contacts push slightly inside the ground).
+        let mut w = lifted(0.0);
+        for _ in 0..100 {
+            w.step();
+        }
+        assert_eq!(touch_inputs(&w, 0.0005), vec![0.0, 1.0]);
+        let gap = w
+            .corner_clearances()
+            .iter()
+            .fold(f32::INFINITY, |a, &b| a.min(b))
+            - BALL_RADIUS;
+        assert!(gap <= 0.0005, "lowest ball surface {gap} m from the ground");
+    }
 }
