@@ -290,12 +290,15 @@ impl Lineage {
         })
     }
 
-    /// Stores a finished generation's statistics: its completion mark.
+    /// Stores a finished generation's statistics, its completion mark, with how long it took
+    /// on the wall clock (`elapsed` for `computed` of its robots; `None` when none was
+    /// computed here), which no result depends on.
     pub async fn finish_generation(
         &self,
         run_id: i64,
         generation: usize,
         members: &[Member],
+        timing: Option<(std::time::Duration, usize)>,
     ) -> Result<(), EvolveError> {
         let n = members.len() as f64;
         let stats = GenerationStats {
@@ -306,29 +309,13 @@ impl Lineage {
                 .fold(f64::NEG_INFINITY, f64::max),
             mean_before: Some(members.iter().map(|m| m.before_fitness).sum::<f64>() / n),
         };
-        self.writer()
-            .finish_generation(run_id, generation as u32, stats)
-            .await?;
-        Ok(())
-    }
-
-    /// Stores how long a generation took on the wall clock and how many of its robots were
-    /// computed in that time (its timing, which no result depends on).
-    pub async fn record_timing(
-        &self,
-        run_id: i64,
-        generation: usize,
-        elapsed: std::time::Duration,
-        robots: usize,
-        population: usize,
-    ) -> Result<(), EvolveError> {
-        let timing = GenerationTiming {
+        let timing = timing.map(|(elapsed, computed)| GenerationTiming {
             seconds: elapsed.as_secs_f64(),
-            robots: robots as u32,
-            population: population as u32,
-        };
+            robots: computed as u32,
+            population: members.len() as u32,
+        });
         self.writer()
-            .record_generation_timing(run_id, generation as u32, timing)
+            .finish_generation(run_id, generation as u32, stats, timing)
             .await?;
         Ok(())
     }

@@ -230,14 +230,10 @@ pub async fn supervise(ctx: Arc<RunContext>, progress: Arc<Progress>) -> Result<
             .into_iter()
             .map(|m| m.expect("every slot is filled"))
             .collect();
+        let timing = (computed > 0).then(|| (started.elapsed(), computed));
         ctx.lineage
-            .finish_generation(run_id, generation, &members)
+            .finish_generation(run_id, generation, &members, timing)
             .await?;
-        if computed > 0 {
-            ctx.lineage
-                .record_timing(run_id, generation, started.elapsed(), computed, population)
-                .await?;
-        }
         progress.generations_done.fetch_add(1, Ordering::Relaxed);
         parents = Arc::new(members);
     }

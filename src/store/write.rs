@@ -117,8 +117,35 @@ impl Store {
         generation: u32,
         stats: &GenerationStats,
     ) -> Result<(), StoreError> {
+        self.finish_generation_timed(run_id, generation, stats, None)
+            .await
+    }
+
+    /// [`Store::finish_generation`], also storing how long the generation took
+    /// (`generation_timings`, schema 3; for `status`'s pace only, never read back by a run,
+    /// so it cannot change a result) in the same transaction: a generation that reads as
+    /// finished has its timing too.
+    pub async fn finish_generation_timed(
+        &self,
+        run_id: i64,
+        generation: u32,
+        stats: &GenerationStats,
+        timing: Option<&GenerationTiming>,
+    ) -> Result<(), StoreError> {
         let what = format!("finishing generation {generation} of run {run_id}");
         self.check_stats(&what, stats)?;
+        if let Some(t) = timing
+            && !(t.seconds.is_finite() && t.seconds >= 0.0)
+        {
+            return Err(StoreError::BadValue {
+                path: self.path.to_path_buf(),
+                what: format!(
+                    "{what}: {} seconds; a finite time >= 0 is required",
+                    t.seconds
+                ),
+            });
+        }
+        let mut tx = self.begin().await?;
         let done = sqlx::query(
             "UPDATE generations SET mean_fitness = ?, best_fitness = ?, mean_before_fitness = ? \
              WHERE run_id = ? AND generation = ?",
@@ -128,45 +155,27 @@ impl Store {
         .bind(stats.mean_before)
         .bind(run_id)
         .bind(i64::from(generation))
-        .execute(&self.pool)
+        .execute(&mut *tx)
         .await
-        .map_err(|e| self.err(what, e))?;
+        .map_err(|e| self.err(what.clone(), e))?;
         if done.rows_affected() == 0 {
             return Err(self.not_found(format!("generation {generation} of run {run_id}")));
         }
-        Ok(())
-    }
-
-    /// Stores how long a finished generation took (`generation_timings`, schema 3): for
-    /// `status`'s pace only, never read back by a run, so it cannot change a result.
-    pub async fn record_generation_timing(
-        &self,
-        run_id: i64,
-        generation: u32,
-        timing: &GenerationTiming,
-    ) -> Result<(), StoreError> {
-        let what = format!("storing the timing of generation {generation} of run {run_id}");
-        if !(timing.seconds.is_finite() && timing.seconds >= 0.0) {
-            return Err(StoreError::BadValue {
-                path: self.path.to_path_buf(),
-                what: format!(
-                    "{what}: {} seconds; a finite time >= 0 is required",
-                    timing.seconds
-                ),
-            });
+        if let Some(t) = timing {
+            sqlx::query(
+                "INSERT OR REPLACE INTO generation_timings (run_id, generation, seconds, robots, \
+                 population) VALUES (?, ?, ?, ?, ?)",
+            )
+            .bind(run_id)
+            .bind(i64::from(generation))
+            .bind(t.seconds)
+            .bind(i64::from(t.robots))
+            .bind(i64::from(t.population))
+            .execute(&mut *tx)
+            .await
+            .map_err(|e| self.err(what.clone(), e))?;
         }
-        sqlx::query(
-            "INSERT OR REPLACE INTO generation_timings (run_id, generation, seconds, robots, \
-             population) VALUES (?, ?, ?, ?, ?)",
-        )
-        .bind(run_id)
-        .bind(i64::from(generation))
-        .bind(timing.seconds)
-        .bind(i64::from(timing.robots))
-        .bind(i64::from(timing.population))
-        .execute(&self.pool)
-        .await
-        .map_err(|e| self.err(what, e))?;
+        tx.commit().await.map_err(|e| self.err(what, e))?;
         Ok(())
     }
 

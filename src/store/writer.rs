@@ -28,8 +28,13 @@ enum Command {
     CreateRun(Option<i64>, NewRun, Reply<i64>),
     SetRunStatus(i64, RunState, Reply<()>),
     InsertGeneration(GenerationRow, Reply<()>),
-    FinishGeneration(i64, u32, GenerationStats, Reply<()>),
-    RecordTiming(i64, u32, GenerationTiming, Reply<()>),
+    FinishGeneration(
+        i64,
+        u32,
+        GenerationStats,
+        Option<GenerationTiming>,
+        Reply<()>,
+    ),
     InsertRobot(NewRobot, Vec<NewTrial>, Reply<RobotIds>),
     /// Answered once every earlier request is committed.
     Flush(Reply<()>),
@@ -124,11 +129,11 @@ impl LineageStore {
             Command::InsertGeneration(row, reply) => {
                 let _ = reply.send(s.insert_generation(&row).await);
             }
-            Command::FinishGeneration(id, g, stats, reply) => {
-                let _ = reply.send(s.finish_generation(id, g, &stats).await);
-            }
-            Command::RecordTiming(id, g, timing, reply) => {
-                let _ = reply.send(s.record_generation_timing(id, g, &timing).await);
+            Command::FinishGeneration(id, g, stats, timing, reply) => {
+                let _ = reply.send(
+                    s.finish_generation_timed(id, g, &stats, timing.as_ref())
+                        .await,
+                );
             }
             Command::InsertRobot(robot, trials, reply) => {
                 let _ = reply.send(s.insert_robot(&robot, &trials).await);
@@ -208,25 +213,15 @@ impl StoreHandle {
         self.call(|r| Command::InsertGeneration(row, r)).await
     }
 
-    /// [`Store::finish_generation`] through the writer.
+    /// [`Store::finish_generation_timed`] through the writer.
     pub async fn finish_generation(
         &self,
         run_id: i64,
         generation: u32,
         stats: GenerationStats,
+        timing: Option<GenerationTiming>,
     ) -> Result<(), StoreError> {
-        self.call(|r| Command::FinishGeneration(run_id, generation, stats, r))
-            .await
-    }
-
-    /// [`Store::record_generation_timing`] through the writer.
-    pub async fn record_generation_timing(
-        &self,
-        run_id: i64,
-        generation: u32,
-        timing: GenerationTiming,
-    ) -> Result<(), StoreError> {
-        self.call(|r| Command::RecordTiming(run_id, generation, timing, r))
+        self.call(|r| Command::FinishGeneration(run_id, generation, stats, timing, r))
             .await
     }
 
