@@ -242,7 +242,10 @@ impl Controller for Brain {
 }
 
 /// Runs one episode and returns its fitness. `observer`, if given, sees the world after
-/// building and after every simulation step (rendering uses it).
+/// building and after every simulation step (rendering uses it). An episode whose simulation
+/// diverges (a corner faster than [`crate::world::DIVERGED_SPEED`]) ends there: it is scored
+/// at the state before the diverging step, which the observer saw last, so that a numerical
+/// explosion is never selected as a gait.
 pub fn run(
     body: &Body,
     terrain: &Terrain,
@@ -265,6 +268,7 @@ pub fn run(
     let reading = controller
         .reading_after()
         .filter(|&k| (1..spec.control_every).contains(&k));
+    let mut diverged_at = None;
     for t in 0..spec.steps {
         if t % spec.control_every == 0 {
             world.sense(sense, &mut obs);
@@ -279,7 +283,12 @@ pub fn run(
             controller.control(&view, &mut actions);
             world.set_actions(&actions);
         }
+        let x_before = world.mean_x();
         world.step();
+        if world.max_corner_speed() > crate::world::DIVERGED_SPEED {
+            diverged_at = Some(x_before);
+            break;
+        }
         if let Some(o) = observer.as_mut() {
             o(&world);
         }
@@ -297,8 +306,14 @@ pub fn run(
             });
         }
     }
-    world.sense(sense, &mut obs);
-    let fitness = progress(&world);
+    // A diverged world is not sensed: the last call sees the last valid observation.
+    if diverged_at.is_none() {
+        world.sense(sense, &mut obs);
+    }
+    let fitness = match diverged_at {
+        Some(x) => (x - x0) / VOXEL as f64 * sign,
+        None => progress(&world),
+    };
     let view = ControlStep {
         step: spec.steps,
         obs: &obs,

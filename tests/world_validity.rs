@@ -409,3 +409,58 @@ fn print_bodies() {
         println!("body {b}");
     }
 }
+
+/// The genome of the first blow-up found (issue 12's experiment 2, world version 2: robot
+/// 1610858500, trial 2, scored 92.3 voxels by diverging): the BLOB's hex, little-endian f64s.
+fn blowup_genome() -> Vec<f64> {
+    let hex = include_str!("fixtures/blowup-genome.hex").trim();
+    (0..hex.len() / 16)
+        .map(|i| {
+            let bytes: Vec<u8> = (0..8)
+                .map(|b| u8::from_str_radix(&hex[i * 16 + 2 * b..i * 16 + 2 * b + 2], 16).unwrap())
+                .collect();
+            f64::from_le_bytes(bytes.try_into().unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn an_episode_that_blows_up_is_scored_at_its_last_valid_step() {
+    use lamarck::brain::Brain;
+    use lamarck::episode::{self, Goal};
+    use lamarck::world::DIVERGED_SPEED;
+    let sc = lamarck::scenario::Scenario::load(std::path::Path::new(
+        "scenarios/replication2-lifetime/bidirectional-sensor.toml",
+    ))
+    .unwrap();
+    let c = &sc.conditions[0];
+    assert_eq!(c.name(), "bo-darwinian-bidirectional-sensor");
+    let spec = sc.episode_spec(c, Goal::Left);
+    let body = Body::parse("33234/42334/43441/44144/44444").unwrap();
+    let genome = blowup_genome();
+    assert_eq!(genome.len(), lamarck::brain::param_count(spec.inputs()));
+    let mut brain = Brain::decode(&genome, spec.inputs()).unwrap();
+    let (mut seen, mut vmax) = (0usize, 0.0f32);
+    let mut observe = |w: &World| {
+        seen += 1;
+        vmax = vmax.max(w.max_corner_speed());
+    };
+    let fitness = episode::run(&body, &Terrain::Flat, &spec, &mut brain, Some(&mut observe));
+    // World version 2 ran all 500 steps and scored the explosion: 92.3018379745938.
+    assert!(
+        seen < spec.steps + 1,
+        "the episode ended early ({seen} states seen)"
+    );
+    assert!(
+        seen > 50,
+        "it ended where it diverged, not at once ({seen})"
+    );
+    assert!(
+        vmax <= DIVERGED_SPEED,
+        "no diverged state was observed ({vmax} m/s)"
+    );
+    assert!(
+        fitness.abs() < 10.0,
+        "scored at a physical state: {fitness}"
+    );
+}

@@ -88,8 +88,15 @@ pub const STABILIZATION_ITERATIONS: usize = 0;
 ///
 /// Version 1 was the world before issue 10 (friction only in the relax pass; constant actions
 /// crept). Version 2 solves friction with the springs, has no relax pass and inserts springs
-/// in a mirror-symmetric order.
-pub const WORLD_VERSION: u32 = 2;
+/// in a mirror-symmetric order. Version 3 ends an episode that diverges ([`DIVERGED_SPEED`]);
+/// every episode that does not diverge is bit-identical to version 2's.
+pub const WORLD_VERSION: u32 = 3;
+/// A corner faster than this (m/s) means the simulation has diverged: no gait comes near it
+/// (the fastest corners of evolved jumping gaits reach 4-14 m/s; 4 000 random genomes on random
+/// bodies stay under 11 m/s), while a blow-up, started by the inversion guard's stiff explicit
+/// force, passes it within a few steps on its way to rapier's 400 m/s cap. An episode ends at the first step that exceeds it and is scored at the
+/// state before (`episode::run`), so an explosion is never a fitness (docs/WORLD.md).
+pub const DIVERGED_SPEED: f32 = 30.0;
 /// Period of the time signal inputs, in steps.
 pub const CLOCK_PERIOD: usize = 25;
 
@@ -398,6 +405,18 @@ impl World {
                 self.physics.bodies[self.corners[ccw[i]]].add_force(g * k, false);
             }
         }
+    }
+
+    /// The fastest corner's speed in m/s (compared with [`DIVERGED_SPEED`]).
+    pub fn max_corner_speed(&self) -> f32 {
+        self.corners
+            .iter()
+            .map(|&h| {
+                let v = self.physics.bodies[h].linvel();
+                v.x * v.x + v.y * v.y
+            })
+            .fold(0.0f32, f32::max)
+            .sqrt()
     }
 
     /// Steps taken since the start.
