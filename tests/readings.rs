@@ -334,16 +334,14 @@ fn ddpg_transition_steps_changes_the_learning_and_is_checked_against_the_control
     assert_eq!(full, five, "5 is the whole control period, the default");
     assert_eq!(full[0].genome, four[0].genome);
     assert_ne!(full[1].genome, four[1].genome);
-    let e = Scenario::parse(
+    let e = parse_error(
         &BASE.replacen(
             "[[condition]]",
             "[ddpg]\ntransition_steps = 6\n\n[[condition]]",
             1,
         ),
         "w.toml",
-    )
-    .unwrap_err()
-    .to_string();
+    );
     assert!(
         e.contains("w.toml:10: field `ddpg.transition_steps`: is 6, must be 1 to the control period (episode.control_every = 5)"),
         "{e}"
@@ -355,12 +353,10 @@ fn ddpg_transition_steps_changes_the_learning_and_is_checked_against_the_control
         1,
     );
     assert_eq!(parse(&ok).ddpg.transition_steps, Some(6));
-    let e = Scenario::parse(
+    let e = parse_error(
         &format!("{BASE}[condition.ddpg]\ntransition_steps = 0\n"),
         "z.toml",
-    )
-    .unwrap_err()
-    .to_string();
+    );
     assert!(
         e.contains("z.toml:20") && e.contains("condition.ddpg.transition_steps"),
         "{e}"
@@ -398,20 +394,20 @@ fn the_new_fields_override_per_condition_and_ddpg_ones_only_on_rl() {
             "change = 0.1\n",
             &format!("change = 0.1\n[condition.{section}]\n{field}\n"),
         );
-        let e = Scenario::parse(&on_bo, "b.toml").unwrap_err().to_string();
+        let e = parse_error(&on_bo, "b.toml");
         assert!(
             e.contains("b.toml:15") && e.contains("RL conditions only"),
             "{e}"
         );
     }
     let on_rl = format!("{BASE}[condition.bo]\nlbfgsb_starts = \"random-only\"\n");
-    let e = Scenario::parse(&on_rl, "r.toml").unwrap_err().to_string();
+    let e = parse_error(&on_rl, "r.toml");
     assert!(
         e.contains("condition.bo.lbfgsb_starts") && e.contains("BO conditions only"),
         "{e}"
     );
     let bad = format!("{BASE}[condition.ddpg]\noptimise = \"decoded\"\n");
-    let e = Scenario::parse(&bad, "d.toml").unwrap_err().to_string();
+    let e = parse_error(&bad, "d.toml");
     assert!(
         e.contains("condition.ddpg.optimise") && e.contains("weights"),
         "{e}"
@@ -568,9 +564,7 @@ fn a_misplaced_or_misspelt_override_names_file_line_and_field() {
         "change = 0.1\n",
         "change = 0.1\n[condition.ddpg]\nepisodes = 3\n",
     );
-    let e = Scenario::parse(&ddpg_on_bo, "o.toml")
-        .unwrap_err()
-        .to_string();
+    let e = parse_error(&ddpg_on_bo, "o.toml");
     assert!(
         e.contains("o.toml:15") && e.contains("condition.ddpg.episodes"),
         "{e}"
@@ -580,7 +574,7 @@ fn a_misplaced_or_misspelt_override_names_file_line_and_field() {
         "change = 0.1\n",
         "change = 0.1\n[condition.bo]\nlength_scal = 3.0\n",
     );
-    let e = Scenario::parse(&typo, "t.toml").unwrap_err().to_string();
+    let e = parse_error(&typo, "t.toml");
     assert!(
         e.contains("t.toml:15") && e.contains("condition.bo.length_scal"),
         "{e}"
@@ -589,50 +583,40 @@ fn a_misplaced_or_misspelt_override_names_file_line_and_field() {
         "change = 0.1\n",
         "change = 0.1\n[condition.bo]\nlength_scale = -3.0\n",
     );
-    let e = Scenario::parse(&range, "n.toml").unwrap_err().to_string();
+    let e = parse_error(&range, "n.toml");
     assert!(
         e.contains("n.toml:15") && e.contains("condition.bo.length_scale"),
         "{e}"
     );
     let terrain_on_flat = format!("{BASE}[condition.terrain]\nflat_start = 11\n");
-    let e = Scenario::parse(&terrain_on_flat, "f.toml")
-        .unwrap_err()
-        .to_string();
+    let e = parse_error(&terrain_on_flat, "f.toml");
     assert!(
         e.contains("f.toml:20") && e.contains("rugged conditions only"),
         "{e}"
     );
-    let e = Scenario::parse(
+    let e = parse_error(
         &format!("{BASE}[condition.evolution]\npopulation = 3\n"),
         "p.toml",
-    )
-    .unwrap_err()
-    .to_string();
+    );
     assert!(e.contains("condition.evolution.population"), "{e}");
-    let e = Scenario::parse(
+    let e = parse_error(
         &BASE.replacen("change = 0.1", "change = 0.1\nlabel = \"a b\"", 1),
         "l.toml",
-    )
-    .unwrap_err()
-    .to_string();
+    );
     assert!(
         e.contains("l.toml:14") && e.contains("condition.label"),
         "{e}"
     );
-    let e = Scenario::parse(&format!("profile = \"paper\"\n{BASE}"), "q.toml")
-        .unwrap_err()
-        .to_string();
+    let e = parse_error(&format!("profile = \"paper\"\n{BASE}"), "q.toml");
     assert!(e.contains("q.toml") && e.contains("authors-code"), "{e}");
-    let e = Scenario::parse(
+    let e = parse_error(
         &BASE.replacen(
             "[[condition]]",
             "[sensing]\nvelocity_scale = 0.0\n\n[[condition]]",
             1,
         ),
         "v.toml",
-    )
-    .unwrap_err()
-    .to_string();
+    );
     assert!(e.contains("sensing.velocity_scale"), "{e}");
 }
 
@@ -671,9 +655,7 @@ fn touch_tolerance_and_area_mode_reach_the_sensor_are_checked_and_stay_out_of_ol
         s.differences_from_paper()
     );
     for bad in ["-0.001", "nan", "inf"] {
-        let e = Scenario::parse(&with(bad), "t.toml")
-            .unwrap_err()
-            .to_string();
+        let e = parse_error(&with(bad), "t.toml");
         assert!(
             e.contains("t.toml:10") && e.contains("sensing.touch_tolerance") && e.contains("≥ 0"),
             "{bad}: {e}"
@@ -690,12 +672,10 @@ fn touch_tolerance_and_area_mode_reach_the_sensor_are_checked_and_stay_out_of_ol
         s.for_condition(&s.conditions[0]).sensing.touch_tolerance,
         0.002
     );
-    let e = Scenario::parse(
+    let e = parse_error(
         &format!("{BASE}[condition.sensing]\ntouch_tolerance = -1.0\n"),
         "n.toml",
-    )
-    .unwrap_err()
-    .to_string();
+    );
     assert!(
         e.contains("n.toml:20") && e.contains("condition.sensing.touch_tolerance"),
         "{e}"
@@ -722,16 +702,14 @@ fn touch_tolerance_and_area_mode_reach_the_sensor_are_checked_and_stay_out_of_ol
         "{:#?}",
         s.differences_from_paper()
     );
-    let e = Scenario::parse(
+    let e = parse_error(
         &BASE.replacen(
             "[[condition]]",
             "[sensing]\narea_mode = \"polygon\"\n\n[[condition]]",
             1,
         ),
         "a.toml",
-    )
-    .unwrap_err()
-    .to_string();
+    );
     assert!(
         e.contains("a.toml")
             && e.contains("area_mode")
@@ -775,16 +753,14 @@ fn placement_reaches_the_world_per_condition_and_a_bad_value_names_the_valid_one
     assert_eq!(parse(&text).conditions, s.conditions);
     let top = parse(&BASE.replacen("[[condition]]", "[episode]\nsteps = 50\n\n[[condition]]", 1));
     assert!(!canonical_text(&top).contains("placement"));
-    let e = Scenario::parse(
+    let e = parse_error(
         &BASE.replacen(
             "[[condition]]",
             "[episode]\nplacement = \"array\"\n\n[[condition]]",
             1,
         ),
         "p.toml",
-    )
-    .unwrap_err()
-    .to_string();
+    );
     assert!(
         e.contains("p.toml") && e.contains("placement") && e.contains("bbox") && e.contains("grid"),
         "{e}"
@@ -817,23 +793,24 @@ fn merge_diagonal_corners_reaches_the_world_per_condition() {
             .any(|l| l == "world.merge_diagonal_corners = false (paper text: true)")
     );
     assert!(canonical_text(&top).contains("[world]\nmerge_diagonal_corners = false"));
-    let e = Scenario::parse(
+    let e = parse_error(
         &format!("{BASE}[condition.world]\nmerge_diagonal_corners = \"no\"\n"),
         "w.toml",
-    )
-    .unwrap_err()
-    .to_string();
+    );
     assert!(
         e.contains("w.toml:20") && e.contains("condition.world.merge_diagonal_corners"),
         "{e}"
     );
-    let e = Scenario::parse(
+    let e = parse_error(
         &format!("{BASE}[condition.world]\nmerge_corners = false\n"),
         "u.toml",
-    )
-    .unwrap_err()
-    .to_string();
+    );
     assert!(e.contains("condition.world.merge_corners"), "{e}");
+}
+
+/// The error message of a scenario text that must not parse.
+fn parse_error(text: &str, origin: &str) -> String {
+    Scenario::parse(text, origin).unwrap_err().to_string()
 }
 
 mod common;
