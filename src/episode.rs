@@ -261,7 +261,9 @@ pub fn run(
     let mut actions = vec![1.0f32; n_act];
     let x0 = world.mean_x();
     let sign = spec.goal.sign();
-    let progress = |w: &World| (w.mean_x() - x0) / VOXEL as f64 * sign;
+    // Voxel lengths towards the goal from the start, of a mean x in metres.
+    let towards_goal = |x: f64| (x - x0) / VOXEL as f64 * sign;
+    let progress = |w: &World| towards_goal(w.mean_x());
     if let Some(o) = observer.as_mut() {
         o(&world);
     }
@@ -310,10 +312,7 @@ pub fn run(
     if diverged_at.is_none() {
         world.sense(sense, &mut obs);
     }
-    let fitness = match diverged_at {
-        Some(x) => (x - x0) / VOXEL as f64 * sign,
-        None => progress(&world),
-    };
+    let fitness = towards_goal(diverged_at.unwrap_or_else(|| world.mean_x()));
     let view = ControlStep {
         step: spec.steps,
         obs: &obs,

@@ -172,15 +172,7 @@ fn status_shows_a_running_runs_pace_and_time_left_and_the_results_stay_identical
 
 /// A database's page size, read through a read-only connection.
 fn page_size(db: &Path) -> i64 {
-    rt().block_on(async {
-        let pool = read_only_pool(db).await;
-        let n: i64 = sqlx::query_scalar("PRAGMA page_size")
-            .fetch_one(&pool)
-            .await
-            .unwrap();
-        pool.close().await;
-        n
-    })
+    one(db, "PRAGMA page_size")
 }
 
 #[test]

@@ -28,20 +28,6 @@ fn sql(db: &Path, statements: &[&str]) {
     })
 }
 
-/// One integer from a read-only query.
-fn one(db: &Path, q: &str) -> i64 {
-    rt().block_on(async {
-        let pool = read_only_pool(db).await;
-        let v: i64 = sqlx::query(sqlx::AssertSqlSafe(q.to_string()))
-            .fetch_one(&pool)
-            .await
-            .unwrap_or_else(|e| panic!("{q}: {e}"))
-            .get(0);
-        pool.close().await;
-        v
-    })
-}
-
 /// The dump without its first line (the list of applied schema migrations).
 fn rows(db: &Path) -> String {
     let d = dump(db);

@@ -162,23 +162,27 @@ pub async fn supervise(ctx: Arc<RunContext>, progress: Arc<Progress>) -> Result<
             .begin_generation(run_id, generation, &env, ctx.task.condition.sensor())
             .await?;
         let mut members: Vec<Option<Member>> = vec![None; population];
-        for m in ctx.lineage.members(run_id, generation, heritage).await? {
-            let slot = m.slot;
-            members[slot] = Some(m);
-            progress.robots_skipped.fetch_add(1, Ordering::Relaxed);
-        }
+        let stored = ctx.lineage.members(run_id, generation, heritage).await?;
+        progress
+            .robots_skipped
+            .fetch_add(stored.len() as u64, Ordering::Relaxed);
         progress.generation_started(RunProgress {
             run_id,
             label: format!("{} #{}", ctx.task.condition.name(), ctx.task.repetition),
             generation,
             generations,
-            robots: members.iter().filter(|m| m.is_some()).count(),
+            robots: stored.len(),
             population,
         });
+        // What this process computes of the generation, and its wall time: for `status`'s
+        // pace only (stored apart from the results).
+        let computed = population - stored.len();
+        for m in stored {
+            let slot = m.slot;
+            members[slot] = Some(m);
+        }
         let env = Arc::new(env);
-        // Wall time, for `status`'s pace only (stored apart from the results).
         let started = std::time::Instant::now();
-        let computed = members.iter().filter(|m| m.is_none()).count();
         let mut actors = JoinSet::new();
         for (slot, m) in members.iter().enumerate() {
             if m.is_some() {

@@ -94,8 +94,9 @@ pub const WORLD_VERSION: u32 = 3;
 /// A corner faster than this (m/s) means the simulation has diverged: no gait comes near it
 /// (the fastest corners of evolved jumping gaits reach 4-14 m/s; 4 000 random genomes on random
 /// bodies stay under 11 m/s), while a blow-up, started by the inversion guard's stiff explicit
-/// force, passes it within a few steps on its way to rapier's 400 m/s cap. An episode ends at the first step that exceeds it and is scored at the
-/// state before (`episode::run`), so an explosion is never a fitness (docs/WORLD.md).
+/// force, passes it within a few steps on its way to rapier's 400 m/s cap. An episode ends at
+/// the first step that exceeds it and is scored at the state before (`episode::run`), so an
+/// explosion is never a fitness (docs/WORLD.md).
 pub const DIVERGED_SPEED: f32 = 30.0;
 /// Period of the time signal inputs, in steps.
 pub const CLOCK_PERIOD: usize = 25;
@@ -827,11 +828,7 @@ mod tests {
             w.step();
         }
         assert_eq!(touch_inputs(&w, 0.0005), vec![0.0, 1.0]);
-        let gap = w
-            .corner_clearances()
-            .iter()
-            .fold(f32::INFINITY, |a, &b| a.min(b))
-            - BALL_RADIUS;
+        let gap = low_left(&w).0 * VOXEL;
         assert!(gap <= 0.0005, "lowest ball surface {gap} m from the ground");
     }
 }

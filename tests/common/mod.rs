@@ -97,6 +97,19 @@ pub async fn read_only_pool(db: &Path) -> sqlx::SqlitePool {
         .unwrap()
 }
 
+/// One integer from a read-only query (a count, a pragma).
+pub fn one(db: &Path, q: &str) -> i64 {
+    rt().block_on(async {
+        let pool = read_only_pool(db).await;
+        let v: i64 = sqlx::query_scalar(sqlx::AssertSqlSafe(q.to_string()))
+            .fetch_one(&pool)
+            .await
+            .unwrap_or_else(|e| panic!("{q}: {e}"));
+        pool.close().await;
+        v
+    })
+}
+
 /// Whether the tests run as root (who ignores directory permissions).
 pub fn is_root() -> bool {
     std::fs::read_to_string("/proc/self/status")
