@@ -10,6 +10,8 @@ use lamarck::terrain::Terrain;
 use lamarck::world::validity;
 use lamarck::world::{Setup, World, WorldParams};
 
+mod common;
+
 /// The body of issue 10: at u = 1.33 it crept -7.82 voxels in 500 steps in world version 1.
 const ISSUE_BODY: &str = "11042/24301/23002/40413/23130";
 
@@ -410,20 +412,6 @@ fn print_bodies() {
     }
 }
 
-/// The genome of the first blow-up found (issue 12's experiment 2, world version 2: robot
-/// 1610858500, trial 2, scored 92.3 voxels by diverging): the BLOB's hex, little-endian f64s.
-fn blowup_genome() -> Vec<f64> {
-    let hex = include_str!("fixtures/blowup-genome.hex").trim();
-    (0..hex.len() / 16)
-        .map(|i| {
-            let bytes: Vec<u8> = (0..8)
-                .map(|b| u8::from_str_radix(&hex[i * 16 + 2 * b..i * 16 + 2 * b + 2], 16).unwrap())
-                .collect();
-            f64::from_le_bytes(bytes.try_into().unwrap())
-        })
-        .collect()
-}
-
 #[test]
 fn an_episode_that_blows_up_is_scored_at_its_last_valid_step() {
     use lamarck::brain::Brain;
@@ -436,8 +424,8 @@ fn an_episode_that_blows_up_is_scored_at_its_last_valid_step() {
     let c = &sc.conditions[0];
     assert_eq!(c.name(), "bo-darwinian-bidirectional-sensor");
     let spec = sc.episode_spec(c, Goal::Left);
-    let body = Body::parse("33234/42334/43441/44144/44444").unwrap();
-    let genome = blowup_genome();
+    let body = Body::parse(common::BLOWUP_BODY).unwrap();
+    let genome = common::blowup_genome();
     assert_eq!(genome.len(), lamarck::brain::param_count(spec.inputs()));
     let mut brain = Brain::decode(&genome, spec.inputs()).unwrap();
     let (mut seen, mut vmax) = (0usize, 0.0f32);
@@ -446,7 +434,7 @@ fn an_episode_that_blows_up_is_scored_at_its_last_valid_step() {
         vmax = vmax.max(w.max_corner_speed());
     };
     let fitness = episode::run(&body, &Terrain::Flat, &spec, &mut brain, Some(&mut observe));
-    // World version 2 ran all 500 steps and scored the explosion: 92.3018379745938.
+    // World version 2 ran all 500 steps and scored the explosion (BLOWUP_WORLD2_FITNESS).
     assert!(
         seen < spec.steps + 1,
         "the episode ended early ({seen} states seen)"

@@ -1,9 +1,10 @@
-//! The commands that analyse finished databases: `report`, `compare`, `fixed-robots`, `replay`.
+//! The commands that analyse finished databases: `report`, `compare`, `audit`, `fixed-robots`,
+//! `replay`.
 
 use super::common::{print, runtime, threads_or_default};
 use lamarck::report::stats::Smoothing;
 use lamarck::report::{
-    FixedConfig, ReplayConfig, ReplayOutput, ReportConfig, ReportError, TrialChoice,
+    AuditConfig, FixedConfig, ReplayConfig, ReplayOutput, ReportConfig, ReportError, TrialChoice,
 };
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -23,6 +24,20 @@ pub struct CompareArgs {
     /// Print CSV (full precision) instead of the aligned table.
     #[arg(long)]
     csv: bool,
+}
+
+/// `lamarck audit`'s arguments.
+#[derive(clap::Args)]
+pub struct AuditArgs {
+    /// Run databases (several: one per environment or per task).
+    #[arg(long, required = true, num_args = 1..)]
+    db: Vec<PathBuf>,
+    /// How many final generations of each finished run are audited (as `compare --last`).
+    #[arg(long, default_value_t = 3, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000))]
+    last: usize,
+    /// Compute threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 /// `lamarck report`'s arguments.
@@ -132,6 +147,15 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<ExitCode> {
         false => print(cmp::table(&comparisons))?,
     }
     Ok(ExitCode::SUCCESS)
+}
+
+pub fn audit(a: AuditArgs) -> anyhow::Result<ExitCode> {
+    let cfg = AuditConfig {
+        dbs: a.db,
+        last: a.last,
+        threads: threads_or_default(a.threads)?,
+    };
+    print_summary(lamarck::report::audit(&cfg))
 }
 
 pub fn report(a: ReportArgs) -> anyhow::Result<ExitCode> {

@@ -50,6 +50,9 @@ enum Command {
     Export(inspect::ExportArgs),
     /// Compare conditions at the final generations: Mann-Whitney U over runs, per environment.
     Compare(analysis::CompareArgs),
+    /// Re-simulate the best trial of every robot `compare --last` averages: list those whose
+    /// simulation diverged, and compare the conditions again without them.
+    Audit(analysis::AuditArgs),
     /// Merge run databases of one scenario (e.g. a job array's run-I.db files) into OUT.
     Merge(inspect::MergeArgs),
     /// Print the numbered task list (condition × repetition) and the job-array size.
@@ -83,6 +86,7 @@ impl Cli {
             Command::Export(a) => inspect::export(a),
             Command::Merge(a) => inspect::merge(a),
             Command::Compare(a) => analysis::compare(a),
+            Command::Audit(a) => analysis::audit(a),
             Command::Report(a) => analysis::report(a),
             Command::FixedRobots(a) => analysis::fixed_robots(a),
             Command::Replay(a) => analysis::replay(a),

@@ -9,6 +9,8 @@
 //!   generations, with an exact Mann-Whitney U test and the effect size.
 //! - [`fixed`]: `lamarck fixed-robots`: evolved bodies × random genomes evaluated with the
 //!   goal at +x and at −x, with and without the direction sensor.
+//! - [`audit`]: `lamarck audit`: re-simulates the best trial of the robots `compare`
+//!   averages, finds those whose simulation diverged, and compares again without them.
 //! - [`replay`]: `lamarck replay`: re-simulates one stored trial (exactly: it must reproduce
 //!   the stored fitness) and renders it with [`render`] as a GIF, PNG frames or an animated
 //!   SVG.
@@ -24,6 +26,7 @@
 //! into the binary ([`FONT`], DejaVu Sans), so nothing needs a display, a GPU or system font
 //! libraries. The statistics are in [`stats`], the chart drawing in [`chart`].
 
+pub mod audit;
 pub mod chart;
 pub mod compare;
 pub mod fixed;
@@ -37,6 +40,7 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 use thiserror::Error;
 
+pub use audit::{AuditConfig, AuditReport, audit};
 pub use fixed::{FixedConfig, FixedSummary, fixed_robots};
 pub use replay::{ReplayConfig, ReplayOutput, ReplaySummary, TrialChoice, replay};
 pub use study::{ReportConfig, ReportSummary, report};

@@ -208,6 +208,23 @@ pub async fn load_trial(
                 "slot {slot} of generation {g} of run {run_id} is not stored"
             ))
         })?;
+    let world = store.world_version().await?;
+    stored_trial(&store, db, run, generation, robot, choice, world)
+}
+
+/// The chosen trial of a robot already read from `store` with its run and generation: the
+/// part of [`load_trial`] that `lamarck audit` repeats for every robot of a generation
+/// without reading the generation again for each.
+pub fn stored_trial(
+    store: &crate::store::Store,
+    db: &Path,
+    run: Run,
+    generation: GenerationRow,
+    robot: StoredRobot,
+    choice: TrialChoice,
+    world: u32,
+) -> Result<StoredTrial, ReportError> {
+    let (run_id, g, robot_id) = (run.row.id, generation.generation, robot.robot.id);
     let body = store.body(&robot.robot)?;
     let terrain = store.terrain(&generation)?;
     let Run {
@@ -255,7 +272,7 @@ pub async fn load_trial(
             terrain,
             spec,
         },
-        world: store.world_version().await?,
+        world,
     })
 }
 

@@ -227,3 +227,22 @@ pub fn longer_tiny(dir: &Path, generations: usize) -> std::path::PathBuf {
     std::fs::write(&p, text).unwrap();
     p
 }
+
+/// The body of the first blow-up found (issue 12's experiment 2, world version 2: robot
+/// 1610858500, bidirectional with the sensor, goal −x, flat ground).
+pub const BLOWUP_BODY: &str = "33234/42334/43441/44144/44444";
+/// What world version 2 scored the blow-up's trial: 92.3 voxels of explosion.
+pub const BLOWUP_WORLD2_FITNESS: f64 = 92.3018379745938;
+
+/// The genome of that blow-up (robot 1610858500's trial 2): the BLOB's hex, little-endian f64s.
+pub fn blowup_genome() -> Vec<f64> {
+    let hex = include_str!("../fixtures/blowup-genome.hex").trim();
+    (0..hex.len() / 16)
+        .map(|i| {
+            let bytes: Vec<u8> = (0..8)
+                .map(|b| u8::from_str_radix(&hex[i * 16 + 2 * b..i * 16 + 2 * b + 2], 16).unwrap())
+                .collect();
+            f64::from_le_bytes(bytes.try_into().unwrap())
+        })
+        .collect()
+}

@@ -1,0 +1,147 @@
+//! `lamarck audit`: on a run without blow-ups it re-simulates every audited robot's best trial
+//! to its stored fitness and recomputes `compare`'s statistic exactly; a diverging trial is
+//! found, a world-2 explosion is told apart from a mismatch, and bad input is named.
+
+use lamarck::body::Body;
+use lamarck::episode::Goal;
+use lamarck::learn::Lifetime;
+use lamarck::report::audit::audit_trial;
+use lamarck::report::compare::collect;
+use lamarck::report::replay::load_trial;
+use lamarck::report::{AuditConfig, ReportError, TrialChoice, audit};
+use lamarck::scenario::Scenario;
+use lamarck::terrain::Terrain;
+use std::path::Path;
+
+mod common;
+use common::{TINY, expect, rt, stdout_ok};
+
+#[test]
+fn without_blow_ups_the_audit_reproduces_every_best_trial_and_compares_statistic() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("tiny.db");
+    stdout_ok(&["run", TINY, "--db", db.to_str().unwrap(), "--threads", "2"]);
+    let report = rt()
+        .block_on(audit(&AuditConfig {
+            dbs: vec![db.clone()],
+            last: 2,
+            threads: 2,
+        }))
+        .unwrap();
+    // tiny: 4 runs of 3 generations of 4 robots; the last 2 generations are audited.
+    assert_eq!(report.trials.len(), 4 * 2 * 4);
+    assert!(
+        report
+            .trials
+            .iter()
+            .all(|t| !t.diverged && t.steps == t.planned)
+    );
+    assert!(
+        report
+            .trials
+            .iter()
+            .all(|t| t.stored.to_bits() == t.replayed.to_bits())
+    );
+    assert!(report.trials.iter().all(|t| t.generation >= 1));
+    assert!(
+        report
+            .trials
+            .iter()
+            .all(|t| t.peak_speed > 0.0 && t.peak_speed < 30.0)
+    );
+    // Recomputed from the robots, the statistic is compare's, bit for bit.
+    let compared = rt()
+        .block_on(collect(std::slice::from_ref(&db), 2, false))
+        .unwrap();
+    assert_eq!(report.all.len(), compared.len());
+    for (a, c) in report.all.iter().zip(&compared) {
+        assert_eq!(
+            (&a.condition, a.values.len()),
+            (&c.condition, c.values.len())
+        );
+        for (x, y) in a.values.iter().zip(&c.values) {
+            assert_eq!(x.to_bits(), y.to_bits(), "{x} vs {y}");
+        }
+    }
+    assert_eq!(
+        report.without, report.all,
+        "nothing diverged, so nothing is left out"
+    );
+    let text = stdout_ok(&["audit", "--db", db.to_str().unwrap(), "--last", "2"]);
+    assert!(
+        text.contains("audited the best trial of 32 robots")
+            && text.contains("diverged (a corner faster than 30 m/s): 0"),
+        "{text}"
+    );
+}
+
+#[test]
+fn a_diverging_trial_is_found_and_a_world_2_explosion_is_told_from_a_mismatch() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("bo.db");
+    stdout_ok(&[
+        "run",
+        TINY,
+        "--db",
+        db.to_str().unwrap(),
+        "--task-index",
+        "1",
+    ]);
+    // Any stored BO trial, turned into the blow-up: its scenario, body, ground, goal and genome.
+    let runs = rt()
+        .block_on(collect(std::slice::from_ref(&db), 1, false))
+        .unwrap();
+    assert_eq!(runs[0].condition, "bo-darwinian-bidirectional");
+    // Run ids are task indices + 1.
+    let robot = lamarck::ids::robot_id(2, 0, 0);
+    let mut t = rt()
+        .block_on(load_trial(&db, robot, TrialChoice::Best))
+        .unwrap();
+    let sc = Scenario::load(Path::new(
+        "scenarios/replication2-lifetime/bidirectional-sensor.toml",
+    ))
+    .unwrap();
+    t.condition = sc.conditions[0].clone();
+    assert_eq!(t.condition.name(), "bo-darwinian-bidirectional-sensor");
+    t.life = Lifetime {
+        body: Body::parse(common::BLOWUP_BODY).unwrap(),
+        terrain: Terrain::Flat,
+        spec: sc.episode_spec(&t.condition, Goal::Left),
+    };
+    t.scenario = sc;
+    let i = t.index;
+    t.robot.trials[i].trial.genome = common::blowup_genome();
+    t.robot.trials[i].trial.fitness = common::BLOWUP_WORLD2_FITNESS;
+    // As a world-2 trial: the explosion is what the audit looks for, not an error.
+    let a = audit_trial(&t, false).unwrap();
+    assert!(a.diverged, "{a:?}");
+    assert!(a.steps > 50 && a.steps < a.planned, "{a:?}");
+    assert_eq!(a.stored, common::BLOWUP_WORLD2_FITNESS);
+    assert!(
+        a.replayed.abs() < 10.0,
+        "world 3 scores the state before: {a:?}"
+    );
+    assert!(a.peak_speed <= 30.0, "no diverged state is observed: {a:?}");
+    // As a trial of this world, a fitness the re-simulation does not give is a mismatch.
+    let e = audit_trial(&t, true).unwrap_err();
+    assert!(matches!(e, ReportError::Mismatch { .. }), "{e}");
+    t.robot.trials[i].trial.fitness = a.replayed;
+    let b = audit_trial(&t, true).unwrap();
+    assert!(b.diverged && b.steps == a.steps && b.replayed == a.replayed);
+}
+
+#[test]
+fn bad_input_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("none.db");
+    expect(
+        &["audit", "--db", missing.to_str().unwrap()],
+        2,
+        &["none.db"],
+    );
+    expect(
+        &["audit", "--db", missing.to_str().unwrap(), "--last", "0"],
+        2,
+        &["--last", "0"],
+    );
+}
