@@ -161,7 +161,7 @@ pub async fn audit(cfg: &AuditConfig) -> Result<AuditReport, ReportError> {
     }
     let stores = open_all(&cfg.dbs).await?;
     let (curves, _) = load_curves(&cfg.dbs).await?;
-    let mut worlds = Vec::new();
+    let mut world_of = Vec::new();
     for (store, db) in stores.iter().zip(&cfg.dbs) {
         let w = store.world_version().await?;
         if !(SAME_UNTIL_DIVERGED_SINCE..=WORLD_VERSION).contains(&w) {
@@ -171,14 +171,15 @@ pub async fn audit(cfg: &AuditConfig) -> Result<AuditReport, ReportError> {
                 current: WORLD_VERSION,
             });
         }
-        worlds.push(w);
+        world_of.push(w);
     }
+    let mut worlds = world_of.clone();
     worlds.sort_unstable();
     worlds.dedup();
-    // Every robot to re-simulate, with its place in the statistic.
-    let mut todo: Vec<(usize, StoredTrial, bool)> = Vec::new();
-    // Per finished run: its condition, environment, and each audited generation's slots.
-    let mut runs: Vec<(String, String, Vec<Vec<usize>>)> = Vec::new();
+    // Every audited trial, in order; `runs` holds each generation's range of them.
+    let mut trials: Vec<AuditedTrial> = Vec::new();
+    // Per finished run: its condition, environment, and each audited generation's trials.
+    let mut runs: Vec<(String, String, Vec<std::ops::Range<usize>>)> = Vec::new();
     for curve in curves
         .iter()
         .filter(|c| c.mean.len() >= c.generations as usize && !c.mean.is_empty())
@@ -186,8 +187,7 @@ pub async fn audit(cfg: &AuditConfig) -> Result<AuditReport, ReportError> {
         let i = cfg.dbs.iter().position(|d| *d == curve.db).ok_or_else(|| {
             ReportError::Data(format!("{} was not asked for", curve.db.display()))
         })?;
-        let (store, db) = (&stores[i], &cfg.dbs[i]);
-        let world = store.world_version().await?;
+        let (store, db, world) = (&stores[i], &cfg.dbs[i], world_of[i]);
         let run = store.decoded_run(curve.run_id).await?.ok_or_else(|| {
             ReportError::Data(format!("{}: run {} vanished", db.display(), curve.run_id))
         })?;
@@ -201,7 +201,8 @@ pub async fn audit(cfg: &AuditConfig) -> Result<AuditReport, ReportError> {
                     curve.run_id
                 ))
             })?;
-            let mut slots = Vec::new();
+            // One generation at a time, so memory holds one generation's trials, not a run's.
+            let mut todo = Vec::new();
             for robot in store.robots(curve.run_id, g).await? {
                 let t = stored_trial(
                     store,
@@ -212,10 +213,11 @@ pub async fn audit(cfg: &AuditConfig) -> Result<AuditReport, ReportError> {
                     TrialChoice::Best,
                     world,
                 )?;
-                slots.push(todo.len());
-                todo.push((runs.len(), t, world == WORLD_VERSION));
+                todo.push((t, world == WORLD_VERSION));
             }
-            generations.push(slots);
+            let first = trials.len();
+            trials.extend(resimulate_all(todo, cfg.threads).await?);
+            generations.push(first..trials.len());
         }
         runs.push((
             curve.condition.name(),
@@ -223,16 +225,14 @@ pub async fn audit(cfg: &AuditConfig) -> Result<AuditReport, ReportError> {
             generations,
         ));
     }
-    let trials = resimulate_all(todo, cfg.threads).await?;
     let statistic = |keep: &dyn Fn(&AuditedTrial) -> bool| {
         let mut by: BTreeMap<String, ConditionRuns> = BTreeMap::new();
         for (condition, environment, generations) in &runs {
             let means: Vec<f64> = generations
                 .iter()
-                .filter_map(|slots| {
-                    let kept: Vec<f64> = slots
+                .filter_map(|range| {
+                    let kept: Vec<f64> = trials[range.clone()]
                         .iter()
-                        .map(|&k| &trials[k])
                         .filter(|t| keep(t))
                         .map(|t| t.stored)
                         .collect();
@@ -267,13 +267,13 @@ pub async fn audit(cfg: &AuditConfig) -> Result<AuditReport, ReportError> {
 /// (the trial's world is this build's) means even a diverged trial must reproduce its stored
 /// fitness; otherwise only one that did not diverge must.
 async fn resimulate_all(
-    todo: Vec<(usize, StoredTrial, bool)>,
+    todo: Vec<(StoredTrial, bool)>,
     threads: usize,
 ) -> Result<Vec<AuditedTrial>, ReportError> {
     let pool = ComputePool::new(threads, Default::default());
     let mut jobs = tokio::task::JoinSet::new();
     let n = todo.len();
-    for (k, (_, t, exact)) in todo.into_iter().enumerate() {
+    for (k, (t, exact)) in todo.into_iter().enumerate() {
         let pool = pool.clone();
         jobs.spawn(async move { (k, pool.run(move || audit_trial(&t, exact)).await) });
     }
