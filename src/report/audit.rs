@@ -10,6 +10,10 @@
 //! the robots, once with all of them (which must equal compare's, a check of the audit itself)
 //! and once without the diverged ones, and compares the conditions again.
 //!
+//! Cost: a BO robot is one episode; an RL robot whose best trial is a learning episode is its
+//! lifetime re-run up to that episode (as `lamarck replay`), so RL audits cost about what the
+//! audited generations cost to run.
+//!
 //! A world-2 database is audited by this world-3 build: the two worlds are bit-identical until
 //! an episode diverges, so every trial that does not diverge must reproduce its stored fitness
 //! exactly (else [`ReportError::Mismatch`]), and one that diverges is exactly what the audit
