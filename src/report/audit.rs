@@ -99,15 +99,15 @@ impl std::fmt::Display for AuditReport {
         writeln!(
             f,
             "audited the best trial of {} robots: the last {} generations of {runs} finished \
-             runs (world version {} re-simulating version {})",
+             runs (databases of world version {}, re-simulated by world version {})",
             self.trials.len(),
             self.last,
-            WORLD_VERSION,
             self.worlds
                 .iter()
                 .map(u32::to_string)
                 .collect::<Vec<_>>()
-                .join(", ")
+                .join(", "),
+            WORLD_VERSION,
         )?;
         writeln!(
             f,
