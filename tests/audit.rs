@@ -21,11 +21,31 @@ fn without_blow_ups_the_audit_reproduces_every_best_trial_and_compares_statistic
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("tiny.db");
     stdout_ok(&["run", TINY, "--db", db.to_str().unwrap(), "--threads", "2"]);
+    for before in [false, true] {
+        audit_matches_compare(&db, before);
+    }
+    let text = stdout_ok(&["audit", "--db", db.to_str().unwrap(), "--last", "2"]);
+    assert!(
+        text.contains("audited the best trial of 32 robots")
+            && text.contains("diverged (a corner faster than 30 m/s): 0"),
+        "{text}"
+    );
+    let text = stdout_ok(&["audit", "--db", db.to_str().unwrap(), "--before"]);
+    assert!(
+        text.contains("audited the before-learning trial of 48 robots"),
+        "{text}"
+    );
+}
+
+/// Audits `db`'s last 2 generations (best or before-learning trials) and checks the audit
+/// against `compare`.
+fn audit_matches_compare(db: &Path, before: bool) {
     let report = rt()
         .block_on(audit(&AuditConfig {
-            dbs: vec![db.clone()],
+            dbs: vec![db.to_path_buf()],
             last: 2,
             threads: 2,
+            before,
         }))
         .unwrap();
     // tiny: 4 runs of 3 generations of 4 robots; the last 2 generations are audited.
@@ -51,7 +71,7 @@ fn without_blow_ups_the_audit_reproduces_every_best_trial_and_compares_statistic
     );
     // Recomputed from the robots, the statistic is compare's, bit for bit.
     let compared = rt()
-        .block_on(collect(std::slice::from_ref(&db), 2, false))
+        .block_on(collect(&[db.to_path_buf()], 2, before))
         .unwrap();
     assert_eq!(report.all.len(), compared.len());
     for (a, c) in report.all.iter().zip(&compared) {
@@ -67,12 +87,19 @@ fn without_blow_ups_the_audit_reproduces_every_best_trial_and_compares_statistic
         report.without, report.all,
         "nothing diverged, so nothing is left out"
     );
-    let text = stdout_ok(&["audit", "--db", db.to_str().unwrap(), "--last", "2"]);
-    assert!(
-        text.contains("audited the best trial of 32 robots")
-            && text.contains("diverged (a corner faster than 30 m/s): 0"),
-        "{text}"
-    );
+    if before {
+        // tiny's Lamarckian offspring audit an inherited trial, everyone else trial 0.
+        let lamarckian =
+            |t: &&lamarck::report::audit::AuditedTrial| t.condition.contains("lamarckian");
+        assert!(
+            report
+                .trials
+                .iter()
+                .filter(|t| !lamarckian(t))
+                .all(|t| t.trial == 0)
+        );
+        assert!(report.trials.iter().filter(lamarckian).any(|t| t.trial > 0));
+    }
 }
 
 #[test]

@@ -38,6 +38,10 @@ pub struct AuditArgs {
     /// Compute threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Audit each robot's before-learning trial and compare before-learning fitness (as
+    /// `compare --before`) instead of its best trial and fitness.
+    #[arg(long)]
+    before: bool,
 }
 
 /// `lamarck report`'s arguments.
@@ -154,6 +158,7 @@ pub fn audit(a: AuditArgs) -> anyhow::Result<ExitCode> {
         dbs: a.db,
         last: a.last,
         threads: threads_or_default(a.threads)?,
+        before: a.before,
     };
     print_summary(lamarck::report::audit(&cfg))
 }

@@ -49,16 +49,23 @@ pub struct RobotReport {
 /// Before-learning fitness (SPEC §5): the best inherited trial when there are any (Lamarckian),
 /// else trial 0 (Darwinian trial 0, generation 0, the first RL episode).
 pub fn before_fitness(trials: &[Trial]) -> f64 {
-    let inherited = trials
-        .iter()
-        .filter(|t| t.kind == TrialKind::Inherited)
-        .filter_map(|t| t.fitness)
-        .fold(f64::NEG_INFINITY, f64::max);
-    if inherited > f64::NEG_INFINITY {
-        inherited
-    } else {
-        trials.first().and_then(|t| t.fitness).unwrap_or(f64::NAN)
+    before_learning_trial(trials)
+        .and_then(|t| t.fitness)
+        .unwrap_or(f64::NAN)
+}
+
+/// The trial whose fitness is the before-learning fitness: the best inherited trial with a
+/// fitness (the earliest among equals), else trial 0. `lamarck audit --before` re-simulates it.
+pub fn before_learning_trial(trials: &[Trial]) -> Option<&Trial> {
+    let mut best: Option<&Trial> = None;
+    for t in trials.iter().filter(|t| t.kind == TrialKind::Inherited) {
+        if let Some(f) = t.fitness
+            && best.is_none_or(|b| f > b.fitness.unwrap_or(f64::NEG_INFINITY))
+        {
+            best = Some(t);
+        }
     }
+    best.or_else(|| trials.first())
 }
 
 /// Lives one robot's lifetime. Returns `None` when `cancel` is set before it finishes (its
@@ -114,4 +121,40 @@ pub async fn live(
         trials,
         fitness,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn trial(index: usize, kind: TrialKind, fitness: f64) -> Trial {
+        Trial {
+            index,
+            kind,
+            source: None,
+            genome: vec![],
+            fitness: Some(fitness),
+        }
+    }
+
+    #[test]
+    fn the_before_learning_trial_is_the_best_inherited_one_else_trial_0() {
+        use TrialKind::*;
+        let lamarckian = [
+            trial(0, Inherited, 3.0),
+            trial(1, Inherited, 5.0),
+            trial(2, Inherited, 5.0),
+            trial(3, Suggested, 9.0),
+        ];
+        let t = before_learning_trial(&lamarckian).unwrap();
+        assert_eq!(
+            t.index, 1,
+            "the earliest of the best inherited, not the best trial"
+        );
+        assert_eq!(before_fitness(&lamarckian), 5.0);
+        let darwinian = [trial(0, Initial, -1.0), trial(1, Suggested, 4.0)];
+        assert_eq!(before_learning_trial(&darwinian).unwrap().index, 0);
+        assert_eq!(before_fitness(&darwinian), -1.0);
+        assert!(before_learning_trial(&[]).is_none() && before_fitness(&[]).is_nan());
+    }
 }

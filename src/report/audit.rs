@@ -3,8 +3,9 @@
 //! A numerical blow-up can be scored as a gait (docs/WORLD.md, "Rare blow-ups"). World
 //! version 3 ends a diverging episode and scores the state before it, but a database of world
 //! version 2 scored the explosion, and even in world 3 the steps before the stop may have been
-//! violent. The audit re-simulates the best trial of every robot of each finished run's last
-//! `last` generations (the robots `lamarck compare --last` averages), watching every state: a
+//! violent. The audit re-simulates the best trial (with `before`: the before-learning trial, the
+//! best inherited one or trial 0) of every robot of each finished run's last `last` generations
+//! (the robots `lamarck compare --last` averages), watching every state: a
 //! trial *diverged* when a corner passes [`DIVERGED_SPEED`], and the fastest corner of every
 //! trial is kept, so near misses show too. It then recomputes compare's per-run statistic from
 //! the robots, once with all of them (which must equal compare's, a check of the audit itself)
@@ -41,9 +42,12 @@ pub struct AuditConfig {
     pub last: usize,
     /// Compute threads.
     pub threads: usize,
+    /// Audit the trial each robot's before-learning fitness is (and compare that) instead of
+    /// its best trial (as `compare --before`).
+    pub before: bool,
 }
 
-/// One robot's best trial, re-simulated.
+/// One robot's audited trial (its best, or with `before` its before-learning one), re-simulated.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AuditedTrial {
     /// The condition.
@@ -54,9 +58,9 @@ pub struct AuditedTrial {
     pub generation: u32,
     /// `robots.id`.
     pub robot: i64,
-    /// The best trial's index.
+    /// The trial's index.
     pub trial: u32,
-    /// Its stored fitness (the robot's).
+    /// Its stored fitness (the robot's fitness, or its before-learning fitness).
     pub stored: f64,
     /// The re-simulated fitness (equal to `stored` unless a world-2 trial diverged).
     pub replayed: f64,
@@ -83,9 +87,20 @@ pub struct AuditReport {
     pub worlds: Vec<u32>,
     /// Generations averaged.
     pub last: usize,
+    /// Whether the before-learning trials were audited.
+    pub before: bool,
 }
 
 impl AuditReport {
+    /// Which trial of each robot was audited.
+    fn which(&self) -> &'static str {
+        if self.before {
+            "before-learning"
+        } else {
+            "best"
+        }
+    }
+
     /// The trials that diverged.
     pub fn diverged(&self) -> impl Iterator<Item = &AuditedTrial> {
         self.trials.iter().filter(|t| t.diverged)
@@ -98,8 +113,9 @@ impl std::fmt::Display for AuditReport {
         let diverged = self.diverged().count();
         writeln!(
             f,
-            "audited the best trial of {} robots: the last {} generations of {runs} finished \
+            "audited the {} trial of {} robots: the last {} generations of {runs} finished \
              runs (databases of world version {}, re-simulated by world version {})",
+            self.which(),
             self.trials.len(),
             self.last,
             self.worlds
@@ -150,8 +166,10 @@ impl std::fmt::Display for AuditReport {
         }
         writeln!(
             f,
-            "\nthe comparison without the robots whose best trial diverged (per run: the mean \
-             fitness of the remaining robots of each generation, averaged over the last {}):",
+            "\nthe comparison without the robots whose {} trial diverged (per run: the mean \
+             {}fitness of the remaining robots of each generation, averaged over the last {}):",
+            self.which(),
+            if self.before { "before-learning " } else { "" },
             self.last
         )?;
         write!(f, "{}", table(&compare(&self.without)))
@@ -214,7 +232,11 @@ pub async fn audit(cfg: &AuditConfig) -> Result<AuditReport, ReportError> {
                     run.clone(),
                     row.clone(),
                     robot,
-                    TrialChoice::Best,
+                    if cfg.before {
+                        TrialChoice::BeforeLearning
+                    } else {
+                        TrialChoice::Best
+                    },
                     world,
                 )?;
                 todo.push((t, world == WORLD_VERSION));
@@ -264,6 +286,7 @@ pub async fn audit(cfg: &AuditConfig) -> Result<AuditReport, ReportError> {
         trials,
         worlds,
         last: cfg.last,
+        before: cfg.before,
     })
 }
 

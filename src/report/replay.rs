@@ -21,6 +21,7 @@
 
 use super::render::{Recorder, Scene, write_gif, write_png_frames, write_svg};
 use super::{ReportError, open_all};
+use crate::evolve::robot::before_learning_trial;
 use crate::ids::split_robot_id;
 use crate::learn::{Lifetime, Trial, TrialKind, best_of, driver};
 use crate::scenario::{Condition, LearnerKind, Scenario};
@@ -35,6 +36,8 @@ pub enum TrialChoice {
     Index(u32),
     /// The robot's best trial (the earliest among equals): the one its fitness is.
     Best,
+    /// The trial its before-learning fitness is: the best inherited trial, else trial 0.
+    BeforeLearning,
 }
 
 /// What to write.
@@ -258,6 +261,12 @@ pub fn stored_trial(
             let best = best_of(&trials)
                 .ok_or_else(|| ReportError::Data(format!("robot {robot_id} has no trials")))?;
             best.index
+        }
+        TrialChoice::BeforeLearning => {
+            let trials = as_trials(&robot);
+            let before = before_learning_trial(&trials)
+                .ok_or_else(|| ReportError::Data(format!("robot {robot_id} has no trials")))?;
+            before.index
         }
     };
     Ok(StoredTrial {
