@@ -6,7 +6,7 @@
 
 use super::pool::ComputePool;
 use crate::body::Body;
-use crate::learn::{Lifetime, Seed, Trial, TrialKind, driver};
+use crate::learn::{Lifetime, Seed, Trial, TrialKind, best_of, driver};
 use crate::scenario::{LearnerKind, Scenario};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -57,15 +57,7 @@ pub fn before_fitness(trials: &[Trial]) -> f64 {
 /// The trial whose fitness is the before-learning fitness: the best inherited trial with a
 /// fitness (the earliest among equals), else trial 0. `lamarck audit --before` re-simulates it.
 pub fn before_learning_trial(trials: &[Trial]) -> Option<&Trial> {
-    let mut best: Option<&Trial> = None;
-    for t in trials.iter().filter(|t| t.kind == TrialKind::Inherited) {
-        if let Some(f) = t.fitness
-            && best.is_none_or(|b| f > b.fitness.unwrap_or(f64::NEG_INFINITY))
-        {
-            best = Some(t);
-        }
-    }
-    best.or_else(|| trials.first())
+    best_of(trials.iter().filter(|t| t.kind == TrialKind::Inherited)).or_else(|| trials.first())
 }
 
 /// Lives one robot's lifetime. Returns `None` when `cancel` is set before it finishes (its

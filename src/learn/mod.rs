@@ -164,8 +164,9 @@ pub trait Learner: Send {
     }
 }
 
-/// The best trial with a fitness, the earliest among equals.
-pub fn best_of(trials: &[Trial]) -> Option<&Trial> {
+/// The best trial with a fitness, the earliest among equals (of a lifetime, or of a filtered
+/// part of it such as its inherited trials).
+pub fn best_of<'a>(trials: impl IntoIterator<Item = &'a Trial>) -> Option<&'a Trial> {
     let mut best: Option<&Trial> = None;
     for t in trials {
         if let Some(f) = t.fitness

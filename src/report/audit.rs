@@ -23,7 +23,7 @@
 
 use super::compare::{ConditionRuns, compare, table};
 use super::replay::{StoredTrial, TrialChoice, resimulate, stored_trial};
-use super::study::load_curves;
+use super::study::curves_of;
 use super::{ReportError, open_all};
 use crate::evolve::pool::ComputePool;
 use crate::world::{DIVERGED_SPEED, WORLD_VERSION, World};
@@ -182,7 +182,7 @@ pub async fn audit(cfg: &AuditConfig) -> Result<AuditReport, ReportError> {
         return Err(ReportError::Usage("--last must be at least 1".into()));
     }
     let stores = open_all(&cfg.dbs).await?;
-    let (curves, _) = load_curves(&cfg.dbs).await?;
+    let (curves, _) = curves_of(&stores, &cfg.dbs).await?;
     let mut world_of = Vec::new();
     for (store, db) in stores.iter().zip(&cfg.dbs) {
         let w = store.world_version().await?;

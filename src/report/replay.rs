@@ -245,6 +245,10 @@ pub fn stored_trial(
             spec.sensor
         )));
     }
+    let chosen = |t: Option<&Trial>| {
+        t.map(|t| t.index)
+            .ok_or_else(|| ReportError::Data(format!("robot {robot_id} has no trials")))
+    };
     let index = match choice {
         TrialChoice::Index(n) => robot
             .trials
@@ -256,18 +260,8 @@ pub fn stored_trial(
                     robot.trials.len().saturating_sub(1)
                 ))
             })?,
-        TrialChoice::Best => {
-            let trials = as_trials(&robot);
-            let best = best_of(&trials)
-                .ok_or_else(|| ReportError::Data(format!("robot {robot_id} has no trials")))?;
-            best.index
-        }
-        TrialChoice::BeforeLearning => {
-            let trials = as_trials(&robot);
-            let before = before_learning_trial(&trials)
-                .ok_or_else(|| ReportError::Data(format!("robot {robot_id} has no trials")))?;
-            before.index
-        }
+        TrialChoice::Best => chosen(best_of(&as_trials(&robot)))?,
+        TrialChoice::BeforeLearning => chosen(before_learning_trial(&as_trials(&robot)))?,
     };
     Ok(StoredTrial {
         run,

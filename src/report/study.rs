@@ -184,12 +184,20 @@ impl std::fmt::Display for ReportSummary {
 /// Reads every run's curves from the databases. Runs without a finished generation are
 /// skipped with a note.
 pub async fn load_curves(dbs: &[PathBuf]) -> Result<(Vec<RunCurve>, Vec<String>), ReportError> {
+    curves_of(&open_all(dbs).await?, dbs).await
+}
+
+/// [`load_curves`] of databases already open (`stores[i]` is `dbs[i]`), for a caller that goes
+/// on reading them (`lamarck audit`).
+pub(crate) async fn curves_of(
+    stores: &[crate::store::Store],
+    dbs: &[PathBuf],
+) -> Result<(Vec<RunCurve>, Vec<String>), ReportError> {
     if dbs.is_empty() {
         return Err(ReportError::Usage(
             "give at least one database: --db FILE (repeat it for several)".into(),
         ));
     }
-    let stores = open_all(dbs).await?;
     let mut curves: Vec<RunCurve> = Vec::new();
     let mut notes = Vec::new();
     for (store, db) in stores.iter().zip(dbs) {
