@@ -3,8 +3,9 @@
 #   scripts/replicate.sh                        scenarios/replication/ (all 24 conditions, 5 runs each)
 #   SET=replication-bo20 scripts/replicate.sh   scenarios/replication-bo20/ (BO only, 20 runs each)
 #   SET=replication2-paper | replication2-authors | replication2-lifetime   the second round
-# Databases go to ${OUT:-$SET}/, figures, CSV and the compare and audit tables to docs/$SET/
-# (PNG and text committed, SVG ignored).
+#   SET=replication3-paper | replication3-authors   experiment 1 rerun by world version 3
+# Databases go to ${OUT:-$SET}/, figures, CSV and the compare and audit tables to
+# ${DOCS:-docs/$SET}/ (PNG and text committed, SVG ignored).
 # BIN=path runs a fixed binary instead of building this checkout (so every database of a set
 # comes from one binary, as docs/REPLICATION.md records); NICE=n runs it under nice; THREADS=n.
 # Interrupt it at any time: running it again resumes every unfinished database and skips
@@ -13,6 +14,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 set_name=${SET:-replication}
 out=${OUT:-$set_name}
+docs=${DOCS:-docs/$set_name}
 mkdir -p "$out"
 if [ -z "${BIN:-}" ]; then
     cargo build --release
@@ -23,14 +25,14 @@ for f in scenarios/"$set_name"/*.toml; do
     echo "== $name $(date -u +%T)"
     nice -n "${NICE:-0}" "$bin" run "$f" --db "$out/$name.db" ${THREADS:+--threads "$THREADS"}
 done
-"$bin" report --db "$out"/*.db --out "docs/$set_name"
+"$bin" report --db "$out"/*.db --out "$docs"
 # The declared statistics, kept beside the figures: every pair of conditions over the last 3
 # generations, after and before learning, and (binaries that have it) the divergence audit.
-"$bin" compare --db "$out"/*.db --last 3 > "docs/$set_name/compare.txt"
-"$bin" compare --db "$out"/*.db --last 3 --before > "docs/$set_name/compare-before.txt"
+"$bin" compare --db "$out"/*.db --last 3 > "$docs/compare.txt"
+"$bin" compare --db "$out"/*.db --last 3 --before > "$docs/compare-before.txt"
 if "$bin" audit --help > /dev/null 2>&1; then
-    "$bin" audit --db "$out"/*.db --last 3 ${THREADS:+--threads "$THREADS"} > "docs/$set_name/audit.txt"
+    "$bin" audit --db "$out"/*.db --last 3 ${THREADS:+--threads "$THREADS"} > "$docs/audit.txt"
 fi
 if [ -f "$out/bidirectional-sensor.db" ]; then
-    "$bin" fixed-robots --db "$out/bidirectional-sensor.db" --out "docs/$set_name/fixed"
+    "$bin" fixed-robots --db "$out/bidirectional-sensor.db" --out "$docs/fixed"
 fi
