@@ -9,15 +9,23 @@ use lamarck::report::{
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// `lamarck compare`'s arguments.
+/// The databases and final generations that `compare` compares and `audit` audits: one
+/// declaration, so the two commands read the same runs the same way.
 #[derive(clap::Args)]
-pub struct CompareArgs {
+pub struct FinalGenerations {
     /// Run databases (several: one per environment or per task).
     #[arg(long, required = true, num_args = 1..)]
     db: Vec<PathBuf>,
     /// How many final generations each run's value averages (at least 1).
     #[arg(long, default_value_t = 3, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000))]
     last: usize,
+}
+
+/// `lamarck compare`'s arguments.
+#[derive(clap::Args)]
+pub struct CompareArgs {
+    #[command(flatten)]
+    runs: FinalGenerations,
     /// Compare before-learning fitness instead of fitness.
     #[arg(long)]
     before: bool,
@@ -29,12 +37,8 @@ pub struct CompareArgs {
 /// `lamarck audit`'s arguments.
 #[derive(clap::Args)]
 pub struct AuditArgs {
-    /// Run databases (several: one per environment or per task).
-    #[arg(long, required = true, num_args = 1..)]
-    db: Vec<PathBuf>,
-    /// How many final generations of each finished run are audited (as `compare --last`).
-    #[arg(long, default_value_t = 3, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000))]
-    last: usize,
+    #[command(flatten)]
+    runs: FinalGenerations,
     /// Compute threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -137,12 +141,12 @@ pub struct ReplayArgs {
 
 pub fn compare(a: CompareArgs) -> anyhow::Result<ExitCode> {
     use lamarck::report::compare as cmp;
-    let runs = runtime()?.block_on(cmp::collect(&a.db, a.last, a.before))?;
-    for c in runs.iter().filter(|c| c.shortest < a.last) {
+    let runs = runtime()?.block_on(cmp::collect(&a.runs.db, a.runs.last, a.before))?;
+    for c in runs.iter().filter(|c| c.shortest < a.runs.last) {
         eprintln!(
             "note: --last {} is more than the {} generations of {}'s runs; its values average \
              whole runs",
-            a.last, c.shortest, c.condition
+            a.runs.last, c.shortest, c.condition
         );
     }
     let comparisons = cmp::compare(&runs);
@@ -155,8 +159,8 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<ExitCode> {
 
 pub fn audit(a: AuditArgs) -> anyhow::Result<ExitCode> {
     let cfg = AuditConfig {
-        dbs: a.db,
-        last: a.last,
+        dbs: a.runs.db,
+        last: a.runs.last,
         threads: threads_or_default(a.threads)?,
         before: a.before,
     };
