@@ -6,6 +6,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 use tokio::sync::Semaphore;
+use tokio::task::JoinError;
 
 /// A bounded pool of blocking compute threads; cheap to clone.
 #[derive(Clone)]
@@ -60,6 +61,36 @@ impl ComputePool {
             Ok(r) => r,
             Err(e) => std::panic::resume_unwind(e.into_panic()),
         }
+    }
+
+    /// Runs every job on the pool, queued in the given order, and returns their results in
+    /// that order however they finish: the batch shape of the analyses that re-simulate many
+    /// stored episodes. A job that panics is returned as the panic's `JoinError`, so the caller
+    /// can report it instead of the process aborting.
+    pub async fn run_all<F, R>(
+        &self,
+        jobs: impl IntoIterator<Item = F>,
+    ) -> Result<Vec<R>, JoinError>
+    where
+        F: FnOnce() -> R + Send + 'static,
+        R: Send + 'static,
+    {
+        let mut set = tokio::task::JoinSet::new();
+        let mut n = 0;
+        for (k, job) in jobs.into_iter().enumerate() {
+            let pool = self.clone();
+            set.spawn(async move { (k, pool.run(job).await) });
+            n += 1;
+        }
+        let mut out: Vec<Option<R>> = (0..n).map(|_| None).collect();
+        while let Some(done) = set.join_next().await {
+            let (k, r) = done?;
+            out[k] = Some(r);
+        }
+        Ok(out
+            .into_iter()
+            .map(|r| r.expect("every job reports"))
+            .collect())
     }
 }
 
@@ -228,6 +259,39 @@ mod tests {
                 assert!(released, "a job was not released while it blocked");
             }
         });
+    }
+
+    #[test]
+    fn run_all_returns_results_in_job_order_however_they_finish() {
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .build()
+            .unwrap();
+        // Early jobs sleep longest, so on 3 threads they finish after later ones.
+        let jobs = (0..12u64).map(|i| {
+            move || {
+                std::thread::sleep(Duration::from_millis(2 * (12 - i)));
+                i * i
+            }
+        });
+        let out = rt.block_on(pool(3).run_all(jobs)).unwrap();
+        assert_eq!(out, (0..12u64).map(|i| i * i).collect::<Vec<_>>());
+        let none: Vec<fn() -> u8> = Vec::new();
+        assert!(rt.block_on(pool(2).run_all(none)).unwrap().is_empty());
+    }
+
+    #[test]
+    fn run_all_returns_a_panicking_job_as_an_error() {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .build()
+            .unwrap();
+        let jobs: Vec<Box<dyn FnOnce() -> u8 + Send>> = vec![
+            Box::new(|| 1),
+            Box::new(|| panic!("job failed")),
+            Box::new(|| 3),
+        ];
+        let err = rt.block_on(pool(1).run_all(jobs)).unwrap_err();
+        assert!(err.is_panic());
     }
 
     #[test]

@@ -297,23 +297,15 @@ async fn resimulate_all(
     todo: Vec<(StoredTrial, bool)>,
     threads: usize,
 ) -> Result<Vec<AuditedTrial>, ReportError> {
-    let pool = ComputePool::new(threads, Default::default());
-    let mut jobs = tokio::task::JoinSet::new();
-    let n = todo.len();
-    for (k, (t, exact)) in todo.into_iter().enumerate() {
-        let pool = pool.clone();
-        jobs.spawn(async move { (k, pool.run(move || audit_trial(&t, exact)).await) });
-    }
-    let mut out: Vec<Option<AuditedTrial>> = vec![None; n];
-    while let Some(done) = jobs.join_next().await {
-        let (k, audited) =
-            done.map_err(|e| ReportError::Data(format!("a re-simulation failed: {e}")))?;
-        out[k] = Some(audited?);
-    }
-    Ok(out
+    let jobs = todo
         .into_iter()
-        .map(|t| t.expect("every job reports"))
-        .collect())
+        .map(|(t, exact)| move || audit_trial(&t, exact));
+    ComputePool::new(threads, Default::default())
+        .run_all(jobs)
+        .await
+        .map_err(|e| ReportError::Data(format!("a re-simulation failed: {e}")))?
+        .into_iter()
+        .collect()
 }
 
 /// Re-simulates one trial, watching every state's fastest corner.

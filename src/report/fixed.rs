@@ -235,47 +235,35 @@ pub async fn evaluate_pairs(
         })
         .collect::<Result<_, _>>()?;
     let n = genomes[0].len();
-    let pool = ComputePool::new(threads, Default::default());
     let genomes = Arc::new(genomes.clone());
-    let mut jobs = tokio::task::JoinSet::new();
-    for (b, (body, spec)) in parsed
-        .into_iter()
-        .zip(bodies.iter().map(|(_, s)| s.clone()))
-        .enumerate()
-    {
+    // One job per body and genome, in (body, genome) order: its four episodes, sensor then
+    // goal, in the order of `FixedPair`'s fields.
+    let mut jobs = Vec::with_capacity(bodies.len() * n);
+    for (body, spec) in parsed.into_iter().zip(bodies.iter().map(|(_, s)| s)) {
         for j in 0..n {
-            let (pool, genomes, spec) = (pool.clone(), genomes.clone(), spec.clone());
-            jobs.spawn(async move {
-                let four = pool
-                    .run(move || {
-                        // Sensor, then goal, in the order of `FixedPair`'s fields.
-                        [false, true].map(|sensor| {
-                            [Goal::Right, Goal::Left].map(|goal| {
-                                let spec = EpisodeSpec {
-                                    goal,
-                                    sensor,
-                                    ..spec.clone()
-                                };
-                                evaluate_genome(
-                                    &body,
-                                    &Terrain::Flat,
-                                    &spec,
-                                    &genomes[sensor as usize][j],
-                                )
-                                .expect("random genomes have the brain's size and lie in the box")
-                            })
-                        })
+            let (genomes, spec) = (genomes.clone(), spec.clone());
+            jobs.push(move || {
+                [false, true].map(|sensor| {
+                    [Goal::Right, Goal::Left].map(|goal| {
+                        let spec = EpisodeSpec {
+                            goal,
+                            sensor,
+                            ..spec.clone()
+                        };
+                        evaluate_genome(&body, &Terrain::Flat, &spec, &genomes[sensor as usize][j])
+                            .expect("random genomes have the brain's size and lie in the box")
                     })
-                    .await;
-                (b * n + j, four)
+                })
             });
         }
     }
-    let mut fitness = vec![0.0; bodies.len() * n * 4];
-    while let Some(done) = jobs.join_next().await {
-        let (k, four) = done.map_err(|e| ReportError::Data(format!("an episode failed: {e}")))?;
-        fitness[4 * k..4 * k + 4].copy_from_slice(four.as_flattened());
-    }
+    let fitness: Vec<f64> = ComputePool::new(threads, Default::default())
+        .run_all(jobs)
+        .await
+        .map_err(|e| ReportError::Data(format!("an episode failed: {e}")))?
+        .into_iter()
+        .flat_map(|four| four.into_iter().flatten())
+        .collect();
     Ok(fitness
         .chunks_exact(2)
         .enumerate()
