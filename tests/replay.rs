@@ -268,12 +268,30 @@ fn fixed_robots_without_the_sensor_move_left_exactly_as_far_as_right() {
         .filter(|p| p.left.to_bits() == (-p.right).to_bits())
         .count();
     assert!(mirrored < with.len(), "every sensor pair mirrors: {with:?}");
-    let r = correlation(
-        &with.iter().map(|p| p.right).collect::<Vec<_>>(),
-        &with.iter().map(|p| p.left).collect::<Vec<_>>(),
-    );
+    let r = s.correlation(true);
     println!("with the sensor: {mirrored} of 6 pairs mirror, correlation {r:.3}");
     assert!(r > -0.999, "correlation {r}: {with:?}");
+    assert!(
+        (s.correlation(false) + 1.0).abs() < 1e-12,
+        "mirrors correlate at -1"
+    );
+    assert_eq!(
+        s.towards_both(false),
+        0,
+        "a mirroring pair moves one way only"
+    );
+    let both = with
+        .iter()
+        .filter(|p| p.right > 0.0 && p.left > 0.0)
+        .count();
+    assert_eq!(s.towards_both(true), both);
+    let text = s.to_string();
+    assert!(
+        text.contains(&format!(
+            "with sensor: correlation of fitness(goal +x) and fitness(goal -x) {r:.2}; {both} pairs"
+        )),
+        "{text}"
+    );
     let csv = std::fs::read_to_string(out.join("fixed-robots.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 12);
     assert!(out.join("fixed-robots.svg").exists() && out.join("fixed-robots.png").exists());
@@ -289,14 +307,4 @@ fn fixed_robots_without_the_sensor_move_left_exactly_as_far_as_right() {
     ]);
     assert_eq!(cli.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&cli.stderr).contains("distinct bodies"));
-}
-
-/// Pearson correlation of two samples.
-fn correlation(x: &[f64], y: &[f64]) -> f64 {
-    let n = x.len() as f64;
-    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
-    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
-    let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
-    let syy: f64 = y.iter().map(|b| (b - my).powi(2)).sum();
-    sxy / (sxx * syy).sqrt()
 }

@@ -98,6 +98,31 @@ pub struct FixedSummary {
     pub files: Vec<PathBuf>,
 }
 
+impl FixedSummary {
+    /// The pairs with or without the sensor.
+    fn with_sensor(&self, sensor: bool) -> impl Iterator<Item = &FixedPair> {
+        self.pairs.iter().filter(move |p| p.sensor == sensor)
+    }
+
+    /// Pearson's correlation, across the pairs with or without the sensor, of fitness towards
+    /// +x and towards −x: −1 exactly when every controller's left move mirrors its right one
+    /// (a body without the sensor cannot tell the goals apart), higher as the sensor decouples
+    /// the two directions (the paper's fig:bidirectional-fixed).
+    pub fn correlation(&self, sensor: bool) -> f64 {
+        let (right, left): (Vec<f64>, Vec<f64>) =
+            self.with_sensor(sensor).map(|p| (p.right, p.left)).unzip();
+        super::stats::correlation(&right, &left)
+    }
+
+    /// Pairs with or without the sensor that move towards the goal in both directions
+    /// (fitness > 0 for +x and for −x), which mirroring controllers never do.
+    pub fn towards_both(&self, sensor: bool) -> usize {
+        self.with_sensor(sensor)
+            .filter(|p| p.right > 0.0 && p.left > 0.0)
+            .count()
+    }
+}
+
 impl std::fmt::Display for FixedSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(f, "bodies (best robots of the last finished generations):")?;
@@ -119,6 +144,19 @@ impl std::fmt::Display for FixedSummary {
             "without sensor: {} of {without} pairs have fitness(goal -x) = -fitness(goal +x) exactly",
             self.mirrored
         )?;
+        for sensor in [false, true] {
+            writeln!(
+                f,
+                "{}: correlation of fitness(goal +x) and fitness(goal -x) {:.2}; {} pairs move towards both goals",
+                if sensor {
+                    "with sensor"
+                } else {
+                    "without sensor"
+                },
+                self.correlation(sensor),
+                self.towards_both(sensor)
+            )?;
+        }
         for p in &self.files {
             writeln!(f, "wrote {}", p.display())?;
         }

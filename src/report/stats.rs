@@ -136,9 +136,40 @@ pub fn smooth_with(series: &[f64], w: usize, mode: Smoothing) -> Vec<f64> {
         .collect()
 }
 
+/// Pearson's correlation of two equally long samples: how far fitness towards one goal
+/// predicts fitness towards the other (the fixed-robot analysis). NaN when either sample has
+/// no spread (or fewer than two values), where no correlation is defined.
+pub fn correlation(x: &[f64], y: &[f64]) -> f64 {
+    assert_eq!(
+        x.len(),
+        y.len(),
+        "correlation of samples of different lengths"
+    );
+    let n = x.len() as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
+    let syy: f64 = y.iter().map(|b| (b - my).powi(2)).sum();
+    sxy / (sxx * syy).sqrt()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn correlation_is_pearsons() {
+        // numpy.corrcoef([1, 2, 3, 4], [2, 1, 4, 3])[0, 1] = 0.6
+        let r = correlation(&[1.0, 2.0, 3.0, 4.0], &[2.0, 1.0, 4.0, 3.0]);
+        assert!((r - 0.6).abs() < 1e-12, "{r}");
+        let x = [0.3, -1.2, 2.5, 0.0];
+        let minus: Vec<f64> = x.iter().map(|v| -2.0 * v + 1.0).collect();
+        assert!((correlation(&x, &minus) + 1.0).abs() < 1e-12);
+        assert!(
+            correlation(&x, &[1.0; 4]).is_nan(),
+            "no spread, no correlation"
+        );
+    }
 
     #[test]
     fn percentiles_interpolate_like_numpy() {
