@@ -3,7 +3,7 @@
 #   scripts/replicate.sh                        scenarios/replication/ (all 24 conditions, 5 runs each)
 #   SET=replication-bo20 scripts/replicate.sh   scenarios/replication-bo20/ (BO only, 20 runs each)
 #   SET=replication2-paper | replication2-authors | replication2-lifetime   the second round
-#   SET=replication3-paper | replication3-authors | replication3-bo20   reruns by world version 3
+#   SET=replication3-paper | replication3-authors | replication3-bo20 | replication3-confirm   world version 3
 # Databases go to ${OUT:-$SET}/, figures, CSV and the compare and audit tables to
 # ${DOCS:-docs/$SET}/ (PNG and text committed, SVG ignored).
 # BIN=path runs a fixed binary instead of building this checkout (so every database of a set
