@@ -257,7 +257,7 @@ fn fixed_robots_without_the_sensor_move_left_exactly_as_far_as_right() {
         assert_eq!(p.left.to_bits(), (-p.right).to_bits(), "{p:?}");
         assert_ne!(p.right, 0.0, "the robot moved");
     }
-    assert_eq!(s.mirrored, 6);
+    assert_eq!(s.mirrored(), 6);
     // With the sensor the brain knows the goal, so the two directions decouple: not every
     // pair mirrors, and across pairs fitness(-x) is not minus fitness(+x) (correlation above
     // -1; exactly -1 would mean the sensor changed nothing).

@@ -90,8 +90,6 @@ pub struct FixedSummary {
     pub bodies: Vec<FixedBody>,
     /// Every pair, body-major, then genome, without the sensor before with.
     pub pairs: Vec<FixedPair>,
-    /// Pairs without the sensor where fitness(−x) = −fitness(+x) exactly.
-    pub mirrored: usize,
     /// Steps per episode.
     pub steps: usize,
     /// Files written.
@@ -102,6 +100,13 @@ impl FixedSummary {
     /// The pairs with or without the sensor.
     fn with_sensor(&self, sensor: bool) -> impl Iterator<Item = &FixedPair> {
         self.pairs.iter().filter(move |p| p.sensor == sensor)
+    }
+
+    /// Pairs without the sensor where fitness(−x) = −fitness(+x) exactly.
+    pub fn mirrored(&self) -> usize {
+        self.with_sensor(false)
+            .filter(|p| p.left.to_bits() == (-p.right).to_bits())
+            .count()
     }
 
     /// Pearson's correlation, across the pairs with or without the sensor, of fitness towards
@@ -133,7 +138,7 @@ impl std::fmt::Display for FixedSummary {
                 b.robot_id, b.condition, b.generation, b.fitness, b.body
             )?;
         }
-        let without = self.pairs.iter().filter(|p| !p.sensor).count();
+        let without = self.with_sensor(false).count();
         writeln!(
             f,
             "{} pairs x 2 goals x 2 sensor settings, {} steps per episode",
@@ -142,7 +147,7 @@ impl std::fmt::Display for FixedSummary {
         writeln!(
             f,
             "without sensor: {} of {without} pairs have fitness(goal -x) = -fitness(goal +x) exactly",
-            self.mirrored
+            self.mirrored()
         )?;
         for sensor in [false, true] {
             writeln!(
@@ -399,10 +404,6 @@ pub async fn fixed_robots(cfg: &FixedConfig) -> Result<FixedSummary, ReportError
     let bodies = choose_bodies(cfg).await?;
     let genomes = genomes(cfg.seed, cfg.genomes);
     let pairs = evaluate_pairs(&bodies, &genomes, cfg.threads).await?;
-    let mirrored = pairs
-        .iter()
-        .filter(|p| !p.sensor && p.left.to_bits() == (-p.right).to_bits())
-        .count();
     ensure_dir(&cfg.out)?;
     let mut files = write_chart(&fixed_chart(&pairs), &cfg.out.join("fixed-robots"))?;
     let csv = cfg.out.join("fixed-robots.csv");
@@ -413,7 +414,6 @@ pub async fn fixed_robots(cfg: &FixedConfig) -> Result<FixedSummary, ReportError
         steps: bodies[0].1.steps,
         bodies: chosen,
         pairs,
-        mirrored,
         files,
     })
 }
