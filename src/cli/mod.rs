@@ -4,6 +4,7 @@
 
 mod analysis;
 mod bench;
+mod calibrate;
 mod common;
 pub mod exit;
 mod inspect;
@@ -34,6 +35,10 @@ enum Command {
     Evaluate(robot::EvaluateArgs),
     /// Run one robot's lifetime learning and print each trial's fitness.
     Learn(robot::LearnArgs),
+    /// Measure lifetime learning per body and learner over seeds: best so far after 10/25/50
+    /// trials, and for DDPG the plain-fitness gain of late start-of-episode actors
+    /// (docs/CALIBRATION.md).
+    Calibrate(calibrate::CalibrateArgs),
     /// Print benchmark figures (release build, one thread unless stated).
     Bench(bench::BenchArgs),
     /// Validate a scenario file without running it.
@@ -77,6 +82,7 @@ impl Cli {
             Command::Evaluate(a) => robot::evaluate(a),
             Command::Learn(a) => robot::learn(a),
             Command::Bench(a) => bench::bench(a),
+            Command::Calibrate(a) => calibrate::calibrate(a),
             Command::Check(a) => inspect::check(a),
             Command::Tasks(a) => inspect::tasks(a),
             Command::Run(a) => run::run(a),

@@ -14,6 +14,7 @@
 
 pub mod acquisition;
 pub mod bo;
+pub mod calibrate;
 pub mod ddpg;
 pub mod driver;
 pub mod gp;
