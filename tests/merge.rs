@@ -327,7 +327,8 @@ fn an_unfinished_run_is_merged_and_reported_as_unfinished() {
     assert!(
         status
             .lines()
-            .any(|l| l.contains("rl-lamarckian") && l.contains("running") && l.contains("2/3")),
+            // Stored as running, but no process writes it: stopped (resume continues it).
+            .any(|l| l.contains("rl-lamarckian") && l.contains("stopped") && l.contains("2/3")),
         "{status}"
     );
 }

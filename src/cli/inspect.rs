@@ -36,6 +36,9 @@ pub struct StatusArgs {
     /// before copying a database off a node or archiving it.
     #[arg(long)]
     check: bool,
+    /// Print JSON (one object per run, full precision) instead of the table.
+    #[arg(long)]
+    json: bool,
 }
 
 /// `lamarck lineage`'s arguments.
@@ -142,10 +145,24 @@ pub fn tasks(a: TasksArgs) -> anyhow::Result<ExitCode> {
 pub fn status(a: StatusArgs) -> anyhow::Result<ExitCode> {
     runtime()?.block_on(async {
         let store = Store::open_read_only(&a.db).await?;
-        print_lines(tables::status_lines(&store).await?)?;
+        if a.json {
+            print(format!("{:#}\n", tables::status_json(&store).await?))?;
+        } else {
+            let (table, advice) = tables::status_table(&store).await?;
+            print_lines(table)?;
+            for line in advice {
+                eprintln!("note: {line}");
+            }
+        }
         if a.check {
             store.quick_check().await?;
-            print_lines(["integrity: ok (PRAGMA quick_check scanned the whole file)"])?;
+            let ok = "integrity: ok (PRAGMA quick_check scanned the whole file)";
+            if a.json {
+                // Standard output holds the JSON alone.
+                eprintln!("{ok}");
+            } else {
+                print_lines([ok])?;
+            }
         }
         Ok(ExitCode::SUCCESS)
     })

@@ -1,12 +1,20 @@
 //! The text tables of `status`, `lineage` and `export`, and of the summary after a run: the
 //! presentation of the store's read model, kept beside the commands that print it.
 
-use lamarck::store::{RunState, Store, StoreError};
+use lamarck::store::{Store, StoreError};
 
 /// One line per run: condition, repetition, status, generations, best fitness, and for a
 /// run in progress its pace (wall time per generation over its last timed generations) and
-/// the time it has left at that pace.
+/// the time it has left at that pace. The status is the run's [`Activity`]: `running` only
+/// while a process holds the database's writer lock, `stopped` for a run whose writer is gone
+/// without finishing it.
 pub async fn status_lines(store: &Store) -> Result<Vec<String>, StoreError> {
+    Ok(status_table(store).await?.0)
+}
+
+/// [`status_lines`], and a line of advice for each run that is stopped or interrupted (for
+/// standard error: the table stays one header and one line per run for scripts).
+pub async fn status_table(store: &Store) -> Result<(Vec<String>, Vec<String>), StoreError> {
     let rows = store.status().await?;
     let paces = store.run_paces().await?;
     // The world version is per file (store::model); a column rather than a line of its own, so
@@ -25,16 +33,24 @@ pub async fn status_lines(store: &Store) -> Result<Vec<String>, StoreError> {
         "left",
         "world"
     )];
+    let mut advice = Vec::new();
     for r in rows {
-        let pace = paces
-            .get(&r.run_id)
-            .filter(|_| r.status == RunState::Running);
+        let pace = paces.get(&r.run_id).filter(|_| r.activity.is_running());
+        if let Some(a) = r.activity.advice(store.path()) {
+            advice.push(format!(
+                "run {} ({} repetition {}) is {}: {a}",
+                r.run_id,
+                r.condition,
+                r.repetition,
+                r.activity.as_str()
+            ));
+        }
         out.push(format!(
             "{:>4}  {:<34} {:>4}  {:<11} {:>5}/{:<5}  {:>8}  {:>10}  {:>8}  {:>8}  {:>5}",
             r.run_id,
             r.condition,
             r.repetition,
-            r.status.as_str(),
+            r.activity.as_str(),
             r.generations_done,
             r.generations_planned,
             r.robots,
@@ -52,7 +68,46 @@ pub async fn status_lines(store: &Store) -> Result<Vec<String>, StoreError> {
             world
         ));
     }
-    Ok(out)
+    Ok((out, advice))
+}
+
+/// `status --json`: one object per run with what the table shows, at full precision, and the
+/// advice for a stopped run.
+pub async fn status_json(store: &Store) -> Result<serde_json::Value, StoreError> {
+    let rows = store.status().await?;
+    let paces = store.run_paces().await?;
+    let world = store.world_version().await?;
+    let runs: Vec<serde_json::Value> = rows
+        .iter()
+        .map(|r| {
+            let pace = paces.get(&r.run_id).filter(|_| r.activity.is_running());
+            serde_json::json!({
+                "run_id": r.run_id,
+                "condition": r.condition,
+                "repetition": r.repetition,
+                "status": r.activity,
+                "stored_status": r.status,
+                "generations_done": r.generations_done,
+                "generations_planned": r.generations_planned,
+                "robots": r.robots,
+                "best_fitness": r.best_fitness,
+                "best_robot": r.best_robot,
+                "seconds_per_generation": pace.map(|p| p.seconds_per_generation),
+                "seconds_left": pace.map(|p| p.seconds_left(
+                    r.generations_done,
+                    r.generations_planned,
+                    r.robots
+                )),
+                "advice": r.activity.advice(store.path()),
+            })
+        })
+        .collect();
+    Ok(serde_json::json!({
+        "database": store.path(),
+        "world_version": world,
+        "writer_present": store.writer_present(),
+        "runs": runs,
+    }))
 }
 
 /// Seconds as one word ("3d04h", "2h05m", "4m10s", "12s"), so that the status table

@@ -7,12 +7,16 @@
 //! nothing stale to clean up, and `resume` can start at once. The file itself is left in
 //! place (it only holds the last writer's pid and host, for the message a refused writer
 //! prints): removing it on exit would race with a writer that has just opened it.
-//! Readers never take the lock; SQLite's WAL keeps them consistent beside the writer.
+//! Readers never take the lock; SQLite's WAL keeps them consistent beside the writer. They
+//! may *probe* it ([`writer_present`]): the lock is the one sign that a run the file calls
+//! `running` is being run, since a writer killed with SIGKILL cannot mark its runs, while the
+//! kernel drops its lock.
 
 use super::StoreError;
 use std::fs::{File, OpenOptions, TryLockError};
 use std::io::{Read, Seek, Write};
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 /// The held lock; dropping it (or the process ending) releases it.
 #[derive(Debug)]
@@ -41,6 +45,10 @@ pub fn lock_path(db: &Path) -> PathBuf {
 impl WriterLock {
     /// Takes the lock for `db` without waiting. Another process holding it gives
     /// [`StoreError::Locked`], naming it by the pid and host it wrote into the lock file.
+    ///
+    /// A refusal is retried for [`PROBE_GRACE`] first: a reader's [`writer_present`] probe
+    /// holds a shared lock for the moment of one system call, and a writer starting in that
+    /// moment must not be refused for it.
     pub(crate) fn acquire(db: &Path) -> Result<WriterLock, StoreError> {
         let lock = lock_path(db);
         let failed = |source: std::io::Error| StoreError::LockFailed {
@@ -66,7 +74,16 @@ impl WriterLock {
                     detail: format!("creating the writer lock file {}: {e}", lock.display()),
                 },
             })?;
-        match file.try_lock() {
+        let started = Instant::now();
+        let taken = loop {
+            match file.try_lock() {
+                Err(TryLockError::WouldBlock) if started.elapsed() < PROBE_GRACE => {
+                    std::thread::sleep(Duration::from_millis(5));
+                }
+                other => break other,
+            }
+        };
+        match taken {
             Ok(()) => {}
             Err(TryLockError::WouldBlock) => {
                 let mut text = String::new();
@@ -88,6 +105,29 @@ impl WriterLock {
             .and_then(|()| file.write_all(who.as_bytes()))
             .and_then(|()| file.flush());
         Ok(WriterLock { file })
+    }
+}
+
+/// How long a writer retries a refused lock before reporting who holds it (see
+/// [`WriterLock::acquire`]): far longer than a probe holds it, short beside a run's start.
+const PROBE_GRACE: Duration = Duration::from_millis(100);
+
+/// Whether a process holds the writer lock of `db` now, i.e. whether a `run`, `resume` or
+/// `merge` is writing it. Probed with a shared lock taken and dropped at once (never waiting),
+/// so it changes nothing for the writer ([`WriterLock::acquire`] retries across the probe).
+/// No lock file (a database that was copied, or never written here), or one this process
+/// cannot open, means no writer can be shown to be present: `false`.
+pub fn writer_present(db: &Path) -> bool {
+    let Ok(file) = File::open(lock_path(db)) else {
+        return false;
+    };
+    match file.try_lock_shared() {
+        Ok(()) => {
+            let _ = file.unlock();
+            false
+        }
+        Err(TryLockError::WouldBlock) => true,
+        Err(TryLockError::Error(_)) => false,
     }
 }
 
@@ -164,6 +204,50 @@ mod tests {
         );
         drop(first);
         WriterLock::acquire(&db).expect("released when dropped");
+    }
+
+    #[test]
+    fn a_probe_sees_the_writer_only_while_it_holds_the_lock() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("x.db");
+        assert!(!writer_present(&db), "no lock file, no writer");
+        let lock = WriterLock::acquire(&db).unwrap();
+        assert!(writer_present(&db));
+        drop(lock);
+        assert!(!writer_present(&db), "the file stays, the lock is gone");
+    }
+
+    /// Readers probing all the time never make a writer's start fail.
+    #[test]
+    fn probes_never_refuse_a_starting_writer() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("x.db");
+        drop(WriterLock::acquire(&db).unwrap());
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let probers: Vec<_> = (0..2)
+            .map(|_| {
+                let (stop, db) = (stop.clone(), db.clone());
+                std::thread::spawn(move || {
+                    let mut seen = 0u32;
+                    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                        seen += u32::from(writer_present(&db));
+                    }
+                    seen
+                })
+            })
+            .collect();
+        for i in 0..300 {
+            let lock = WriterLock::acquire(&db)
+                .unwrap_or_else(|e| panic!("attempt {i} was refused beside probes: {e}"));
+            std::thread::sleep(Duration::from_micros(200));
+            drop(lock);
+        }
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        let seen: u32 = probers.into_iter().map(|p| p.join().unwrap()).sum();
+        assert!(
+            seen > 0,
+            "the probes never saw the writer (the test proves nothing)"
+        );
     }
 
     #[test]

@@ -30,14 +30,16 @@ mod model;
 mod query;
 mod read;
 pub mod rows;
+mod view;
 mod write;
 mod writer;
 
 pub use error::StoreError;
-pub use lock::lock_path;
+pub use lock::{lock_path, writer_present};
 pub use model::Run;
-pub use query::write_generation_stats_csv;
+pub use query::{csv_field, write_generation_stats_csv};
 pub use rows::*;
+pub use view::{GenerationMeans, GenerationView, RobotView, TrialView};
 pub use write::RobotIds;
 pub use writer::{LineageStore, StoreHandle};
 
@@ -85,6 +87,9 @@ pub struct Store {
     /// The writer lock of a store opened for writing, shared by its clones and released by
     /// [`Store::close`] (or when the last clone is dropped, or the process dies).
     lock: Option<Arc<Mutex<Option<lock::WriterLock>>>>,
+    /// Opened read-only as immutable (see [`Store::open_read_only`]): what
+    /// [`Store::side_pool`] repeats.
+    immutable: bool,
 }
 
 impl Store {
@@ -142,6 +147,7 @@ impl Store {
             pool,
             path: Arc::new(path),
             lock: Some(Arc::new(Mutex::new(Some(lock)))),
+            immutable: false,
         };
         MIGRATOR
             .run(&store.pool)
@@ -189,18 +195,43 @@ impl Store {
     }
 
     async fn connect_read_only(path: PathBuf, immutable: bool) -> Result<Store, StoreError> {
-        let options = SqliteConnectOptions::new()
-            .filename(&path)
-            .read_only(true)
-            .immutable(immutable)
-            .create_if_missing(false)
-            .busy_timeout(BUSY_TIMEOUT);
-        let pool = connect(&path, options).await?;
+        let pool = connect(&path, read_only_options(&path, immutable)).await?;
         Ok(Store {
             pool,
             path: Arc::new(path),
             lock: None,
+            immutable,
         })
+    }
+
+    /// Another pool of at most `connections` connections to this read-only store's file,
+    /// opened as the store was (read-only; immutable when [`Store::open_read_only`] fell back
+    /// to it) but without a statement cache, each new connection handed to `setup` first: for
+    /// SQL that lamarck did not write, which `serve`'s SQL page runs on connections its
+    /// `setup` locks down (an authorizer and size limits). A store opened for writing offers
+    /// none: foreign SQL never gets a connection that could write.
+    pub async fn side_pool<F>(&self, connections: u32, setup: F) -> Result<SqlitePool, StoreError>
+    where
+        F: for<'c> Fn(
+                &'c mut sqlx::SqliteConnection,
+                sqlx::pool::PoolConnectionMetadata,
+            ) -> futures_util::future::BoxFuture<'c, Result<(), sqlx::Error>>
+            + Send
+            + Sync
+            + 'static,
+    {
+        if self.lock.is_some() {
+            return Err(
+                self.bad("a side pool for foreign SQL is offered only on a read-only store".into())
+            );
+        }
+        SqlitePoolOptions::new()
+            .max_connections(connections.max(1))
+            .min_connections(0)
+            .after_connect(setup)
+            .connect_with(read_only_options(&self.path, self.immutable).statement_cache_capacity(0))
+            .await
+            .map_err(|e| self.err("opening a read-only connection", e))
     }
 
     /// The database path (for messages).
@@ -394,6 +425,18 @@ fn has_wal_content(path: &Path) -> bool {
         Ok(m) => m.len() > 0,
         Err(e) => e.kind() != std::io::ErrorKind::NotFound,
     }
+}
+
+/// The connect options of every read-only open: SQLite's read-only flag (never a write, never
+/// the writer's lock), never creating the file, and `immutable` when there is no `-shm` to
+/// be had (see [`Store::open_read_only`]).
+fn read_only_options(path: &Path, immutable: bool) -> SqliteConnectOptions {
+    SqliteConnectOptions::new()
+        .filename(path)
+        .read_only(true)
+        .immutable(immutable)
+        .create_if_missing(false)
+        .busy_timeout(BUSY_TIMEOUT)
 }
 
 async fn connect(path: &Path, options: SqliteConnectOptions) -> Result<SqlitePool, StoreError> {

@@ -3,7 +3,7 @@
 //! once, so that resume, the reports, the replays and the web view never parse stored rows
 //! themselves and all say the same thing about a row that cannot be read.
 
-use super::{GenerationRow, RobotRow, RunRow, Store, StoreError};
+use super::{Activity, GenerationRow, RobotRow, RunRow, Store, StoreError};
 use crate::body::Body;
 use crate::scenario::{Condition, Scenario};
 use crate::terrain::Terrain;
@@ -68,6 +68,16 @@ impl Store {
             .transpose()
     }
 
+    /// Whether a process holds this database's writer lock now ([`super::writer_present`]).
+    pub fn writer_present(&self) -> bool {
+        super::writer_present(&self.path)
+    }
+
+    /// What a run stored as `status` is doing now ([`Activity`]).
+    pub fn activity(&self, status: super::RunState) -> Activity {
+        Activity::of(status, self.writer_present())
+    }
+
     /// A generation's terrain, from `generations.environment_json`.
     pub fn terrain(&self, g: &GenerationRow) -> Result<Terrain, StoreError> {
         serde_json::from_str(&g.environment_json).map_err(|e| {
@@ -80,8 +90,13 @@ impl Store {
 
     /// A robot's body, from `robots.body`.
     pub fn body(&self, r: &RobotRow) -> Result<Body, StoreError> {
-        Body::parse(&r.robot.body)
-            .map_err(|e| self.bad(format!("robot {} has a bad body: {e}", r.id)))
+        self.decode_body(r.id, &r.robot.body)
+    }
+
+    /// The body of robot `id` from its stored text form (`robots.body`, as a
+    /// [`super::LineageStep`] carries it).
+    pub fn decode_body(&self, id: i64, text: &str) -> Result<Body, StoreError> {
+        Body::parse(text).map_err(|e| self.bad(format!("robot {id} has a bad body: {e}")))
     }
 
     /// The run's finished generations (statistics stored), from generation 0, in order: one

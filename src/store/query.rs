@@ -1,40 +1,52 @@
 //! The CLI's questions: run status, a robot's ancestry, per-generation statistics.
 
-use super::rows::{GenStats, GenerationTiming, LineageStep, RunPace, RunState, RunStatus};
+use super::rows::{
+    Activity, GenStats, GenerationTiming, LineageStep, RunPace, RunState, RunStatus,
+};
 use super::{Store, StoreError};
 use sqlx::Row;
 use std::collections::BTreeMap;
 use std::io::Write;
 
 impl Store {
-    /// One line per run, ordered by condition, repetition and id.
+    /// One line per run, ordered by condition, repetition and id, with what each is doing
+    /// now ([`Activity`]: the writer lock is probed once for the whole file).
     pub async fn status(&self) -> Result<Vec<RunStatus>, StoreError> {
         let rows = sqlx::query(
             "SELECT ru.id, ru.condition, ru.repetition, ru.status, ru.generations, \
              (SELECT count(*) FROM generations g \
               WHERE g.run_id = ru.id AND g.mean_fitness IS NOT NULL) AS done, \
              (SELECT count(*) FROM robots r WHERE r.run_id = ru.id) AS robots, \
-             (SELECT max(r.fitness) FROM robots r WHERE r.run_id = ru.id) AS best \
-             FROM runs ru ORDER BY ru.condition, ru.repetition, ru.id",
+             ru.best, \
+             (SELECT min(r.id) FROM robots r WHERE r.run_id = ru.id AND r.fitness = ru.best) \
+               AS best_robot \
+             FROM (SELECT runs.*, \
+                   (SELECT max(r.fitness) FROM robots r WHERE r.run_id = runs.id) AS best \
+                   FROM runs) ru \
+             ORDER BY ru.condition, ru.repetition, ru.id",
         )
         .fetch_all(&self.pool)
         .await
         .map_err(|e| self.err("reading run status", e))?;
+        let writer = super::writer_present(&self.path);
         rows.iter()
             .map(|r| {
                 let id: i64 = r.get("id");
                 let label = || format!("run {id}");
                 let status: String = r.get("status");
+                let status = RunState::parse(&status)
+                    .ok_or_else(|| self.bad(format!("run {id} has status {status:?}")))?;
                 Ok(RunStatus {
                     run_id: id,
                     condition: r.get("condition"),
                     repetition: self.u32_col(r, "repetition", label)?,
-                    status: RunState::parse(&status)
-                        .ok_or_else(|| self.bad(format!("run {id} has status {status:?}")))?,
+                    status,
+                    activity: Activity::of(status, writer),
                     generations_done: self.u32_col(r, "done", label)?,
                     generations_planned: self.u32_col(r, "generations", label)?,
                     robots: r.get::<i64, _>("robots") as u64,
                     best_fitness: r.get("best"),
+                    best_robot: r.get("best_robot"),
                 })
             })
             .collect()
@@ -213,7 +225,8 @@ pub fn write_generation_stats_csv<W: Write>(mut w: W, stats: &[GenStats]) -> std
     w.flush()
 }
 
-fn csv_field(s: &str) -> String {
+/// One CSV field (RFC 4180): quoted when it holds a comma, quote or line break.
+pub fn csv_field(s: &str) -> String {
     if s.contains([',', '"', '\n', '\r']) {
         format!("\"{}\"", s.replace('"', "\"\""))
     } else {

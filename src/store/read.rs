@@ -225,12 +225,7 @@ impl Store {
     pub(super) fn trial_row(&self, r: &SqliteRow) -> Result<TrialRow, StoreError> {
         let id: i64 = r.get("id");
         let label = || format!("trial {id}");
-        let kind: String = r.get("kind");
-        let kind = TrialKind::parse(&kind).ok_or_else(|| {
-            self.bad(format!(
-                "trial {id} has kind {kind:?}; valid: initial, inherited, suggested, episode"
-            ))
-        })?;
+        let kind = self.trial_kind(id, &r.get::<String, _>("kind"))?;
         let bytes: Vec<u8> = r.get("genome");
         Ok(TrialRow {
             id,
@@ -245,7 +240,20 @@ impl Store {
         })
     }
 
-    fn genes(&self, bytes: &[u8], label: impl Fn() -> String) -> Result<Vec<f64>, StoreError> {
+    /// A stored `trials.kind`, or what is wrong with it.
+    pub(super) fn trial_kind(&self, id: i64, kind: &str) -> Result<TrialKind, StoreError> {
+        TrialKind::parse(kind).ok_or_else(|| {
+            self.bad(format!(
+                "trial {id} has kind {kind:?}; valid: initial, inherited, suggested, episode"
+            ))
+        })
+    }
+
+    pub(super) fn genes(
+        &self,
+        bytes: &[u8],
+        label: impl Fn() -> String,
+    ) -> Result<Vec<f64>, StoreError> {
         genome::decode(bytes).ok_or_else(|| {
             self.bad(format!(
                 "{} has a genome of {} bytes; genomes are little-endian f64, a multiple of 8 bytes",

@@ -38,6 +38,67 @@ impl RunState {
     }
 }
 
+/// What a run is doing now, as every reader shows it (`status`, `serve`, the Python
+/// package): its stored [`RunState`] read together with whether a process holds the
+/// database's writer lock ([`super::writer_present`]). The stored state alone cannot say it:
+/// a writer killed with SIGKILL (or a node that died) leaves its runs stored as `running`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Activity {
+    /// Stored as running, and a process holds the writer lock.
+    Running,
+    /// Stored as running, but no process holds the writer lock: the writer is gone without
+    /// finishing (killed, crashed, or the file was copied mid-run); `resume` continues it.
+    Stopped,
+    /// Stopped on purpose (Ctrl-C, SIGTERM); `resume` continues it.
+    Interrupted,
+    /// All planned generations are stored.
+    Finished,
+}
+
+impl Activity {
+    /// The activity of a run stored as `stored` while a writer is (`writer`) or is not
+    /// present. A finished or interrupted run stays so whoever holds the lock (a `resume`
+    /// marks what it continues as running when it starts).
+    pub fn of(stored: RunState, writer: bool) -> Activity {
+        match (stored, writer) {
+            (RunState::Running, true) => Activity::Running,
+            (RunState::Running, false) => Activity::Stopped,
+            (RunState::Interrupted, _) => Activity::Interrupted,
+            (RunState::Finished, _) => Activity::Finished,
+        }
+    }
+
+    /// Its name, as shown and as serialised.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Activity::Running => "running",
+            Activity::Stopped => "stopped",
+            Activity::Interrupted => "interrupted",
+            Activity::Finished => "finished",
+        }
+    }
+
+    /// Whether the run is being run now (pages showing it refresh themselves).
+    pub fn is_running(self) -> bool {
+        self == Activity::Running
+    }
+
+    /// What a reader can do about a run that is neither running nor finished, for the
+    /// database at `db`: how it stopped and the command that continues it.
+    pub fn advice(self, db: &std::path::Path) -> Option<String> {
+        let how = match self {
+            Activity::Stopped => "its writer is gone without finishing it",
+            Activity::Interrupted => "it was interrupted",
+            Activity::Running | Activity::Finished => return None,
+        };
+        Some(format!(
+            "{how}: lamarck resume --db {} continues it",
+            db.display()
+        ))
+    }
+}
+
 /// A run to create: one condition × repetition of a scenario.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct NewRun {
@@ -264,8 +325,10 @@ pub struct RunStatus {
     pub condition: String,
     /// Repetition index.
     pub repetition: u32,
-    /// State.
+    /// State as stored.
     pub status: RunState,
+    /// What it is doing now: the stored state read with the writer lock ([`Activity`]).
+    pub activity: Activity,
     /// Generations whose statistics are stored.
     pub generations_done: u32,
     /// Planned generations.
@@ -274,6 +337,8 @@ pub struct RunStatus {
     pub robots: u64,
     /// Best robot fitness so far.
     pub best_fitness: Option<f64>,
+    /// The robot with that fitness (the earliest stored among equals).
+    pub best_robot: Option<i64>,
 }
 
 /// One robot of an ancestry chain.
@@ -324,7 +389,32 @@ pub struct GenStats {
 
 #[cfg(test)]
 mod tests {
-    use super::{GenerationTiming, RunPace};
+    use super::{Activity, GenerationTiming, RunPace, RunState};
+
+    #[test]
+    fn a_run_stored_as_running_runs_only_while_a_writer_is_present() {
+        assert_eq!(Activity::of(RunState::Running, true), Activity::Running);
+        assert_eq!(Activity::of(RunState::Running, false), Activity::Stopped);
+        for writer in [true, false] {
+            assert_eq!(Activity::of(RunState::Finished, writer), Activity::Finished);
+            assert_eq!(
+                Activity::of(RunState::Interrupted, writer),
+                Activity::Interrupted
+            );
+        }
+        let db = std::path::Path::new("runs/a.db");
+        assert_eq!(
+            Activity::Stopped.advice(db).unwrap(),
+            "its writer is gone without finishing it: lamarck resume --db runs/a.db continues it"
+        );
+        assert!(Activity::Interrupted.advice(db).unwrap().contains("resume"));
+        assert_eq!(Activity::Running.advice(db), None);
+        assert_eq!(Activity::Finished.advice(db), None);
+        assert_eq!(
+            serde_json::to_string(&Activity::Stopped).unwrap(),
+            "\"stopped\""
+        );
+    }
 
     fn t(seconds: f64, robots: u32) -> GenerationTiming {
         GenerationTiming {
