@@ -65,8 +65,9 @@ pub struct ReportArgs {
     #[arg(long, default_value_t = 2)]
     window_bidirectional: usize,
     /// Which centred window smooths the curves: `centred-2xw` (a window of w generations,
-    /// the outermost two at half weight when w is even) or `authors` (the authors' plotting
-    /// code: the unweighted mean of 2·⌊w/2⌋ + 1 generations, truncated at the ends).
+    /// the outermost two at half weight when w is even), `authors` (the authors' plotting
+    /// code: the unweighted mean of 2·⌊w/2⌋ + 1 generations, truncated at the ends) or `none`
+    /// (each generation's own median and band; a window moves the first and last points).
     #[arg(long, value_enum, default_value_t = SmoothingArg::Centred2xw)]
     smoothing: SmoothingArg,
 }
@@ -79,6 +80,8 @@ enum SmoothingArg {
     Centred2xw,
     /// The authors' `analysis/baseline_plot.py: smooth`.
     Authors,
+    /// No smoothing: each generation's own values.
+    None,
 }
 
 /// `lamarck fixed-robots`'s arguments.
@@ -174,6 +177,7 @@ pub fn report(a: ReportArgs) -> anyhow::Result<ExitCode> {
         smoothing: match a.smoothing {
             SmoothingArg::Centred2xw => Smoothing::Centred2xw,
             SmoothingArg::Authors => Smoothing::Authors,
+            SmoothingArg::None => Smoothing::None,
         },
         ..ReportConfig::new(a.dbs, a.out)
     };

@@ -8,7 +8,7 @@
 //! ([`crate::stats::mann_whitney`]).
 
 use crate::report::ReportError;
-use crate::report::study::load_curves;
+use crate::report::study::{RunCurve, load_curves};
 use crate::stats::{MannWhitney, mann_whitney};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -61,12 +61,18 @@ pub async fn collect(
     before: bool,
 ) -> Result<Vec<ConditionRuns>, ReportError> {
     let (curves, _) = load_curves(dbs).await?;
+    Ok(condition_runs(&curves, last, before))
+}
+
+/// [`collect`]'s values from curves already read (`lamarck serve`'s compare view reads them
+/// once for its figures and its table).
+pub fn condition_runs(curves: &[RunCurve], last: usize, before: bool) -> Vec<ConditionRuns> {
     let mut by: BTreeMap<String, ConditionRuns> = BTreeMap::new();
     for run in curves {
         let means: Vec<f64> = if before {
             run.before.iter().flatten().copied().collect()
         } else {
-            run.mean
+            run.mean.clone()
         };
         // Unfinished runs, and runs missing a before-learning value, are left out.
         if means.len() < run.generations as usize || means.is_empty() {
@@ -86,7 +92,7 @@ pub async fn collect(
             .values
             .push(value);
     }
-    Ok(by.into_values().collect())
+    by.into_values().collect()
 }
 
 /// The median (the mean of the middle two for an even count), as the report computes it.
@@ -173,7 +179,7 @@ pub fn csv(comparisons: &[Comparison]) -> String {
 
 /// A p-value to 4 decimals, or to 2 significant digits below 0.001, so that 20-against-20
 /// comparisons (p down to ~1e-11) do not all print as 0.0000.
-fn p_text(p: f64) -> String {
+pub fn p_text(p: f64) -> String {
     if p >= 0.001 {
         format!("{p:.4}")
     } else {

@@ -80,6 +80,8 @@ pub enum Smoothing {
     Centred2xw,
     /// The authors' plotting code: `2·⌊w/2⌋ + 1` points with equal weights.
     Authors,
+    /// None: every generation's own value, whatever the window.
+    None,
 }
 
 impl Smoothing {
@@ -88,6 +90,7 @@ impl Smoothing {
         match self {
             Smoothing::Centred2xw => "centred-2xw",
             Smoothing::Authors => "authors",
+            Smoothing::None => "none",
         }
     }
 }
@@ -99,7 +102,7 @@ pub fn window_weights(w: usize) -> Vec<f64> {
 
 /// The weights of `mode`'s centred window of `w` generations, from offset `−m` to `+m`.
 pub fn window_weights_with(w: usize, mode: Smoothing) -> Vec<f64> {
-    if w <= 1 {
+    if w <= 1 || mode == Smoothing::None {
         return vec![1.0];
     }
     let m = w / 2;
@@ -240,5 +243,14 @@ mod tests {
         assert!((s[1] - 1.0 / 3.0).abs() < 1e-12 && (s[2] + 1.0 / 3.0).abs() < 1e-12);
         assert_eq!(s[0], 0.0);
         assert_eq!(smooth_with(&alt, 1, Authors), alt.to_vec());
+    }
+
+    #[test]
+    fn no_smoothing_keeps_every_value_whatever_the_window() {
+        let x = [4.97, 8.0, 9.5, 9.0, 12.0];
+        assert_eq!(window_weights_with(4, Smoothing::None), vec![1.0]);
+        assert_eq!(smooth_with(&x, 4, Smoothing::None), x.to_vec());
+        // The edge a centred window moves: generation 0 of a rising curve.
+        assert!(smooth(&x, 4)[0] > x[0]);
     }
 }

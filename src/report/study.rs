@@ -171,6 +171,7 @@ impl std::fmt::Display for ReportSummary {
                 match s.smoothing {
                     Smoothing::Centred2xw => "",
                     Smoothing::Authors => " (authors' smoothing)",
+                    Smoothing::None => " (not smoothed)",
                 }
             )?;
         }
@@ -297,6 +298,15 @@ pub fn series_points(
         .collect()
 }
 
+/// "1 run", "3 runs": a legend's run count.
+pub fn runs_text(n: usize) -> String {
+    if n == 1 {
+        "1 run".into()
+    } else {
+        format!("{n} runs")
+    }
+}
+
 /// Display name of a condition's learner and inheritance, as in the paper's legends.
 pub fn condition_label(c: &Condition) -> String {
     let l = match c.learner {
@@ -367,8 +377,10 @@ pub fn build_series(curves: &[RunCurve], cfg: &ReportConfig) -> Vec<(Condition, 
     conds.sort_by_key(|(c, _)| sort_key(c));
     let mut out = Vec::new();
     for (c, runs) in conds {
-        let window = match c.environment {
-            EnvironmentKind::Rugged => cfg.window_rugged,
+        // Not smoothed is a window of one generation, and says so in the CSV.
+        let window = match (cfg.smoothing, c.environment) {
+            (Smoothing::None, _) => 1,
+            (_, EnvironmentKind::Rugged) => cfg.window_rugged,
             _ => cfg.window_bidirectional,
         };
         let mut kinds = vec![SeriesKind::Fitness];
@@ -446,6 +458,9 @@ fn notes(kind: SeriesKind, (window, smoothing): (usize, Smoothing)) -> Vec<Strin
                 "Lines: median across runs; bands: 25th-75th percentile; both smoothed as the authors' plots (window {window}: the unweighted mean of {} generations, centred).",
                 2 * (window / 2) + 1
             ),
+            Smoothing::None => {
+                "Lines: median across runs; bands: 25th-75th percentile; each generation's own, not smoothed.".into()
+            }
         },
         "Fitness: distance travelled towards the goal in voxel lengths (0.1 m).".into(),
     ]
@@ -470,7 +485,7 @@ fn env_panel(
         .iter()
         .map(|(c, s)| {
             let label = if counts {
-                format!("{} ({} runs)", condition_label(c), s.runs)
+                format!("{} ({})", condition_label(c), runs_text(s.runs))
             } else {
                 condition_label(c)
             };
@@ -580,10 +595,10 @@ pub fn write_report(
                 line_of(
                     s,
                     format!(
-                        "{}, {} sensor ({} runs)",
+                        "{}, {} sensor ({})",
                         condition_label(c),
                         if sensor { "with" } else { "no" },
-                        s.runs
+                        runs_text(s.runs)
                     ),
                     learner_colour(c.learner),
                     if sensor { Dash::DashDot } else { Dash::Dotted },
