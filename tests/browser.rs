@@ -1,7 +1,10 @@
 //! A real browser on `lamarck serve`: headless Chromium (Debian's `chromium` package) loads
-//! every page of a tiny-scenario database, and each must log no JavaScript error (console
-//! messages are on stderr with `--enable-logging=stderr`), draw a screenshot that is not one
-//! colour, and, on the robot page, have run the script that loads the replay into the page.
+//! every page of a tiny-scenario database (the compare view, raw and smoothed with every
+//! run's line, included) and the figures and replay GIF it offers as downloads, and each must
+//! log no console message (they are on stderr with `--enable-logging=stderr`) and draw a
+//! screenshot that is not one colour; on the robot page the script must have loaded the
+//! replay and wired its controls (a `#frame=N` address pauses it on frame N). The CSV and
+//! JSON downloads, which a browser saves rather than shows, are fetched over HTTP and parsed.
 //!
 //! Ignored by a plain `cargo test` (it needs Chromium): `.ci/browser-test.sh` installs
 //! Chromium if missing and runs `cargo test --release --test browser -- --ignored`.
@@ -115,6 +118,23 @@ fn serve(db: &Path) -> (Server, String) {
     }
 }
 
+/// One GET over loopback; returns the answer's head and body.
+fn http_get(addr: &str, path: &str) -> (String, String) {
+    use std::io::{Read, Write};
+    let mut c = std::net::TcpStream::connect(addr).unwrap();
+    write!(
+        c,
+        "GET {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n"
+    )
+    .unwrap();
+    let mut out = String::new();
+    c.read_to_string(&mut out).unwrap();
+    match out.split_once("\r\n\r\n") {
+        Some((h, b)) => (h.to_string(), b.to_string()),
+        None => (out, String::new()),
+    }
+}
+
 #[test]
 #[ignore = "needs Debian's chromium; .ci/browser-test.sh installs it and runs this"]
 fn every_page_loads_in_headless_chromium_without_javascript_errors_and_is_drawn() {
@@ -127,13 +147,21 @@ fn every_page_loads_in_headless_chromium_without_javascript_errors_and_is_drawn(
     let robot = robot_id(1, 2, 0);
     let pages = [
         "/".to_string(),
+        "/compare/rugged-c10".into(),
+        "/compare/bidirectional-sensor?lines=smoothed&runs=1&last=2".into(),
         "/db/0/run/1".into(),
         "/db/0/run/2".into(),
         "/db/0/run/1/gen/1".into(),
+        "/db/0/run/1/gen/2".into(),
         format!("/db/0/robot/{robot}"),
         format!("/db/0/robot/{}?trial=1", robot_id(3, 1, 0)),
         "/sql?db=0&q=SELECT%20id%2C%20condition%20FROM%20runs".into(),
         "/db/0/run/99".into(),
+        // Downloads a browser shows: figures as SVG, a replay as GIF.
+        "/?figure=compare-rugged-c10".into(),
+        "/db/0/run/1?figure=fitness".into(),
+        format!("/db/0/robot/{robot}?figure=learning"),
+        format!("/db/0/robot/{robot}/replay/best.gif"),
     ];
     let profile: PathBuf = dir.path().join("profile");
     let mut failures = Vec::new();
@@ -150,10 +178,11 @@ fn every_page_loads_in_headless_chromium_without_javascript_errors_and_is_drawn(
             failures.push(format!("{page}: the screenshot has only {n} colour(s)"));
         }
     }
-    // The robot page's script loads the replay, with its exactness check, into the page.
+    // The robot page's script loads the replay, with its exactness check, into the page, and
+    // wires its controls: the address's frame pauses it there.
     let (dom, log) = browse(
         &profile,
-        &format!("http://{addr}/db/0/robot/{robot}"),
+        &format!("http://{addr}/db/0/robot/{robot}#frame=3"),
         &["--dump-dom".to_string()],
     );
     assert!(!log.contains(":CONSOLE"), "{log}");
@@ -161,6 +190,52 @@ fn every_page_loads_in_headless_chromium_without_javascript_errors_and_is_drawn(
         failures.push(format!(
             "the replay was not loaded into the robot page: {dom}"
         ));
+    }
+    let controls = dom
+        .split("class=\"replay-controls\"")
+        .nth(1)
+        .and_then(|c| c.split("</div>").next())
+        .unwrap_or_default();
+    if !(controls.contains("data-ready=\"1\"")
+        && controls.contains("data-paused=\"1\"")
+        && controls.contains("data-frame=\"3\"")
+        && controls.contains("frame 4 of ")
+        && !controls.contains(" hidden"))
+    {
+        failures.push(format!("the replay's controls were not wired: {controls}"));
+    }
+    // The downloads a browser saves: CSV and JSON of a page's tables, a genome.
+    for (path, kind) in [
+        ("/?format=csv&table=runs".to_string(), "text/csv"),
+        ("/db/0/run/1?format=json".into(), "application/json"),
+        (
+            format!("/db/0/robot/{robot}?format=csv&table=trials"),
+            "text/csv",
+        ),
+        (
+            format!("/db/0/robot/{robot}/genome.json"),
+            "application/json",
+        ),
+        (
+            "/sql?db=0&q=SELECT%20id%20FROM%20runs&format=csv".into(),
+            "text/csv",
+        ),
+    ] {
+        let (head, body) = http_get(&addr, &path);
+        let ok = head.starts_with("HTTP/1.1 200")
+            && head
+                .to_ascii_lowercase()
+                .contains(&format!("content-type: {kind}"))
+            && head
+                .to_ascii_lowercase()
+                .contains("content-disposition: attachment")
+            && match kind {
+                "application/json" => serde_json::from_str::<serde_json::Value>(&body).is_ok(),
+                _ => body.lines().count() >= 2,
+            };
+        if !ok {
+            failures.push(format!("download {path}: {head}\n{body}"));
+        }
     }
     drop(server);
     assert!(failures.is_empty(), "{}", failures.join("\n"));

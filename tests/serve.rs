@@ -38,18 +38,34 @@ async fn app() -> Router {
         .unwrap()
 }
 
-/// GETs `uri`; returns the status and the body.
-async fn get(app: &Router, uri: &str) -> (StatusCode, String) {
+/// GETs `uri` as a browser on this machine would (`Host: 127.0.0.1:8080`) with `headers`
+/// added; returns the status, the headers and the body.
+async fn get_with(
+    app: &Router,
+    uri: &str,
+    headers: &[(&str, &str)],
+) -> (StatusCode, axum::http::HeaderMap, Vec<u8>) {
+    let mut req = Request::get(uri).header("host", "127.0.0.1:8080");
+    for (k, v) in headers {
+        req = req.header(*k, *v);
+    }
     let res = app
         .clone()
-        .oneshot(Request::get(uri).body(Body::empty()).unwrap())
+        .oneshot(req.body(Body::empty()).unwrap())
         .await
         .unwrap();
     let status = res.status();
+    let head = res.headers().clone();
     let bytes = axum::body::to_bytes(res.into_body(), 64 << 20)
         .await
         .unwrap();
-    (status, String::from_utf8(bytes.to_vec()).unwrap())
+    (status, head, bytes.to_vec())
+}
+
+/// GETs `uri`; returns the status and the body.
+async fn get(app: &Router, uri: &str) -> (StatusCode, String) {
+    let (status, _, body) = get_with(app, uri, &[]).await;
+    (status, String::from_utf8(body).unwrap())
 }
 
 /// GETs `uri`, which must answer 200; returns the body.
@@ -105,11 +121,17 @@ async fn the_study_page_lists_every_run_by_environment_and_draws_the_reports_fig
     assert!(page.contains("Rugged terrain, 10 % change per generation"));
     assert!(page.contains("Bidirectional, with direction sensor"));
     assert!(page.contains("3 / 3"), "generations done / planned");
-    // The report's figures: one fitness chart per environment (4) and a before-learning one
-    // per environment with a Lamarckian condition (2).
-    assert_eq!(page.matches("<svg").count(), 6, "{page}");
-    assert!(page.contains("BO-Lamarckian (1 runs)"));
+    // Each environment's compare view (4): one chart with fitness and, for a Lamarckian
+    // condition, before-learning fitness on the same axes.
+    assert_eq!(page.matches("<svg").count(), 4, "{page}");
+    assert!(page.contains("BO-Lamarckian (1 run)"), "{page}");
+    assert!(
+        page.contains("BO-Lamarckian before learning (1 run)"),
+        "{page}"
+    );
+    assert!(!page.contains("1 runs") && !page.contains("1 pages"));
     assert!(page.contains("data-live=\"0\""), "nothing is running");
+    assert!(page.contains("href=\"/compare/rugged-c10\""));
 }
 
 #[tokio::test]
@@ -472,7 +494,10 @@ async fn the_sql_page_runs_one_select_with_limits_and_refuses_everything_else() 
     // Every example query runs.
     for (_, q) in lamarck::serve::sql::EXAMPLES {
         let p = ok(&app, &format!("/sql?db=0&q={}", enc(q))).await;
-        assert!(p.contains("row(s)"), "{q}: {p}");
+        assert!(
+            p.contains(" rows in ") || p.contains(" row in "),
+            "{q}: {p}"
+        );
         assert!(
             page.contains(&esc(&format!("q={}", enc(q)))),
             "example link for {q}"
@@ -490,15 +515,12 @@ async fn the_sql_page_runs_one_select_with_limits_and_refuses_everything_else() 
     )
     .await;
     assert!(
-        p.contains("0 row(s)") && p.contains(">id</th>"),
+        p.contains("0 rows") && p.contains(">id</th>"),
         "columns of an empty result: {p}"
     );
     let many = "WITH RECURSIVE c(x) AS (SELECT 1 UNION ALL SELECT x + 1 FROM c LIMIT 5000) SELECT x FROM c";
     let p = ok(&app, &format!("/sql?q={}", enc(many))).await;
-    assert!(
-        p.contains("1000 row(s) (the first 1000; more exist)"),
-        "{p}"
-    );
+    assert!(p.contains("1000 rows (the first 1000; more exist)"), "{p}");
     use StatusCode as S;
     for (q, why) in [
         ("DELETE FROM robots", "starts with &quot;DELETE&quot;"),
@@ -748,4 +770,855 @@ async fn pages_read_while_a_run_writes_without_an_error_on_either_side() {
     let study = ok(&app, "/").await;
     assert_eq!(study.matches(">finished</td>").count(), 4, "{study}");
     assert!(study.contains("data-live=\"0\""));
+}
+
+/// Percent-encodes a query value.
+fn enc(q: &str) -> String {
+    lamarck::serve::sql::encode(q)
+}
+
+/// One request over a fresh connection, written as given; returns the status code and the
+/// whole answer.
+fn http_raw(addr: &str, request: &[u8]) -> (u16, String) {
+    let mut c = std::net::TcpStream::connect(addr).unwrap();
+    c.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+    c.write_all(request).unwrap();
+    let mut out = Vec::new();
+    let _ = c.read_to_end(&mut out);
+    let out = String::from_utf8_lossy(&out).into_owned();
+    let code = out
+        .split_whitespace()
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or_else(|| panic!("no status line in {out:?}"));
+    (code, out)
+}
+
+/// The server process's resident memory now and at its peak, in MB (Linux).
+fn rss_mb(pid: u32) -> (f64, f64) {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap();
+    let kb = |key: &str| -> f64 {
+        status
+            .lines()
+            .find(|l| l.starts_with(key))
+            .and_then(|l| l.split_whitespace().nth(1))
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or_else(|| panic!("no {key} in {status}"))
+    };
+    (kb("VmRSS:") / 1024.0, kb("VmHWM:") / 1024.0)
+}
+
+#[test]
+fn queries_that_would_exhaust_memory_end_at_once_and_the_server_stays_small() {
+    let (server, addr, _) = start_server(&["--db", s(fixture()), "--bind", "127.0.0.1:0"]);
+    let pid = server.0.id();
+    let ask = |q: &str| {
+        let start = Instant::now();
+        let (code, body) = http_get(&addr, &format!("/sql?q={}", enc(q)));
+        (code, body, start.elapsed())
+    };
+    // The issue's three: each was a 200 after 6-20 s at 2-3 GB.
+    for q in [
+        "SELECT zeroblob(1000000000)",
+        "SELECT length(hex(randomblob(400000000)))",
+    ] {
+        let (code, body, took) = ask(q);
+        assert_eq!(code, 400, "{q}: {body}");
+        assert!(body.contains("longer than 4 MB"), "{q}: {body}");
+        assert!(took < Duration::from_millis(3500), "{q} took {took:?}");
+    }
+    let three: Vec<_> = (0..3)
+        .map(|_| {
+            let addr = addr.clone();
+            std::thread::spawn(move || {
+                let start = Instant::now();
+                let (code, body) = http_get(
+                    &addr,
+                    &format!("/sql?q={}", enc("SELECT zeroblob(500000000)")),
+                );
+                (code, body, start.elapsed())
+            })
+        })
+        .collect();
+    for t in three {
+        let (code, body, took) = t.join().unwrap();
+        assert_eq!(code, 400, "{body}");
+        assert!(took < Duration::from_millis(3500), "took {took:?}");
+    }
+    // Many values under the length limit in one statement (constant expressions each keep
+    // their own) add up: SQLite's heap limit stops it.
+    let many: Vec<String> = (0..600)
+        .map(|i| format!("length(hex(zeroblob({})))", 1_999_999 - i))
+        .collect();
+    let (code, body, took) = ask(&format!("SELECT {}", many.join("+")));
+    assert_eq!(code, 400, "{body}");
+    assert!(
+        body.contains("more memory than the SQL page allows"),
+        "{body}"
+    );
+    assert!(took < Duration::from_millis(3500), "took {took:?}");
+    let (now, peak) = rss_mb(pid);
+    assert!(
+        peak < 300.0,
+        "the server's resident memory reached {peak:.0} MB"
+    );
+    assert!(now < 300.0, "{now:.0} MB");
+    // And it still answers.
+    let (code, _) = http_get(
+        &addr,
+        &format!("/sql?q={}", enc("SELECT count(*) FROM robots")),
+    );
+    assert_eq!(code, 200);
+    drop(server);
+}
+
+#[tokio::test]
+async fn blobs_are_shown_by_their_size_and_sql_results_download_as_csv_and_json() {
+    let app = app().await;
+    let q = enc(
+        "SELECT id, run_id, generation, genome FROM robots WHERE genome IS NOT NULL ORDER BY id LIMIT 2",
+    );
+    let page = ok(&app, &format!("/sql?q={q}")).await;
+    assert!(page.contains("BLOB, 2568 bytes"), "{page}");
+    // Ids link to their pages.
+    let first = lamarck::ids::robot_id(1, 0, 0);
+    assert!(
+        page.contains(&format!("href=\"/db/0/robot/{first}\"")),
+        "{page}"
+    );
+    assert!(page.contains("href=\"/db/0/run/1\""));
+    assert!(page.contains("href=\"/db/0/run/1/gen/0\""));
+    let (status, head, csv) = get_with(&app, &format!("/sql?q={q}&format=csv"), &[]).await;
+    assert_eq!(status, StatusCode::OK);
+    assert!(
+        head["content-type"]
+            .to_str()
+            .unwrap()
+            .starts_with("text/csv")
+    );
+    assert!(
+        head["content-disposition"]
+            .to_str()
+            .unwrap()
+            .contains("attachment")
+    );
+    let csv = String::from_utf8(csv).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines[0], "id,run_id,generation,genome");
+    assert_eq!(lines[1], format!("{first},1,0,\"BLOB, 2568 bytes\""));
+    assert_eq!(lines.len(), 3);
+    let (_, _, json) = get_with(&app, &format!("/sql?q={q}&format=json"), &[]).await;
+    let j: serde_json::Value = serde_json::from_slice(&json).unwrap();
+    assert_eq!(j["rows"][0]["id"], first);
+    assert_eq!(j["rows"][0]["genome"]["blob_bytes"], 2568);
+    assert_eq!(j["truncated"], false);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn at_most_two_sql_queries_run_at_once_and_a_third_is_refused_with_503() {
+    let app = app().await;
+    let slow = format!(
+        "/sql?q={}",
+        enc(
+            "WITH RECURSIVE c(x) AS (SELECT 1 UNION ALL SELECT x + 1 FROM c) SELECT count(*) FROM c"
+        )
+    );
+    let jobs: Vec<_> = (0..3)
+        .map(|i| {
+            let (app, slow) = (app.clone(), slow.clone());
+            tokio::spawn(async move {
+                // The third starts last, once the two are running.
+                tokio::time::sleep(Duration::from_millis(300 * i)).await;
+                get(&app, &slow).await
+            })
+        })
+        .collect();
+    let mut codes = Vec::new();
+    for j in jobs {
+        let (code, body) = j.await.unwrap();
+        if code == StatusCode::SERVICE_UNAVAILABLE {
+            assert!(body.contains("2 SQL queries are running already"), "{body}");
+        }
+        codes.push(code);
+    }
+    assert_eq!(
+        codes,
+        vec![
+            StatusCode::BAD_REQUEST,
+            StatusCode::BAD_REQUEST,
+            StatusCode::SERVICE_UNAVAILABLE
+        ],
+        "the two ran to the time limit, the third was refused"
+    );
+    // Once they are done, a query runs again.
+    ok(&app, &format!("/sql?q={}", enc("SELECT 1"))).await;
+}
+
+#[tokio::test]
+async fn cross_site_requests_and_foreign_origins_get_403_and_costly_pages_only_answer_their_own() {
+    let app = app().await;
+    let robot = lamarck::ids::robot_id(1, 1, 0);
+    let sql = format!("/sql?q={}", enc("SELECT 1"));
+    let replay = format!("/db/0/robot/{robot}/replay/0");
+    let code = |h: &[(&'static str, &'static str)], uri: String| {
+        let app = app.clone();
+        let h = h.to_vec();
+        async move {
+            let (status, head, body) = get_with(&app, &uri, &h).await;
+            (status, head, String::from_utf8_lossy(&body).into_owned())
+        }
+    };
+    for uri in [
+        "/".to_string(),
+        sql.clone(),
+        replay.clone(),
+        "/db/0/run/1".into(),
+    ] {
+        let (status, _, body) = code(&[("sec-fetch-site", "cross-site")], uri.clone()).await;
+        assert_eq!(status, StatusCode::FORBIDDEN, "{uri}");
+        assert!(body.contains("another site"), "{body}");
+        let (status, _, body) = code(&[("origin", "http://evil.example")], uri.clone()).await;
+        assert_eq!(status, StatusCode::FORBIDDEN, "{uri}");
+        assert!(body.contains("evil.example"), "{body}");
+        let (status, ..) = code(&[("origin", "null")], uri.clone()).await;
+        assert_eq!(status, StatusCode::FORBIDDEN, "{uri}");
+    }
+    // Another page of this machine (same site, another port) may link the study, not run
+    // queries or simulations.
+    let (status, head, _) = code(&[("sec-fetch-site", "same-site")], "/".into()).await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(head["x-frame-options"], "DENY");
+    for uri in [sql.clone(), replay.clone(), format!("{replay}.gif")] {
+        let (status, _, body) = code(&[("sec-fetch-site", "same-site")], uri.clone()).await;
+        assert_eq!(status, StatusCode::FORBIDDEN, "{uri}");
+        assert!(body.contains("only this server's own pages"), "{body}");
+    }
+    // This server's own pages, an address typed in, and curl (no header) are answered.
+    for h in [
+        &[
+            ("sec-fetch-site", "same-origin"),
+            ("origin", "http://127.0.0.1:8080"),
+        ][..],
+        &[("sec-fetch-site", "none")][..],
+        &[][..],
+    ] {
+        let (status, _, body) = code(h, sql.clone()).await;
+        assert_eq!(status, StatusCode::OK, "{h:?}: {body}");
+    }
+    let (status, ..) = code(&[("sec-fetch-site", "same-origin")], replay).await;
+    assert_eq!(status, StatusCode::OK);
+}
+
+#[tokio::test]
+async fn a_host_that_is_not_strictly_loopback_is_refused_with_a_page() {
+    let app = app().await;
+    let with_host = |host: &'static str| {
+        let app = app.clone();
+        async move {
+            let res = app
+                .oneshot(
+                    Request::get("/")
+                        .header("host", host)
+                        .body(Body::empty())
+                        .unwrap(),
+                )
+                .await
+                .unwrap();
+            let status = res.status();
+            let body = axum::body::to_bytes(res.into_body(), 1 << 20)
+                .await
+                .unwrap();
+            (status, String::from_utf8_lossy(&body).into_owned())
+        }
+    };
+    let (status, body) = with_host("127.0.0.1:80@evil.com").await;
+    assert_eq!(status, StatusCode::BAD_REQUEST, "{body}");
+    assert!(body.contains("is not a host name or address"), "{body}");
+    let (status, body) = with_host("evil.example:8080").await;
+    assert_eq!(status, StatusCode::FORBIDDEN);
+    assert!(body.contains("DNS rebinding"));
+    assert_eq!(
+        with_host("localhost:9000").await.0,
+        StatusCode::OK,
+        "a forwarded port"
+    );
+    assert_eq!(with_host("[::1]:8080").await.0, StatusCode::OK);
+}
+
+#[test]
+fn requests_hyper_would_refuse_with_an_empty_body_get_a_page_and_a_busy_port_exits_1() {
+    let (server, addr, _) = start_server(&["--db", s(fixture()), "--bind", "127.0.0.1:0"]);
+    // A 100 KB query (the issue's empty 414).
+    let long = format!(
+        "GET /sql?q={} HTTP/1.1\r\nHost: {addr}\r\n\r\n",
+        enc(&format!("SELECT '{}'", "x".repeat(100_000)))
+    );
+    let (code, body) = http_raw(&addr, long.as_bytes());
+    assert_eq!(code, 414, "{body}");
+    assert!(
+        body.contains("414 URI Too Long") && body.contains("longer than 65000 bytes"),
+        "{body}"
+    );
+    // A query under the address limit but over the statement limit: the SQL page says so.
+    let (code, body) = http_get(&addr, &format!("/sql?q={}", "x".repeat(30_000)));
+    assert_eq!(code, 400);
+    assert!(body.contains("at most 20000 are accepted"), "{body}");
+    let headers: String = (0..150).map(|i| format!("x-h{i}: v\r\n")).collect();
+    let (code, body) = http_raw(
+        &addr,
+        format!("GET / HTTP/1.1\r\nHost: {addr}\r\n{headers}\r\n").as_bytes(),
+    );
+    assert_eq!(code, 431, "{body}");
+    assert!(body.contains("more than 100 headers"), "{body}");
+    let (code, body) = http_raw(&addr, b"GET / HTTP/1.1\r\nHost\x01: x\r\n\r\n");
+    assert_eq!(code, 400, "{body}");
+    assert!(body.contains("not HTTP/1.1 this server can read"), "{body}");
+    let (code, body) = http_raw(
+        &addr,
+        format!("POST /sql HTTP/1.1\r\nHost: {addr}\r\nContent-Length: 0\r\n\r\n").as_bytes(),
+    );
+    assert_eq!(code, 405, "{body}");
+    assert!(body.contains("read with GET"), "{body}");
+    // The port is in use now: a second server on it is a runtime failure (1), naming it.
+    let out = common::expect(
+        &["serve", "--db", s(fixture()), "--bind", &addr],
+        1,
+        &[&addr],
+    );
+    assert!(out.contains("already in use"), "{out}");
+    drop(server);
+}
+
+/// A copy of the fixture whose runs are stored as `running` (as a writer killed with
+/// SIGKILL leaves them), in `dir`.
+fn killed_copy(dir: &Path) -> PathBuf {
+    let db = dir.join("killed.db");
+    std::fs::copy(fixture(), &db).unwrap();
+    common::rt().block_on(async {
+        let pool = sqlx::SqlitePool::connect(&format!("sqlite://{}", db.display()))
+            .await
+            .unwrap();
+        sqlx::query("UPDATE runs SET status = 'running' WHERE id IN (1, 3)")
+            .execute(&pool)
+            .await
+            .unwrap();
+        pool.close().await;
+    });
+    db
+}
+
+#[test]
+fn a_run_whose_writer_is_gone_is_stopped_in_status_and_serve_and_running_only_under_the_lock() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = killed_copy(dir.path());
+    let out = common::run(&["status", "--db", s(&db)]);
+    assert!(out.status.success());
+    let table = String::from_utf8_lossy(&out.stdout);
+    let notes = String::from_utf8_lossy(&out.stderr);
+    let status_of = |table: &str, run: i64| -> String {
+        table
+            .lines()
+            .skip(1)
+            .map(|l| l.split_whitespace().collect::<Vec<_>>())
+            .find(|c| c[0] == run.to_string())
+            .map(|c| c[3].to_string())
+            .unwrap()
+    };
+    assert_eq!(status_of(&table, 1), "stopped", "{table}");
+    assert_eq!(status_of(&table, 2), "finished", "{table}");
+    assert!(
+        notes.contains(&format!(
+            "lamarck resume --db {} continues it",
+            db.display()
+        )),
+        "{notes}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&common::stdout_ok(&["status", "--db", s(&db), "--json"])).unwrap();
+    let run1 = &json["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["run_id"] == 1)
+        .unwrap();
+    assert_eq!(run1["status"], "stopped");
+    assert_eq!(run1["stored_status"], "running");
+    assert!(run1["advice"].as_str().unwrap().contains("lamarck resume"));
+    assert_eq!(json["writer_present"], false);
+    common::rt().block_on(async {
+        let app = lamarck::serve::app(std::slice::from_ref(&db))
+            .await
+            .unwrap();
+        let page = ok(&app, "/").await;
+        assert!(
+            page.contains("data-live=\"0\""),
+            "nothing runs: no refreshing"
+        );
+        assert!(page.contains(">stopped<"), "{page}");
+        assert!(
+            page.contains("2 runs are stopped before finishing"),
+            "{page}"
+        );
+        let run = ok(&app, "/db/0/run/1").await;
+        assert!(run.contains("This run is stopped") && run.contains("lamarck resume --db"));
+        assert!(run.contains("data-live=\"0\""));
+        // A process holding the writer lock (here a writer's open) makes them running.
+        let writer = Store::open(&db).await.unwrap();
+        let page = ok(&app, "/").await;
+        assert!(
+            page.contains("data-live=\"1\""),
+            "a writer is present: refreshing"
+        );
+        assert!(page.contains("<td class=\"l\">running</td>"), "{page}");
+        let json: serde_json::Value =
+            serde_json::from_str(&common::stdout_ok(&["status", "--db", s(&db), "--json"]))
+                .unwrap();
+        assert_eq!(json["writer_present"], true);
+        // The pace comes from the run's own stored generation timings.
+        let run1 = json["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["run_id"] == 1)
+            .unwrap();
+        assert_eq!(run1["status"], "running");
+        assert!(
+            run1["seconds_per_generation"].as_f64().unwrap() > 0.0,
+            "{run1}"
+        );
+        assert!(
+            page.contains("per generation over its last 3 timed generations"),
+            "{page}"
+        );
+        writer.close().await;
+        let page = ok(&app, "/").await;
+        assert!(page.contains("data-live=\"0\""), "the writer is gone again");
+    });
+}
+
+#[tokio::test]
+async fn a_finished_runs_last_generation_says_the_run_is_finished() {
+    let app = app().await;
+    let page = ok(&app, "/db/0/run/1/gen/2").await;
+    assert!(page.contains("is the run's last"), "{page}");
+    assert!(page.contains("the run is finished"), "{page}");
+    assert!(!page.contains("is stored yet"), "{page}");
+    assert!(
+        !page.contains("generation 3 →"),
+        "no link past the last generation"
+    );
+    refused(
+        &app,
+        "/db/0/run/1/gen/3",
+        StatusCode::NOT_FOUND,
+        &["plans generations 0 to 2, and is finished"],
+    )
+    .await;
+}
+
+#[test]
+fn a_database_in_a_read_only_directory_is_served_through_the_immutable_open() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path().join("src");
+    std::fs::create_dir(&src).unwrap();
+    std::fs::copy(fixture(), src.join("tiny.db")).unwrap();
+    let mount = match common::ReadOnlyMount::new(&src, &dir.path().join("ro")) {
+        Ok(m) => m,
+        Err(why) => return common::cannot_set_up("read-only directory", &why),
+    };
+    let db = mount.path.join("tiny.db");
+    common::rt().block_on(async {
+        let app = lamarck::serve::app(std::slice::from_ref(&db))
+            .await
+            .unwrap();
+        for uri in [
+            "/",
+            "/db/0/run/1",
+            "/db/0/run/1/gen/1",
+            "/compare/rugged-c10",
+        ] {
+            ok(&app, uri).await;
+        }
+        let id = lamarck::ids::robot_id(1, 1, 0);
+        ok(&app, &format!("/db/0/robot/{id}")).await;
+        let p = ok(
+            &app,
+            &format!("/sql?q={}", enc("SELECT count(*) AS n FROM robots")),
+        )
+        .await;
+        assert!(p.contains(">48</td>"), "{p}");
+    });
+    assert!(!mount.path.join("tiny.db-shm").exists());
+}
+
+/// `lamarck report`'s CSV rows of environment `env`, without the header.
+fn report_rows(dir: &Path, smoothing: &str, env: &str) -> Vec<String> {
+    let out = dir.join(format!("report-{smoothing}"));
+    common::run_ok(&[
+        "report",
+        "--db",
+        s(fixture()),
+        "--out",
+        s(&out),
+        "--smoothing",
+        smoothing,
+    ]);
+    std::fs::read_to_string(out.join("report.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .filter(|l| l.starts_with(&format!("{env},")))
+        .map(str::to_string)
+        .collect()
+}
+
+#[tokio::test]
+async fn the_compare_view_draws_raw_or_smoothed_lines_from_the_reports_numbers_with_compares_table()
+{
+    let app = app().await;
+    let dir = tempfile::tempdir().unwrap();
+    let env = "rugged-c10";
+    let csv = |uri: String| {
+        let app = app.clone();
+        async move {
+            let (status, _, body) = get_with(&app, &uri, &[]).await;
+            assert_eq!(status, StatusCode::OK, "{uri}");
+            String::from_utf8(body).unwrap()
+        }
+    };
+    let series = |lines: &'static str| {
+        csv(format!(
+            "/compare/{env}?lines={lines}&format=csv&table=series"
+        ))
+    };
+    // Smoothed: exactly lamarck report's numbers.
+    let smoothed = series("smoothed").await;
+    assert_eq!(
+        smoothed.lines().next().unwrap(),
+        lamarck::report::study::CSV_HEADER
+    );
+    assert_eq!(
+        smoothed.lines().skip(1).collect::<Vec<_>>(),
+        report_rows(dir.path(), "centred-2xw", env)
+    );
+    // Raw (the default): lamarck report --smoothing none, whose smoothed columns are the raw
+    // ones and whose window is one generation.
+    let raw = series("raw").await;
+    let none = report_rows(dir.path(), "none", env);
+    assert_eq!(raw.lines().skip(1).collect::<Vec<_>>(), none);
+    for row in &none {
+        let f: Vec<&str> = row.split(',').collect();
+        assert_eq!(f[3], "1", "window: {row}");
+        assert_eq!(&f[6..9], &f[9..12], "raw = smoothed: {row}");
+    }
+    assert_eq!(
+        csv(format!("/compare/{env}?format=csv&table=series")).await,
+        raw
+    );
+    // compare's table, as `lamarck compare --csv --last 2` prints it.
+    let table = csv(format!(
+        "/compare/{env}?last=2&format=csv&table=comparisons"
+    ))
+    .await;
+    let cli = common::stdout_ok(&["compare", "--db", s(fixture()), "--last", "2", "--csv"]);
+    let ours: Vec<&str> = cli
+        .lines()
+        .filter(|l| l.starts_with(&format!("{env},")))
+        .collect();
+    assert_eq!(
+        table.lines().next().unwrap(),
+        lamarck::report::compare::CSV_HEADER
+    );
+    assert_eq!(table.lines().skip(1).collect::<Vec<_>>(), ours);
+    // The page: all conditions, before-learning on the same axes, per-run lines on demand.
+    let page = ok(&app, &format!("/compare/{env}")).await;
+    assert!(
+        page.contains("BO-Lamarckian (1 run)")
+            && page.contains("BO-Lamarckian before learning (1 run)")
+    );
+    assert!(!page.contains("each run"));
+    assert!(page.contains("value=\"bo-lamarckian-rugged-c10\" checked"));
+    assert!(page.contains("Mann-Whitney U"));
+    let with_runs = ok(&app, &format!("/compare/{env}?runs=1")).await;
+    assert!(
+        with_runs.contains("BO-Lamarckian, each run"),
+        "per-run lines"
+    );
+    let no_before = ok(&app, &format!("/compare/{env}?before=0&before=1")).await;
+    assert!(
+        no_before.contains("before learning (1 run)"),
+        "the checkbox after the hidden 0"
+    );
+    let no_before = ok(&app, &format!("/compare/{env}?before=0")).await;
+    assert!(!no_before.contains("before learning (1 run)"));
+    let svg = csv(format!("/compare/{env}?figure=compare")).await;
+    assert!(svg.starts_with("<svg"), "{svg}");
+    refused(
+        &app,
+        &format!("/compare/{env}?c=rl-lamarckian-bidirectional-sensor"),
+        StatusCode::BAD_REQUEST,
+        &["is not one of this environment", "bo-lamarckian-rugged-c10"],
+    )
+    .await;
+    refused(
+        &app,
+        "/compare/nowhere",
+        StatusCode::NOT_FOUND,
+        &[
+            "no environment",
+            "rugged-c10, rugged-c20, bidirectional, bidirectional-sensor",
+        ],
+    )
+    .await;
+    refused(
+        &app,
+        &format!("/compare/{env}?lines=wavy"),
+        StatusCode::BAD_REQUEST,
+        &["raw or smoothed"],
+    )
+    .await;
+    refused(
+        &app,
+        &format!("/compare/{env}?last=0"),
+        StatusCode::BAD_REQUEST,
+        &["last 0"],
+    )
+    .await;
+}
+
+#[tokio::test]
+async fn every_table_downloads_as_csv_and_json_and_every_figure_as_svg() {
+    let app = app().await;
+    let robot = lamarck::ids::robot_id(1, 2, 0);
+    let csv_rows = |uri: String| {
+        let app = app.clone();
+        async move {
+            let (status, head, body) = get_with(&app, &uri, &[]).await;
+            assert_eq!(status, StatusCode::OK, "{uri}");
+            assert!(
+                head["content-type"]
+                    .to_str()
+                    .unwrap()
+                    .starts_with("text/csv"),
+                "{uri}"
+            );
+            let text = String::from_utf8(body).unwrap();
+            text.lines().map(str::to_string).collect::<Vec<_>>()
+        }
+    };
+    let runs = csv_rows("/?format=csv&table=runs".into()).await;
+    assert!(runs[0].starts_with("database,run_id,condition"), "{runs:?}");
+    assert_eq!(runs.len(), 5, "4 runs");
+    let gens = csv_rows("/db/0/run/1?format=csv".into()).await;
+    assert!(gens[0].starts_with("generation,terrain,goal"));
+    assert_eq!(gens.len(), 4);
+    let stored: Vec<(i64, f64)> = query(
+        "SELECT generation, mean_fitness FROM generations WHERE run_id = 1 ORDER BY generation",
+    )
+    .await
+    .iter()
+    .map(|r| (r.get(0), r.get(1)))
+    .collect();
+    for ((g, mean), line) in stored.iter().zip(&gens[1..]) {
+        let f: Vec<&str> = line.split(',').collect();
+        assert_eq!(f[0], g.to_string());
+        assert_eq!(
+            f[4].parse::<f64>().unwrap().to_bits(),
+            mean.to_bits(),
+            "full precision"
+        );
+    }
+    assert_eq!(
+        csv_rows("/db/0/run/1/gen/0?format=csv".into()).await.len(),
+        5
+    );
+    for (table, rows) in [("trials", 11), ("ancestry", 4), ("children", 1)] {
+        let got = csv_rows(format!("/db/0/robot/{robot}?format=csv&table={table}")).await;
+        if table == "children" {
+            assert!(got[0].starts_with("rank,robot"), "{got:?}");
+        } else {
+            assert_eq!(got.len(), rows, "{table}: {got:?}");
+        }
+    }
+    let (_, _, j) = get_with(
+        &app,
+        &format!("/db/0/robot/{robot}?format=json&table=trials"),
+        &[],
+    )
+    .await;
+    let j: serde_json::Value = serde_json::from_slice(&j).unwrap();
+    assert_eq!(j["rows"].as_array().unwrap().len(), 10);
+    for (uri, figure) in [
+        ("/db/0/run/1", "fitness"),
+        (&*format!("/db/0/robot/{robot}"), "learning"),
+        ("/", "compare-rugged-c10"),
+    ] {
+        let (status, head, body) = get_with(&app, &format!("{uri}?figure={figure}"), &[]).await;
+        assert_eq!(status, StatusCode::OK, "{uri} {figure}");
+        assert_eq!(head["content-type"], "image/svg+xml");
+        assert!(body.starts_with(b"<svg"), "{uri} {figure}");
+    }
+    refused(
+        &app,
+        "/db/0/run/1?format=xml",
+        StatusCode::BAD_REQUEST,
+        &["csv or json"],
+    )
+    .await;
+    refused(
+        &app,
+        "/db/0/run/1?format=csv&table=nope",
+        StatusCode::NOT_FOUND,
+        &["its tables are: generations"],
+    )
+    .await;
+    refused(
+        &app,
+        "/db/0/run/1?figure=nope",
+        StatusCode::NOT_FOUND,
+        &["its figures are: fitness"],
+    )
+    .await;
+    // The page links them.
+    let page = ok(&app, &format!("/db/0/robot/{robot}")).await;
+    for link in [
+        "format=csv&amp;table=trials",
+        "format=json&amp;table=ancestry",
+        "?figure=learning",
+    ] {
+        assert!(page.contains(link), "{link}");
+    }
+}
+
+#[tokio::test]
+async fn a_genome_downloads_as_json_that_lamarck_evaluate_scores_to_the_stored_fitness() {
+    let app = app().await;
+    // Run 2 is bo-darwinian-bidirectional: flat ground, where evaluate builds the same episode.
+    let r = &query(
+        "SELECT r.id, r.body, r.fitness, g.goal FROM robots r JOIN generations g \
+         ON g.run_id = r.run_id AND g.generation = r.generation \
+         WHERE r.run_id = 2 AND r.generation = 1 ORDER BY r.fitness DESC LIMIT 1",
+    )
+    .await[0];
+    let (id, body, fitness, goal): (i64, String, f64, String) =
+        (r.get(0), r.get(1), r.get(2), r.get(3));
+    let (status, head, json) = get_with(&app, &format!("/db/0/robot/{id}/genome.json"), &[]).await;
+    assert_eq!(status, StatusCode::OK);
+    assert!(
+        head["content-disposition"]
+            .to_str()
+            .unwrap()
+            .contains(".json")
+    );
+    let genome: Vec<f64> = serde_json::from_slice(&json).unwrap();
+    assert_eq!(genome.len(), 321);
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("genome.json");
+    std::fs::write(&file, &json).unwrap();
+    let out = common::stdout_ok(&[
+        "evaluate",
+        "--body",
+        &body,
+        "--goal",
+        &goal,
+        "--steps",
+        "40",
+        "--genome",
+        s(&file),
+    ]);
+    let scored: f64 = out.trim().parse().unwrap();
+    assert_eq!(
+        scored.to_bits(),
+        fitness.to_bits(),
+        "{scored} vs stored {fitness}"
+    );
+    let page = ok(&app, &format!("/db/0/robot/{id}")).await;
+    assert!(page.contains(&format!(
+        "lamarck evaluate --body {body} --goal {goal} --steps 40 --genome"
+    )));
+    assert!(page.contains("gives the stored fitness"), "{page}");
+    refused(
+        &app,
+        &format!("/db/0/robot/{id}/genome.json?trial=99"),
+        StatusCode::NOT_FOUND,
+        &["not 99"],
+    )
+    .await;
+}
+
+#[tokio::test]
+async fn replays_download_as_gif_and_carry_their_controls() {
+    let app = app().await;
+    let id = lamarck::ids::robot_id(1, 1, 0);
+    let (status, head, gif) =
+        get_with(&app, &format!("/db/0/robot/{id}/replay/best.gif"), &[]).await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(head["content-type"], "image/gif");
+    assert!(gif.starts_with(b"GIF89a"), "{:?}", &gif[..6.min(gif.len())]);
+    let frag = ok(&app, &format!("/db/0/robot/{id}/replay/0")).await;
+    assert!(frag.contains("class=\"replay-controls\" hidden"), "{frag}");
+    assert!(frag.contains("type=\"range\""));
+    refused(
+        &app,
+        &format!("/db/0/robot/{id}/replay/x.gif"),
+        StatusCode::BAD_REQUEST,
+        &["optionally with .gif"],
+    )
+    .await;
+}
+
+#[tokio::test]
+async fn the_robot_box_finds_a_robot_and_best_fitness_links_the_best_robot() {
+    let app = app().await;
+    let id = lamarck::ids::robot_id(3, 1, 2);
+    let res = app
+        .clone()
+        .oneshot(
+            Request::get(format!("/robot?id={id}"))
+                .header("host", "localhost")
+                .body(Body::empty())
+                .unwrap(),
+        )
+        .await
+        .unwrap();
+    assert_eq!(res.status(), StatusCode::SEE_OTHER);
+    assert_eq!(res.headers()["location"], format!("/db/0/robot/{id}"));
+    let missing = lamarck::ids::robot_id(9, 0, 0);
+    refused(
+        &app,
+        &format!("/robot?id={missing}"),
+        StatusCode::NOT_FOUND,
+        &["no database of this server has robot"],
+    )
+    .await;
+    refused(
+        &app,
+        "/robot?id=abc",
+        StatusCode::BAD_REQUEST,
+        &["robot id"],
+    )
+    .await;
+    let page = ok(&app, "/").await;
+    assert!(page.contains("action=\"/robot\""), "the header's box");
+    for run in 1..=4 {
+        let best: i64 = query(&format!(
+            "SELECT id FROM robots WHERE run_id = {run} ORDER BY fitness DESC, id LIMIT 1"
+        ))
+        .await[0]
+            .get(0);
+        assert!(
+            page.contains(&format!("href=\"/db/0/robot/{best}\"")),
+            "run {run}'s best"
+        );
+        let run_page = ok(&app, &format!("/db/0/run/{run}")).await;
+        let g0: i64 = query(&format!(
+            "SELECT id FROM robots WHERE run_id = {run} AND generation = 0 ORDER BY fitness DESC, slot LIMIT 1"
+        ))
+        .await[0]
+            .get(0);
+        assert!(
+            run_page.contains(&format!("href=\"/db/0/robot/{g0}\"")),
+            "run {run} generation 0's best"
+        );
+    }
 }

@@ -1,44 +1,57 @@
 //! `lamarck serve`: a read-only web server over one or more lineage databases, to watch a
-//! study while `lamarck run` writes it and to walk its lineage in the browser.
+//! study while `lamarck run` writes it, compare its conditions and walk its lineage in the
+//! browser.
 //!
-//! Pages (server-rendered HTML with inline SVG; a little plain JavaScript refreshes live pages
-//! and loads replays; nothing is fetched from the internet):
-//! - `/`: the study ([`study`]): every run grouped by environment and condition, with the
-//!   report's fitness and before-learning figures.
+//! Pages (server-rendered HTML with inline SVG; a little plain JavaScript refreshes live pages,
+//! loads replays and drives their controls; nothing is fetched from the internet):
+//! - `/`: the study ([`study`]): every run grouped by environment and condition, with what it
+//!   is doing (running only while a process holds its database's writer lock) and its pace,
+//!   then each environment's compare view.
+//! - `/compare/{env}`: one environment's conditions overlaid, raw or smoothed, with per-run
+//!   lines, before-learning fitness and `lamarck compare`'s table ([`compare`]).
 //! - `/db/{d}/run/{run}`: one run ([`run`]): per-generation statistics and environments.
 //! - `/db/{d}/run/{run}/gen/{g}`: one generation ([`generation`]): the population as body
 //!   thumbnails sorted by fitness, and what selection picked.
 //! - `/db/{d}/robot/{id}`: one robot ([`robot`]): ancestry, children, trials, learning curve
-//!   and a replay of a trial ([`replay`]), rendered on demand, checked and cached.
+//!   and a replay of a trial ([`replay`]), rendered on demand, checked and cached; its genome
+//!   as JSON and the replay as GIF.
 //! - `/sql?db=D&q=SELECT…`: one SELECT against one database ([`sql`]), with limits.
 //!
-//! `{d}` is the database's position in `--db` (0-based). Every database is opened read-only
-//! (SQLite's read-only mode: a WAL reader never takes the writer's lock), so the server is
-//! safe beside a running `lamarck run` and cannot change a file. Bad input (an unknown or
-//! malformed id, a statement that is not one SELECT, an unknown path) gets a 4xx page that
-//! says what was wrong ([`error::PageError`]).
+//! Every table downloads as CSV or JSON and every figure as SVG through its page's own URL
+//! ([`table`]). `{d}` is the database's position in `--db` (0-based). Every database is opened
+//! through the store's read-only open (SQLite's read-only mode: a WAL reader never takes the
+//! writer's lock; immutable in a directory this process cannot write), and every row is read
+//! through the store's read model, so the server is safe beside a running `lamarck run` and
+//! cannot change a file. Requests pass the [`http`] gate (a page for every request hyper
+//! would refuse with an empty answer) and the [`guard`] (strict `Host`, no cross-site
+//! requests). Bad input gets a 4xx page that says what was wrong ([`error::PageError`]).
 //!
 //! Built on axum (the tokio ecosystem the rest of lamarck runs on, with typed routing and
-//! extractors) and maud (HTML templates checked at compile time, escaping by default, no
-//! template files to ship).
+//! extractors) over hyper, and maud (HTML templates checked at compile time, escaping by
+//! default, no template files to ship).
 
+pub mod compare;
 pub mod error;
 pub mod generation;
+pub mod guard;
+pub mod http;
 pub mod layout;
-pub mod queries;
 pub mod replay;
 pub mod robot;
 pub mod run;
 pub mod sql;
 pub mod state;
 pub mod study;
+pub mod table;
 pub mod thumb;
 
 pub use error::{PageError, ServeError};
+pub use guard::is_loopback_host;
 pub use state::AppState;
 
 use axum::Router;
 use axum::routing::get;
+use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -54,40 +67,84 @@ pub struct ServeConfig {
 /// The default `--bind`: loopback only, so nobody else on the network can read the study.
 pub const DEFAULT_BIND: &str = "127.0.0.1:8080";
 
-/// Opens every database read-only and builds the router; what [`serve`] listens with, and
-/// what the tests drive without a socket.
+/// Opens every database read-only and builds the router, guarded as on loopback; what the
+/// tests drive without a socket.
 pub async fn app(dbs: &[PathBuf]) -> Result<Router, ServeError> {
     let state = AppState::open(dbs).await?;
     Ok(router(Arc::new(state)))
 }
 
-/// The routes over an opened state.
+/// The routes over an opened state, guarded as on loopback ([`guard::guard`]).
 pub fn router(state: Arc<AppState>) -> Router {
+    guarded(state, guard::Listening { loopback: true })
+}
+
+/// The routes over an opened state, with the guard for where the server listens.
+pub fn guarded(state: Arc<AppState>, at: guard::Listening) -> Router {
+    // What costs seconds of CPU answers only this server's own pages and direct requests.
+    let costly = Router::new()
+        .route("/sql", get(sql::page))
+        .route("/db/{d}/robot/{id}/replay/{trial}", get(replay::fragment))
+        .route_layer(axum::middleware::from_fn(guard::same_origin_only));
     Router::new()
         .route("/", get(study::page))
+        .route("/compare/{env}", get(compare::page))
+        .route("/robot", get(robot::find))
         .route("/db/{d}/run/{run}", get(run::page))
         .route("/db/{d}/run/{run}/gen/{g}", get(generation::page))
         .route("/db/{d}/robot/{id}", get(robot::page))
-        .route("/db/{d}/robot/{id}/replay/{trial}", get(replay::fragment))
-        .route("/sql", get(sql::page))
+        .route("/db/{d}/robot/{id}/genome.json", get(robot::genome))
         .route("/app.js", get(layout::script))
+        .merge(costly)
         .fallback(error::not_found)
+        .method_not_allowed_fallback(error::method_not_allowed)
         .with_state(state)
+        .layer(axum::middleware::from_fn_with_state(at, guard::guard))
+}
+
+/// The address of a `--bind` value: `IP:PORT`, `[IPv6]:PORT`, or a name (`localhost`) that
+/// resolves.
+async fn bind_address(bind: &str) -> Result<SocketAddr, ServeError> {
+    let bad = |why: &str| ServeError::BadBind {
+        bind: bind.to_string(),
+        why: why.to_string(),
+    };
+    if let Ok(a) = bind.parse::<SocketAddr>() {
+        return Ok(a);
+    }
+    let Some((host, port)) = bind.rsplit_once(':') else {
+        return Err(bad("it has no :PORT"));
+    };
+    if port.parse::<u16>().is_err() {
+        return Err(bad(&format!("{port:?} is not a port number (0-65535)")));
+    }
+    if host.eq_ignore_ascii_case("localhost") {
+        return Ok(SocketAddr::from((
+            [127, 0, 0, 1],
+            port.parse().expect("checked"),
+        )));
+    }
+    match tokio::net::lookup_host(bind).await {
+        Ok(mut addrs) => addrs
+            .next()
+            .ok_or_else(|| bad(&format!("{host} resolves to no address"))),
+        Err(e) => Err(bad(&format!("{host} does not resolve ({e})"))),
+    }
 }
 
 /// `lamarck serve`: opens the databases, listens on `cfg.bind` and serves until Ctrl-C or
 /// SIGTERM. `say` receives the lines to show the user: the address, and a warning when the
 /// address is reachable from other machines.
 pub async fn serve(cfg: ServeConfig, say: impl Fn(&str)) -> Result<(), ServeError> {
-    let app = app(&cfg.dbs).await?;
-    let listener = tokio::net::TcpListener::bind(&cfg.bind)
+    let addr = bind_address(&cfg.bind).await?;
+    sql::limit_sqlite_heap();
+    let state = Arc::new(AppState::open(&cfg.dbs).await?);
+    let listener = tokio::net::TcpListener::bind(addr)
         .await
-        .map_err(|cause| ServeError::Bind {
-            bind: cfg.bind.clone(),
-            cause,
-        })?;
+        .map_err(|cause| ServeError::Bind { addr, cause })?;
     let addr = listener.local_addr().map_err(ServeError::Serve)?;
-    if !addr.ip().is_loopback() {
+    let loopback = addr.ip().is_loopback();
+    if !loopback {
         say(&format!(
             "warning: listening on {addr}, not a loopback address: the lineage data is \
              readable by anyone who can reach this machine on port {}",
@@ -98,54 +155,9 @@ pub async fn serve(cfg: ServeConfig, say: impl Fn(&str)) -> Result<(), ServeErro
         "serving {} database(s) on http://{addr}/ (read-only; Ctrl-C stops)",
         cfg.dbs.len()
     ));
-    let app = if addr.ip().is_loopback() {
-        app.layer(axum::middleware::from_fn(loopback_host_only))
-    } else {
-        app
-    };
-    axum::serve(listener, app)
-        .with_graceful_shutdown(shutdown())
-        .await
-        .map_err(ServeError::Serve)
-}
-
-/// On a loopback address, answers only requests whose `Host` is a loopback name or address:
-/// a web page from elsewhere cannot read the study through a DNS name re-pointed at
-/// 127.0.0.1 (DNS rebinding), since its requests carry that name as their `Host`.
-async fn loopback_host_only(
-    req: axum::extract::Request,
-    next: axum::middleware::Next,
-) -> axum::response::Response {
-    use axum::response::IntoResponse;
-    let host = req
-        .headers()
-        .get(axum::http::header::HOST)
-        .and_then(|h| h.to_str().ok())
-        .unwrap_or("");
-    if is_loopback_host(host) {
-        next.run(req).await
-    } else {
-        PageError {
-            status: axum::http::StatusCode::FORBIDDEN,
-            message: format!(
-                "this server listens on loopback and answers only to localhost, 127.0.0.1 or                  [::1], not to Host {host:?} (a guard against DNS rebinding)"
-            ),
-        }
-        .into_response()
-    }
-}
-
-/// Whether a `Host` header value (with or without a port) names this machine's loopback.
-pub fn is_loopback_host(host: &str) -> bool {
-    let name = if let Some(rest) = host.strip_prefix('[') {
-        rest.split(']').next().unwrap_or("")
-    } else {
-        host.rsplit_once(':').map_or(host, |(h, _)| h)
-    };
-    name.eq_ignore_ascii_case("localhost")
-        || name
-            .parse::<std::net::IpAddr>()
-            .is_ok_and(|ip| ip.is_loopback())
+    let app = guarded(state, guard::Listening { loopback });
+    http::serve(listener, app, shutdown()).await;
+    Ok(())
 }
 
 /// Resolves on Ctrl-C or SIGTERM.
@@ -167,32 +179,5 @@ async fn shutdown() {
     tokio::select! {
         _ = ctrl_c => {},
         _ = term => {},
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::is_loopback_host;
-
-    #[test]
-    fn only_loopback_hosts_pass_the_rebinding_guard() {
-        for ok in [
-            "127.0.0.1:8080",
-            "localhost:8080",
-            "LOCALHOST",
-            "[::1]:8080",
-            "127.1.2.3",
-        ] {
-            assert!(is_loopback_host(ok), "{ok}");
-        }
-        for bad in [
-            "evil.example",
-            "evil.example:8080",
-            "192.168.1.5:8080",
-            "",
-            "[::2]:80",
-        ] {
-            assert!(!is_loopback_host(bad), "{bad}");
-        }
     }
 }

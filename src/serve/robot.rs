@@ -1,19 +1,27 @@
 //! `/db/{d}/robot/{id}`: one robot: body, fitness, before-learning fitness, seed; its ancestry
 //! back to generation 0; its children; every trial (an inherited one links the parent's trial
-//! it copies, with the fitness there and the gain here); the learning curve; and a replay of
-//! its best trial (or the one asked for with `?trial=N`).
+//! it copies, with the fitness there and the gain here); the learning curve; a replay of its
+//! best trial (or the one asked for with `?trial=N`) with pause and a step slider, also as a
+//! GIF; and a trial's genome as the JSON `lamarck evaluate --genome` reads
+//! (`/db/{d}/robot/{id}/genome.json?trial=N`). `/robot?id=ID` finds a robot by id.
 
 use super::error::{PageError, Params, Segments, parse};
 use super::layout::{self, fit, fit_opt};
-use super::queries::{self, TrialLine};
 use super::replay::best_index;
 use super::state::AppState;
+use super::table::{self, Answer, Ask, DataTable, Value, disposition};
 use super::thumb;
+use crate::episode::EpisodeSpec;
 use crate::ids::{split_robot_id, trial_index};
 use crate::learn::TrialKind;
 use crate::report::chart::{Chart, ChartLine, Dash, LinePoint, Panel, chart_svg};
+use crate::scenario::LearnerKind;
+use crate::store::{LineageStep, RobotView, TrialView};
+use crate::terrain::Terrain;
 use axum::extract::State;
-use maud::{Markup, PreEscaped, html};
+use axum::http::{StatusCode, header};
+use axum::response::{IntoResponse, Redirect, Response};
+use maud::{PreEscaped, html};
 use plotters::style::RGBColor;
 use std::sync::Arc;
 
@@ -21,7 +29,7 @@ use std::sync::Arc;
 pub fn robot_id(raw: &str) -> Result<i64, PageError> {
     let id: i64 = parse(
         "robot id",
-        raw,
+        raw.trim(),
         "a positive integer (robots.id, e.g. 268435456 for run 1, generation 0, slot 0)",
     )?;
     if split_robot_id(id).is_none() {
@@ -33,32 +41,21 @@ pub fn robot_id(raw: &str) -> Result<i64, PageError> {
     Ok(id)
 }
 
-/// `GET /db/{d}/robot/{id}?trial=N`.
-pub async fn page(
-    State(state): State<Arc<AppState>>,
-    Segments((d, id)): Segments<(String, String)>,
-    Params(q): Params,
-) -> Result<Markup, PageError> {
-    let db = state.db(&d)?;
-    let id = robot_id(&id)?;
-    let robot = queries::robot(&db.pool, id).await?.ok_or_else(|| {
+/// The robot, or a 404 naming what its id says it would be.
+async fn stored_robot(db: &super::state::Db, id: i64) -> Result<RobotView, PageError> {
+    db.store.robot(id).await?.ok_or_else(|| {
         let (run, g, slot) = split_robot_id(id).expect("checked by robot_id");
         PageError::not_found(format!(
             "{} has no robot {id} (run {run}, generation {g}, slot {slot})",
             db.path.display()
         ))
-    })?;
-    let run = db.store.run(robot.run_id).await?.ok_or_else(|| {
-        PageError::internal(format!(
-            "robot {id} names run {}, which is absent",
-            robot.run_id
-        ))
-    })?;
-    let info = state.run_info(db, &run)?;
-    let trials = queries::trials(&db.pool, id).await?;
-    let best = best_index(&trials);
-    let chosen = match q.get("trial") {
-        None => best,
+    })
+}
+
+/// The trial index asked for with `trial=` (an index the robot has), or its best.
+fn chosen_trial(q: &Params, id: i64, trials: &[TrialView]) -> Result<Option<u32>, PageError> {
+    match q.get("trial") {
+        None => Ok(best_index(trials)),
         Some(raw) => {
             let n: u32 = parse("trial", raw, "a trial index (trials.idx)")?;
             if !trials.iter().any(|t| t.idx == n) {
@@ -67,15 +64,92 @@ pub async fn page(
                     trials.len().saturating_sub(1)
                 )));
             }
-            Some(n)
+            Ok(Some(n))
         }
+    }
+}
+
+/// `GET /robot?id=ID[&db=D]`: the header's robot box. Redirects to the robot's page in the
+/// database that has it; lists them when several do (run ids repeat across databases).
+pub async fn find(State(state): State<Arc<AppState>>, q: Params) -> Result<Response, PageError> {
+    let raw = q.get("id").unwrap_or_default();
+    let id = robot_id(raw)?;
+    let dbs: Vec<&super::state::Db> = match q.get("db") {
+        Some(d) => vec![state.db(d)?],
+        None => state.dbs.iter().collect(),
     };
+    let mut found = Vec::new();
+    for db in dbs {
+        if db.store.robot(id).await?.is_some() {
+            found.push(db);
+        }
+    }
+    match found.as_slice() {
+        [] => {
+            let (run, g, slot) = split_robot_id(id).expect("checked by robot_id");
+            Err(PageError::not_found(format!(
+                "no database of this server has robot {id} (run {run}, generation {g}, slot {slot})"
+            )))
+        }
+        [db] => Ok(Redirect::to(&format!("/db/{}/robot/{id}", db.index)).into_response()),
+        several => {
+            let body = html! {
+                h1 { "Robot " (id) }
+                p { "Several databases have a robot " (id) " (run ids repeat across databases):" }
+                ul {
+                    @for db in several {
+                        li { a href=(format!("/db/{}/robot/{id}", db.index)) { (db.index) " = " (db.path.display()) } }
+                    }
+                }
+            };
+            Ok(layout::page(&format!("Robot {id}"), body, false).into_response())
+        }
+    }
+}
+
+/// `GET /db/{d}/robot/{id}?trial=N` (and `format=csv|json` with `table=trials|ancestry|
+/// children`, `figure=learning`).
+pub async fn page(
+    State(state): State<Arc<AppState>>,
+    Segments((d, id)): Segments<(String, String)>,
+    q: Params,
+) -> Result<Response, PageError> {
+    let ask = Ask::of(&q)?;
+    let db = state.db(&d)?;
+    let id = robot_id(&id)?;
+    let robot = stored_robot(db, id).await?;
+    let run = db.store.run(robot.run_id).await?.ok_or_else(|| {
+        PageError::internal(format!(
+            "robot {id} names run {}, which is absent",
+            robot.run_id
+        ))
+    })?;
+    let info = state.run_info(db, &run)?;
+    let trials = db.store.trial_views(id).await?;
+    let best = best_index(&trials);
+    let chosen = chosen_trial(&q, id, &trials)?;
     let ancestry = db.store.lineage(id).await?;
-    let children = queries::children(&db.pool, id).await?;
+    let chain = ancestry
+        .iter()
+        .map(|s| db.store.decode_body(s.robot_id, &s.body))
+        .collect::<Result<Vec<_>, _>>()?;
+    let children = db.store.children(id).await?;
+    let generation = db.store.generation(robot.run_id, robot.generation).await?;
     let d = db.index;
     let base = format!("/db/{d}/run/{}", robot.run_id);
+    let here = format!("/db/{d}/robot/{id}");
     let title = format!("Robot {id}");
     let curve = chart_svg(&learning_chart(&trials))?;
+    let evaluate = generation.as_ref().and_then(|g| {
+        let spec = info.scenario.episode_spec(&info.condition, g.goal);
+        let terrain = db.store.terrain(g).ok()?;
+        Some(evaluate_command(
+            &robot,
+            &spec,
+            &terrain,
+            info.condition.learner,
+        ))
+    });
     let body = html! {
         h1 { (title) }
         p {
@@ -86,7 +160,7 @@ pub async fn page(
         div style="display:flex;gap:1.5em;align-items:flex-start" {
             div { (thumb::body(&robot.body, 28)) }
             table {
-                tr { th.l { "body" } td.l { code { (robot.body) } } }
+                tr { th.l { "body" } td.l { code { (robot.body_text) } } }
                 tr { th.l { "fitness" } td { (fit(robot.fitness)) } }
                 tr { th.l { "before learning" } td { (fit_opt(robot.before)) } }
                 tr { th.l { "seed" } td { (robot.seed) } }
@@ -104,27 +178,33 @@ pub async fn page(
             Some(n) => {
                 p.muted {
                     "Trial " (n) @if Some(n) == best { " (its best, the one its fitness is)" }
-                    "; any other: the replay links in the trials table."
+                    "; any other: the replay links in the trials table. "
+                    a href=(format!("{here}/replay/{n}.gif")) download { "GIF" }
+                    " · "
+                    a href=(format!("{here}/genome.json?trial={n}")) download { "genome (JSON)" }
                 }
-                div #replay data-src=(format!("/db/{d}/robot/{id}/replay/{n}")) {
+                div #replay data-src=(format!("{here}/replay/{n}")) {
                     p.muted { "Re-simulating trial " (n) "… (needs JavaScript; or open "
-                        a href=(format!("/db/{d}/robot/{id}/replay/{n}")) { "the replay alone" } ")" }
+                        a href=(format!("{here}/replay/{n}")) { "the replay alone" } ")" }
+                }
+                @if let Some(cmd) = &evaluate {
+                    p.muted { "To score this genome yourself: " code { (cmd.line(n)) } " " (cmd.note) }
                 }
             }
             None => p.muted { "No trial stored." },
         }
-        h2 { "Ancestry back to generation 0" }
+        h2 { "Ancestry back to generation 0 " (table::links(&here, "ancestry")) }
         div.chain {
-            @for step in ancestry.iter().rev() {
+            @for (step, body) in ancestry.iter().zip(&chain).rev() {
                 div class=(if step.robot_id == id { "card parent" } else { "card" }) {
-                    a href=(format!("/db/{d}/robot/{}", step.robot_id)) { (thumb::body(&step.body, 10)) }
+                    a href=(format!("/db/{d}/robot/{}", step.robot_id)) { (thumb::body(body, 10)) }
                     div { "gen " (step.generation) }
                     div { a href=(format!("/db/{d}/robot/{}", step.robot_id)) { (step.robot_id) } }
                     div { (fit(step.fitness)) }
                 }
             }
         }
-        h2 { "Children (" (children.len()) ")" }
+        h2 { "Children (" (children.len()) ") " (table::links(&here, "children")) }
         @if children.is_empty() { p.muted { "None stored." } }
         div.chain {
             @for c in &children {
@@ -135,13 +215,13 @@ pub async fn page(
                 }
             }
         }
-        h2 { "Learning curve" }
-        div.chart { (PreEscaped(curve)) }
-        h2 { "Trials" }
+        h2 { "Learning curve " (table::figure_link(&here, "learning")) }
+        div.chart { (PreEscaped(&curve)) }
+        h2 { "Trials " (table::links(&here, "trials")) }
         table {
             tr {
                 th { "trial" } th.l { "kind" } th { "fitness" } th.l { "copies" }
-                th { "fitness there" } th { "gain here" } th.l { "replay" }
+                th { "fitness there" } th { "gain here" } th.l { "replay" } th.l { "genome" }
             }
             @for t in &trials {
                 tr id=(format!("trial-{}", t.idx)) {
@@ -158,18 +238,179 @@ pub async fn page(
                     }
                     td { (fit_opt(t.source_fitness)) }
                     td { (fit_opt(t.source_fitness.map(|s| t.fitness - s))) }
-                    td.l { a href=(format!("/db/{d}/robot/{id}?trial={}#replay", t.idx)) { "replay" } }
+                    td.l { a href=(format!("{here}?trial={}#replay", t.idx)) { "replay" } }
+                    td.l { a href=(format!("{here}/genome.json?trial={}", t.idx)) download { "JSON" } }
                 }
             }
         }
     };
-    Ok(layout::page(&title, body, false))
+    Answer {
+        title,
+        body,
+        live: false,
+        tables: vec![
+            trials_table(&trials),
+            ancestry_table(&ancestry),
+            super::generation::robots_table(&children).renamed("children"),
+        ],
+        figures: vec![("learning".into(), curve)],
+        stem: format!("db{d}-robot{id}"),
+    }
+    .respond(&ask)
+}
+
+/// How a trial's genome is evaluated with `lamarck evaluate`, and whether that gives the
+/// stored fitness.
+struct Evaluate {
+    /// The command up to `--genome`.
+    head: String,
+    /// The robot (for the genome file's name).
+    robot: i64,
+    /// Whether it reproduces the stored fitness, and why not when it does not.
+    note: &'static str,
+}
+
+impl Evaluate {
+    fn line(&self, trial: u32) -> String {
+        format!("{} --genome {}", self.head, genome_file(self.robot, trial))
+    }
+}
+
+/// The genome download's file name.
+fn genome_file(robot: i64, trial: u32) -> String {
+    format!("robot-{robot}-trial-{trial}.json")
+}
+
+/// The `lamarck evaluate` line of the robot's body in its generation's episode.
+fn evaluate_command(
+    robot: &RobotView,
+    spec: &EpisodeSpec,
+    terrain: &Terrain,
+    learner: LearnerKind,
+) -> Evaluate {
+    let cli = EpisodeSpec {
+        steps: spec.steps,
+        goal: spec.goal,
+        sensor: spec.sensor,
+        ..EpisodeSpec::default()
+    };
+    let mut head = format!(
+        "lamarck evaluate --body {} --goal {} --steps {}",
+        robot.body_text,
+        thumb::goal_name(spec.goal),
+        spec.steps
+    );
+    if spec.sensor {
+        head.push_str(" --sensor");
+    }
+    let note = if learner == LearnerKind::Rl {
+        "(an RL trial learns during its episode, so this scores the genome without that learning)"
+    } else if !matches!(terrain, Terrain::Flat) {
+        "(this generation's rugged profile is its own, not one that --terrain rugged --seed draws, so the fitness differs)"
+    } else if cli != *spec {
+        "(this scenario changes episode settings `evaluate` does not take, so the fitness may differ)"
+    } else {
+        "gives the stored fitness."
+    };
+    Evaluate {
+        head,
+        robot: robot.id,
+        note,
+    }
+}
+
+/// `GET /db/{d}/robot/{id}/genome.json?trial=N`: the genome trial N (default: the best)
+/// evaluated, as the JSON array `lamarck evaluate --genome FILE` reads (full precision).
+pub async fn genome(
+    State(state): State<Arc<AppState>>,
+    Segments((d, id)): Segments<(String, String)>,
+    q: Params,
+) -> Result<Response, PageError> {
+    let db = state.db(&d)?;
+    let id = robot_id(&id)?;
+    stored_robot(db, id).await?;
+    let trials = db.store.trial_views(id).await?;
+    let n = chosen_trial(&q, id, &trials)?
+        .ok_or_else(|| PageError::not_found(format!("robot {id} has no trials stored")))?;
+    let genome = db
+        .store
+        .trial_genome(id, n)
+        .await?
+        .ok_or_else(|| PageError::not_found(format!("robot {id} has no trial {n}")))?;
+    let text = serde_json::to_string(&genome)
+        .map_err(|e| PageError::internal(format!("the genome is not JSON: {e}")))?;
+    let mut res = (
+        StatusCode::OK,
+        [(header::CONTENT_TYPE, "application/json")],
+        format!("{text}\n"),
+    )
+        .into_response();
+    disposition(&mut res, "attachment", &genome_file(id, n));
+    Ok(res)
+}
+
+fn trials_table(trials: &[TrialView]) -> DataTable {
+    let mut t = DataTable::new(
+        "trials",
+        &[
+            "trial",
+            "kind",
+            "fitness",
+            "source_trial_id",
+            "source_robot",
+            "source_fitness",
+            "gain",
+        ],
+    );
+    for x in trials {
+        t.push(vec![
+            Value::Int(i64::from(x.idx)),
+            Value::text(x.kind.as_str()),
+            Value::Real(x.fitness),
+            Value::int(x.source_trial_id),
+            Value::int(x.source_trial_id.map(|s| s >> crate::ids::TRIAL_BITS)),
+            Value::real(x.source_fitness),
+            Value::real(x.source_fitness.map(|s| x.fitness - s)),
+        ]);
+    }
+    t
+}
+
+fn ancestry_table(steps: &[LineageStep]) -> DataTable {
+    let mut t = DataTable::new(
+        "ancestry",
+        &[
+            "depth",
+            "robot",
+            "generation",
+            "slot",
+            "body",
+            "fitness",
+            "before_fitness",
+            "inherited_trials",
+            "inherited_improved",
+        ],
+    );
+    for (depth, s) in steps.iter().enumerate() {
+        t.push(vec![
+            Value::Int(depth as i64),
+            Value::Int(s.robot_id),
+            Value::Int(i64::from(s.generation)),
+            Value::Int(i64::from(s.slot)),
+            Value::text(&s.body),
+            Value::Real(s.fitness),
+            Value::real(s.before_fitness),
+            Value::Int(i64::from(s.inherited_trials)),
+            Value::Int(i64::from(s.inherited_improved)),
+        ]);
+    }
+    t
 }
 
 /// Fitness by trial index: every trial joined up, inherited trials marked on their own
 /// line, and the best so far.
-fn learning_chart(trials: &[TrialLine]) -> Chart {
-    let point = |t: &TrialLine, y: f64| LinePoint {
+fn learning_chart(trials: &[TrialView]) -> Chart {
+    let point = |t: &TrialView, y: f64| LinePoint {
         x: t.idx as f64,
         y,
         lo: y,

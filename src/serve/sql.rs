@@ -1,39 +1,78 @@
-//! `/sql?db=D&q=SELECT…`: one read-only SELECT against one database, shown as a table.
+//! `/sql?db=D&q=SELECT…`: one read-only SELECT against one database, shown as a table (and
+//! downloadable as CSV or JSON: `&format=csv`).
 //!
-//! Four locks, each enough for what it guards:
+//! Each lock is enough for what it guards:
 //! - the connection is opened with SQLite's read-only flag, so nothing can be written;
 //! - [`single_select`] accepts exactly one statement that starts with `SELECT` or `WITH`
 //!   (a second statement after a `;` is refused, so nothing rides along);
 //! - an authorizer ([`lock_down`], `sqlite3_set_authorizer`) lets the statement read tables
 //!   and call functions, and denies everything else SQLite would do for it: `ATTACH`,
 //!   `PRAGMA`, writes, transactions, and the `load_extension` function;
-//! - a progress handler stops a query after [`TIME_LIMIT`], and at most [`ROW_LIMIT`] rows
-//!   are read.
+//! - what one query can make is capped: no value longer than [`VALUE_LIMIT`] bytes (SQLite's
+//!   length limit, so `zeroblob(1000000000)` fails at once instead of allocating a
+//!   gigabyte), all of SQLite's memory in the server under [`HEAP_LIMIT`] (what many capped
+//!   values in one statement could otherwise add up to), at most [`ROW_LIMIT`] rows read, a
+//!   BLOB shown as its size without its bytes being copied out, and a progress handler
+//!   stopping the query after [`TIME_LIMIT`] (every expression now ends quickly, so the
+//!   handler gets its turn);
+//! - at most [`AT_ONCE`] queries run at a time, across all databases; another waits up to
+//!   [`QUEUE_WAIT`] and then gets a 503, so a burst of requests cannot stack up queries.
+//!
+//! The query runs on the blocking thread pool through SQLite's C API on a connection of the
+//! store's locked-down side pool ([`crate::store::Store::side_pool`]): a cell is read as
+//! what it is (a BLOB by `sqlite3_column_bytes` alone), where sqlx would copy every value.
 
 use super::error::{PageError, Params};
 use super::layout;
-use super::state::AppState;
+use super::state::{AppState, Db};
+use super::table::{self, Ask, DataTable, Value, blob_text};
+use crate::ids::{TRIAL_BITS, split_robot_id, trial_index};
 use axum::extract::State;
+use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
-use futures_util::TryStreamExt;
+use libsqlite3_sys as ffi;
 use maud::{Markup, html};
-use sqlx::sqlite::{SqliteConnection, SqliteRow, SqliteValueRef};
-use sqlx::{Column, Executor, Row, TypeInfo, Value, ValueRef};
+use sqlx::sqlite::SqliteConnection;
 use std::ffi::{CStr, c_char, c_int, c_void};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-/// Rows shown at most.
+/// Rows shown on the page at most.
 pub const ROW_LIMIT: usize = 1000;
+
+/// Rows a CSV or JSON download holds at most.
+pub const DOWNLOAD_ROW_LIMIT: usize = 100_000;
+
+/// Bytes of cell text a download holds at most (then it ends, marked truncated).
+pub const DOWNLOAD_BYTES: usize = 32 << 20;
 
 /// A query running longer is interrupted.
 pub const TIME_LIMIT: Duration = Duration::from_secs(3);
 
-/// Longest statement accepted, bytes.
-const MAX_SQL: usize = 20_000;
+/// The longest string or BLOB a query may make, bytes (`SQLITE_LIMIT_LENGTH`): far above
+/// any stored value (a genome is 2 568 bytes, a scenario a few kB), far below what would
+/// strain the machine.
+pub const VALUE_LIMIT: usize = 4 << 20;
 
-/// Characters of a text cell shown.
+/// All of SQLite's heap in the server process at most, bytes (`sqlite3_hard_heap_limit64`):
+/// one statement can hold many values of [`VALUE_LIMIT`] bytes at once (one per constant
+/// expression), and this is what bounds their sum. The page queries need a few MB.
+pub const HEAP_LIMIT: i64 = 160 << 20;
+
+/// Queries run at once at most, across all databases.
+pub const AT_ONCE: usize = 2;
+
+/// How long a query waits for its turn before it is refused with a 503.
+pub const QUEUE_WAIT: Duration = Duration::from_secs(2);
+
+/// Longest statement accepted, bytes.
+pub const MAX_SQL: usize = 20_000;
+
+/// Characters of a text cell shown on the page.
 const MAX_CELL: usize = 300;
+
+/// Columns a result may have at most (`SQLITE_LIMIT_COLUMN`; the widest table has 11).
+const MAX_COLUMNS: c_int = 100;
 
 /// The README's example queries (docs/schema.md has more), one click away.
 pub const EXAMPLES: &[(&str, &str)] = &[
@@ -206,14 +245,18 @@ unsafe extern "C" fn authorize(
     }
 }
 
-/// Installs the authorizer on a new connection of the SQL page's pool.
+/// Locks down a new connection of the SQL page's pool: the authorizer, and the limits on
+/// the length of a value, of the statement and on the columns of a result.
 pub async fn lock_down(conn: &mut SqliteConnection) -> Result<(), sqlx::Error> {
     let mut handle = conn.lock_handle().await?;
     let db = handle.as_raw_handle().as_ptr();
-    // SAFETY: `db` is this connection's open handle, held locked for the call; the
+    // SAFETY: `db` is this connection's open handle, held locked for the calls; the
     // callback is a plain function without user data, valid for the program's life.
     let rc = unsafe {
-        libsqlite3_sys::sqlite3_set_authorizer(db, Some(authorize), std::ptr::null_mut())
+        ffi::sqlite3_limit(db, ffi::SQLITE_LIMIT_LENGTH, VALUE_LIMIT as c_int);
+        ffi::sqlite3_limit(db, ffi::SQLITE_LIMIT_SQL_LENGTH, MAX_SQL as c_int);
+        ffi::sqlite3_limit(db, ffi::SQLITE_LIMIT_COLUMN, MAX_COLUMNS);
+        ffi::sqlite3_set_authorizer(db, Some(authorize), std::ptr::null_mut())
     };
     if rc != SQLITE_OK {
         return Err(sqlx::Error::Protocol(format!(
@@ -223,134 +266,349 @@ pub async fn lock_down(conn: &mut SqliteConnection) -> Result<(), sqlx::Error> {
     Ok(())
 }
 
+/// Caps SQLite's heap in this process at [`HEAP_LIMIT`] (with a soft limit at half of it,
+/// where SQLite starts recycling cached pages). Process-wide, so `lamarck serve` sets it for
+/// its own process; an allocation beyond it fails the statement that asked ("out of
+/// memory"), which then frees what it held.
+pub fn limit_sqlite_heap() {
+    // SAFETY: plain setters of SQLite's global memory limits, callable at any time.
+    unsafe {
+        ffi::sqlite3_soft_heap_limit64(HEAP_LIMIT / 2);
+        ffi::sqlite3_hard_heap_limit64(HEAP_LIMIT);
+    }
+}
+
+/// What a query may return: rows, characters per text cell, bytes of text in all.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Limits {
+    /// Rows at most.
+    pub rows: usize,
+    /// Characters of a text cell kept (the rest is summarised).
+    pub chars: usize,
+    /// Bytes of text in all (then the result ends, marked truncated).
+    pub bytes: usize,
+}
+
+impl Limits {
+    /// The page's: [`ROW_LIMIT`] rows of cells cut to [`MAX_CELL`] characters.
+    pub const PAGE: Limits = Limits {
+        rows: ROW_LIMIT,
+        chars: MAX_CELL,
+        bytes: ROW_LIMIT * 100 * (MAX_CELL + 40),
+    };
+    /// A download's: [`DOWNLOAD_ROW_LIMIT`] rows of whole cells, [`DOWNLOAD_BYTES`] in all.
+    pub const DOWNLOAD: Limits = Limits {
+        rows: DOWNLOAD_ROW_LIMIT,
+        chars: usize::MAX,
+        bytes: DOWNLOAD_BYTES,
+    };
+}
+
 /// A query's result.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Table {
-    /// Column names.
-    pub columns: Vec<String>,
-    /// Cells as display text.
-    pub rows: Vec<Vec<String>>,
-    /// More rows existed than [`ROW_LIMIT`].
-    pub truncated: bool,
+pub struct SqlResult {
+    /// The rows (as a data table named `result`).
+    pub table: DataTable,
     /// Wall time of the query.
     pub elapsed: Duration,
 }
 
-/// Runs one checked SELECT on the locked pool of database `db` with the row and time limits.
-pub async fn run_select(state: &AppState, db: usize, sql: &str) -> Result<Table, PageError> {
-    let sql = single_select(sql).map_err(PageError::bad_request)?;
-    let db = state
-        .dbs
-        .get(db)
-        .ok_or_else(|| PageError::not_found(format!("there is no database {db}")))?;
-    let mut conn = db.sql.acquire().await?;
-    let start = Instant::now();
-    let deadline = start + TIME_LIMIT;
-    conn.lock_handle()
-        .await?
-        .set_progress_handler(1000, move || Instant::now() < deadline);
-    let result = collect(&mut conn, sql).await;
-    conn.lock_handle().await?.remove_progress_handler();
-    let elapsed = start.elapsed();
-    let (columns, rows, truncated) = result.map_err(|e| {
-        let msg = e.to_string();
-        if msg.contains("interrupted") {
-            PageError::bad_request(format!(
+/// Why a query failed, as SQLite said it.
+#[derive(Debug, Clone, PartialEq)]
+enum Failure {
+    /// The progress handler stopped it at [`TIME_LIMIT`].
+    Interrupted,
+    /// A value would have exceeded [`VALUE_LIMIT`].
+    TooBig,
+    /// SQLite's heap reached [`HEAP_LIMIT`].
+    NoMemory,
+    /// The authorizer or the read-only check refused it.
+    Denied(String),
+    /// Anything else (a syntax error, an unknown column, …).
+    Sqlite(String),
+}
+
+impl Failure {
+    fn message(&self) -> String {
+        match self {
+            Failure::Interrupted => format!(
                 "the query ran longer than {} s and was stopped; add a LIMIT or a WHERE that \
                  uses an index (docs/schema.md lists them)",
                 TIME_LIMIT.as_secs()
-            ))
-        } else if msg.contains("not authorized") || msg.contains("prohibited") {
-            PageError::bad_request(format!(
-                "not allowed here: {msg}; the SQL page reads only (no ATTACH, PRAGMA, \
+            ),
+            Failure::TooBig => format!(
+                "the query made a string or BLOB longer than {} MB, the most a value may be \
+                 here; stored values are far smaller (a genome is 2 568 bytes)",
+                VALUE_LIMIT >> 20
+            ),
+            Failure::NoMemory => format!(
+                "the query needed more memory than the SQL page allows ({} MB for all of \
+                 SQLite in this server) and was stopped",
+                HEAP_LIMIT >> 20
+            ),
+            Failure::Denied(m) => format!(
+                "not allowed here: {m}; the SQL page reads only (no ATTACH, PRAGMA, \
                  load_extension or writes)"
-            ))
-        } else {
-            PageError::bad_request(format!("SQLite: {msg}"))
+            ),
+            Failure::Sqlite(m) => format!("SQLite: {m}"),
         }
-    })?;
-    Ok(Table {
-        columns,
-        rows,
-        truncated,
-        elapsed,
-    })
+    }
 }
 
-type Collected = (Vec<String>, Vec<Vec<String>>, bool);
+/// Runs one checked SELECT on database `db`'s locked-down pool within `limits`, waiting
+/// for its turn among the [`AT_ONCE`] queries that may run.
+pub async fn run_select(
+    state: &AppState,
+    db: &Db,
+    sql: &str,
+    limits: Limits,
+) -> Result<SqlResult, PageError> {
+    let sql = single_select(sql)
+        .map_err(PageError::bad_request)?
+        .to_string();
+    let permit = tokio::time::timeout(QUEUE_WAIT, state.sql_turns.clone().acquire_owned())
+        .await
+        .map_err(|_| PageError {
+            status: StatusCode::SERVICE_UNAVAILABLE,
+            message: format!(
+                "{AT_ONCE} SQL queries are running already and none finished within {} s; \
+                 try again in a few seconds",
+                QUEUE_WAIT.as_secs()
+            ),
+        })?
+        .expect("the semaphore is never closed");
+    let mut conn = db.sql.acquire().await.map_err(|e| {
+        PageError::internal(format!(
+            "{}: opening a read-only connection: {e}",
+            db.path.display()
+        ))
+    })?;
+    let rt = tokio::runtime::Handle::current();
+    let started = Instant::now();
+    let outcome = tokio::task::spawn_blocking(move || {
+        let _permit = permit;
+        let mut handle = rt.block_on(conn.lock_handle())?;
+        let deadline = started + TIME_LIMIT;
+        handle.set_progress_handler(100, move || Instant::now() < deadline);
+        let raw = handle.as_raw_handle().as_ptr();
+        // SAFETY: the handle is locked for this thread (sqlx's worker makes no call on it
+        // meanwhile) and stays open for the call.
+        let result = unsafe { execute(raw, &sql, limits) };
+        handle.remove_progress_handler();
+        drop(handle);
+        drop(conn);
+        Ok::<_, sqlx::Error>(result)
+    })
+    .await
+    .map_err(|e| PageError::internal(format!("the query's task failed: {e}")))?
+    .map_err(|e| PageError::internal(format!("reading the database: {e}")))?;
+    let elapsed = started.elapsed();
+    match outcome {
+        Ok(table) => Ok(SqlResult { table, elapsed }),
+        Err(f) => Err(PageError::bad_request(f.message())),
+    }
+}
 
-async fn collect(conn: &mut SqliteConnection, sql: &str) -> Result<Collected, sqlx::Error> {
-    let mut columns: Vec<String> = Vec::new();
-    let mut rows = Vec::new();
-    let mut truncated = false;
-    {
-        let mut stream = conn.fetch(sqlx::raw_sql(sqlx::AssertSqlSafe(sql.to_string())));
-        while let Some(row) = stream.try_next().await? {
-            if columns.is_empty() {
-                columns = row.columns().iter().map(|c| c.name().to_string()).collect();
+/// Finalizes a prepared statement when dropped.
+struct Statement(*mut ffi::sqlite3_stmt);
+
+impl Drop for Statement {
+    fn drop(&mut self) {
+        // SAFETY: the statement was prepared on a connection still open, and is finalized once.
+        unsafe {
+            ffi::sqlite3_finalize(self.0);
+        }
+    }
+}
+
+/// SQLite's message for the connection's last error.
+///
+/// # Safety
+/// `db` must be an open connection handle.
+unsafe fn errmsg(db: *mut ffi::sqlite3) -> String {
+    // SAFETY: sqlite3_errmsg returns a NUL-terminated string owned by the connection.
+    unsafe { CStr::from_ptr(ffi::sqlite3_errmsg(db)) }
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// Classifies a failed prepare or step.
+///
+/// # Safety
+/// `db` must be an open connection handle.
+unsafe fn failure(db: *mut ffi::sqlite3, rc: c_int) -> Failure {
+    // SAFETY: the caller's.
+    let msg = unsafe { errmsg(db) };
+    match rc & 0xff {
+        ffi::SQLITE_INTERRUPT => Failure::Interrupted,
+        ffi::SQLITE_TOOBIG => Failure::TooBig,
+        ffi::SQLITE_NOMEM => Failure::NoMemory,
+        ffi::SQLITE_AUTH => Failure::Denied(msg),
+        _ if msg.contains("not authorized") || msg.contains("prohibited") => Failure::Denied(msg),
+        _ => Failure::Sqlite(msg),
+    }
+}
+
+/// Prepares `sql` and steps through its rows within `limits`.
+///
+/// # Safety
+/// `db` must be an open connection handle that no other thread uses during the call.
+unsafe fn execute(db: *mut ffi::sqlite3, sql: &str, limits: Limits) -> Result<DataTable, Failure> {
+    let mut raw: *mut ffi::sqlite3_stmt = std::ptr::null_mut();
+    let mut tail: *const c_char = std::ptr::null();
+    let len = c_int::try_from(sql.len()).map_err(|_| Failure::TooBig)?;
+    // SAFETY: `sql` is valid for `len` bytes; SQLite writes the statement and tail pointers.
+    let rc = unsafe { ffi::sqlite3_prepare_v2(db, sql.as_ptr().cast(), len, &mut raw, &mut tail) };
+    if rc != SQLITE_OK {
+        // SAFETY: the caller's.
+        return Err(unsafe { failure(db, rc) });
+    }
+    if raw.is_null() {
+        return Err(Failure::Sqlite("the statement is empty".into()));
+    }
+    let stmt = Statement(raw);
+    // SAFETY: `stmt` is a prepared statement of `db`, alive until `stmt` drops.
+    unsafe {
+        if ffi::sqlite3_stmt_readonly(stmt.0) == 0 {
+            return Err(Failure::Denied("the statement would write".into()));
+        }
+        let n = ffi::sqlite3_column_count(stmt.0);
+        let columns: Vec<String> = (0..n)
+            .map(|i| {
+                let p = ffi::sqlite3_column_name(stmt.0, i);
+                if p.is_null() {
+                    format!("column {i}")
+                } else {
+                    CStr::from_ptr(p).to_string_lossy().into_owned()
+                }
+            })
+            .collect();
+        let mut table = DataTable {
+            name: "result".into(),
+            columns,
+            rows: Vec::new(),
+            truncated: false,
+        };
+        let mut bytes = 0usize;
+        loop {
+            match ffi::sqlite3_step(stmt.0) {
+                ffi::SQLITE_ROW => {}
+                ffi::SQLITE_DONE => break,
+                rc => return Err(failure(db, rc)),
             }
-            if rows.len() == ROW_LIMIT {
-                truncated = true;
+            if table.rows.len() == limits.rows || bytes > limits.bytes {
+                table.truncated = true;
                 break;
             }
-            rows.push(cells(&row));
+            let row: Vec<Value> = (0..n)
+                .map(|i| cell(stmt.0, i, limits.chars, &mut bytes))
+                .collect();
+            table.rows.push(row);
         }
+        Ok(table)
     }
-    if columns.is_empty() {
-        // No row: the statement still names its columns.
-        let described = conn
-            .describe(sqlx::SqlSafeStr::into_sql_str(sqlx::AssertSqlSafe(
-                sql.to_string(),
-            )))
-            .await;
-        if let Ok(d) = described {
-            columns = d.columns().iter().map(|c| c.name().to_string()).collect();
-        }
-    }
-    Ok((columns, rows, truncated))
 }
 
-fn cells(row: &SqliteRow) -> Vec<String> {
-    (0..row.len())
-        .map(|i| match row.try_get_raw(i) {
-            Ok(v) => cell(v),
-            Err(e) => format!("({e})"),
-        })
-        .collect()
-}
-
-fn cell(v: SqliteValueRef<'_>) -> String {
-    if v.is_null() {
-        return "NULL".into();
-    }
-    let owned = ValueRef::to_owned(&v);
-    match owned.type_info().name() {
-        "INTEGER" => owned
-            .try_decode::<i64>()
-            .map_or_else(|e| e.to_string(), |x| x.to_string()),
-        "REAL" => owned
-            .try_decode::<f64>()
-            .map_or_else(|e| e.to_string(), |x| format!("{x}")),
-        "BLOB" => owned
-            .try_decode::<Vec<u8>>()
-            .map_or_else(|e| e.to_string(), |b| format!("BLOB, {} bytes", b.len())),
-        _ => {
-            let s = owned
-                .try_decode::<String>()
-                .unwrap_or_else(|e| e.to_string());
-            if s.chars().count() > MAX_CELL {
-                let cut: String = s.chars().take(MAX_CELL).collect();
-                format!("{cut}… ({} characters)", s.chars().count())
-            } else {
-                s
+/// Column `i` of the current row: a BLOB by its size only (its bytes stay in SQLite), text
+/// cut to `chars` characters (with the count of the rest said), adding to `bytes` what it
+/// keeps.
+///
+/// # Safety
+/// `stmt` must be a statement whose last step returned a row.
+unsafe fn cell(stmt: *mut ffi::sqlite3_stmt, i: c_int, chars: usize, bytes: &mut usize) -> Value {
+    // SAFETY: the caller's; the text pointer is valid until the next step or conversion.
+    unsafe {
+        match ffi::sqlite3_column_type(stmt, i) {
+            ffi::SQLITE_INTEGER => Value::Int(ffi::sqlite3_column_int64(stmt, i)),
+            ffi::SQLITE_FLOAT => Value::Real(ffi::sqlite3_column_double(stmt, i)),
+            ffi::SQLITE_BLOB => Value::Blob(ffi::sqlite3_column_bytes(stmt, i).max(0) as usize),
+            ffi::SQLITE_TEXT => {
+                let p = ffi::sqlite3_column_text(stmt, i);
+                let n = ffi::sqlite3_column_bytes(stmt, i).max(0) as usize;
+                if p.is_null() {
+                    return Value::Text(String::new());
+                }
+                let text = std::slice::from_raw_parts(p, n);
+                let shown = shorten(text, chars);
+                *bytes += shown.len() + 8;
+                Value::Text(shown)
+            }
+            _ => {
+                *bytes += 8;
+                Value::Null
             }
         }
     }
 }
 
-/// `GET /sql?db=D&q=…`: the form, the examples, and the result (or a 400 that says why not).
-pub async fn page(State(state): State<Arc<AppState>>, Params(q): Params) -> Response {
-    let db: usize = match q.get("db").map(|raw| {
+/// UTF-8 `text` cut to `chars` characters, saying how many it has when cut.
+fn shorten(text: &[u8], chars: usize) -> String {
+    let starts = |b: &&u8| (**b & 0xc0) != 0x80;
+    let cut = text
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| starts(b))
+        .nth(chars)
+        .map(|(i, _)| i);
+    match cut {
+        None => String::from_utf8_lossy(text).into_owned(),
+        Some(at) => format!(
+            "{}… ({} characters)",
+            String::from_utf8_lossy(&text[..at]),
+            text.iter().filter(starts).count()
+        ),
+    }
+}
+
+/// Where an integer in a result links to, by its column's name: robots (`robot`,
+/// `robot_id`, `parent_id`, …), runs (`run`, `run_id`), trials (`source_trial_id`,
+/// `trial_id`), a generation (`generation` when the row also has a run), and `id` by its
+/// value (a run below 2^28, a robot below 2^42, else a trial; see [`crate::ids`]).
+fn id_link(d: usize, columns: &[String], row: &[Value], i: usize) -> Option<String> {
+    let Value::Int(v) = row[i] else { return None };
+    let robot = |id: i64| split_robot_id(id).map(|_| format!("/db/{d}/robot/{id}"));
+    let trial = |id: i64| {
+        let r = id >> TRIAL_BITS;
+        split_robot_id(r).map(|_| format!("/db/{d}/robot/{r}#trial-{}", trial_index(id)))
+    };
+    let run = |id: i64| (id > 0).then(|| format!("/db/{d}/run/{id}"));
+    match columns[i].to_ascii_lowercase().as_str() {
+        "robot" | "robot_id" | "parent" | "parent_id" | "child" | "child_id" | "best_robot" => {
+            robot(v)
+        }
+        "run" | "run_id" => run(v),
+        "trial_id" | "source_trial_id" | "genome_of" | "source" => trial(v),
+        "generation" | "gen" if v >= 0 => {
+            let r = columns.iter().zip(row).find_map(|(c, x)| match x {
+                Value::Int(r) if matches!(c.to_ascii_lowercase().as_str(), "run" | "run_id") => {
+                    Some(*r)
+                }
+                _ => None,
+            })?;
+            (r > 0).then(|| format!("/db/{d}/run/{r}/gen/{v}"))
+        }
+        "id" if v > 0 && v < 1 << 28 => run(v),
+        "id" if v < 1 << 42 => robot(v),
+        "id" => trial(v),
+        _ => None,
+    }
+}
+
+/// A result cell as the page shows it.
+fn shown(v: &Value) -> String {
+    match v {
+        Value::Null => "NULL".into(),
+        Value::Int(i) => i.to_string(),
+        Value::Real(x) => format!("{x}"),
+        Value::Text(s) => s.clone(),
+        Value::Blob(n) => blob_text(*n),
+    }
+}
+
+/// `GET /sql?db=D&q=…`: the form, the examples, and the result (or a 4xx/503 that says why
+/// not); `&format=csv|json` downloads the result.
+pub async fn page(State(state): State<Arc<AppState>>, q: Params) -> Response {
+    let db_index: usize = match q.get("db").map(|raw| {
         super::error::parse::<usize>(
             "db",
             raw,
@@ -370,22 +628,56 @@ pub async fn page(State(state): State<Arc<AppState>>, Params(q): Params) -> Resp
             return (e.status, form(&state, 0, "", Some(Err(e.message)))).into_response();
         }
     };
-    let sql = q.get("q").map(String::as_str).unwrap_or("").to_string();
+    let db = &state.dbs[db_index];
+    let sql = q.get("q").unwrap_or("").to_string();
+    let ask = match Ask::of(&q) {
+        Ok(a) => a,
+        Err(e) => {
+            return (e.status, form(&state, db_index, &sql, Some(Err(e.message)))).into_response();
+        }
+    };
     if sql.trim().is_empty() {
-        return form(&state, db, "", None).into_response();
+        if matches!(ask, Ask::Page) {
+            return form(&state, db_index, "", None).into_response();
+        }
+        let e = PageError::bad_request("give the SELECT to download: q=SELECT…");
+        return (e.status, form(&state, db_index, "", Some(Err(e.message)))).into_response();
     }
-    match run_select(&state, db, &sql).await {
-        Ok(t) => form(&state, db, &sql, Some(Ok(t))).into_response(),
-        Err(e) => (e.status, form(&state, db, &sql, Some(Err(e.message)))).into_response(),
+    match ask {
+        Ask::Table(format, _) => match run_select(&state, db, &sql, Limits::DOWNLOAD).await {
+            Ok(r) => table::download(&[r.table], format, None, &format!("sql-db{db_index}"))
+                .unwrap_or_else(IntoResponse::into_response),
+            Err(e) => {
+                (e.status, form(&state, db_index, &sql, Some(Err(e.message)))).into_response()
+            }
+        },
+        Ask::Figure(name) => {
+            let e = PageError::not_found(format!("the SQL page has no figure {name:?}"));
+            (e.status, form(&state, db_index, &sql, Some(Err(e.message)))).into_response()
+        }
+        Ask::Page => match run_select(&state, db, &sql, Limits::PAGE).await {
+            Ok(t) => form(&state, db_index, &sql, Some(Ok(t))).into_response(),
+            Err(e) => {
+                (e.status, form(&state, db_index, &sql, Some(Err(e.message)))).into_response()
+            }
+        },
     }
 }
 
-fn form(state: &AppState, db: usize, sql: &str, result: Option<Result<Table, String>>) -> Markup {
+fn form(
+    state: &AppState,
+    db: usize,
+    sql: &str,
+    result: Option<Result<SqlResult, String>>,
+) -> Markup {
+    let here = format!("/sql?db={db}&q={}", encode(sql));
     let body = html! {
         h1 { "SQL" }
         p.muted {
-            "One SELECT against one database, read-only, at most " (ROW_LIMIT) " rows and "
-            (TIME_LIMIT.as_secs()) " s. Schema and more queries: docs/schema.md."
+            "One SELECT against one database, read-only: at most " (ROW_LIMIT) " rows shown ("
+            (DOWNLOAD_ROW_LIMIT) " in a download), " (TIME_LIMIT.as_secs()) " s, values up to "
+            (VALUE_LIMIT >> 20) " MB (a BLOB is shown by its size), " (AT_ONCE)
+            " queries at a time. Schema and more queries: docs/schema.md. Robot, run, trial and generation ids link to their pages."
         }
         form method="get" action="/sql" {
             label { "Database "
@@ -407,16 +699,28 @@ fn form(state: &AppState, db: usize, sql: &str, result: Option<Result<Table, Str
             }
         }
         @match &result {
-            Some(Ok(t)) => {
+            Some(Ok(r)) => {
                 h2 { "Result" }
                 p.muted {
-                    (t.rows.len()) " row(s)"
-                    @if t.truncated { " (the first " (ROW_LIMIT) "; more exist)" }
-                    " in " (format!("{:.1}", t.elapsed.as_secs_f64() * 1000.0)) " ms"
+                    (layout::count(r.table.rows.len(), "row", "rows"))
+                    @if r.table.truncated { " (the first " (ROW_LIMIT) "; more exist)" }
+                    " in " (format!("{:.1}", r.elapsed.as_secs_f64() * 1000.0)) " ms · "
+                    (table::links(&here, "result"))
                 }
                 table {
-                    tr { @for c in &t.columns { th.l { (c) } } }
-                    @for r in &t.rows { tr { @for c in r { td.l { (c) } } } }
+                    tr { @for c in &r.table.columns { th.l { (c) } } }
+                    @for row in &r.table.rows {
+                        tr {
+                            @for (i, v) in row.iter().enumerate() {
+                                td.l {
+                                    @match id_link(db, &r.table.columns, row, i) {
+                                        Some(href) => a href=(href) { (shown(v)) },
+                                        None => (shown(v)),
+                                    }
+                                }
+                            }
+                        }
+                    }
                 }
             }
             Some(Err(m)) => p.error { (m) },
@@ -427,7 +731,7 @@ fn form(state: &AppState, db: usize, sql: &str, result: Option<Result<Table, Str
 }
 
 /// Percent-encodes a query value.
-fn encode(s: &str) -> String {
+pub fn encode(s: &str) -> String {
     let mut out = String::with_capacity(s.len() * 3);
     for b in s.bytes() {
         if b.is_ascii_alphanumeric() || b"-_.~".contains(&b) {
@@ -466,5 +770,51 @@ mod tests {
         }
         let e = single_select("UPDATE runs SET status = 'x'").unwrap_err();
         assert!(e.contains("UPDATE"), "{e}");
+    }
+
+    #[test]
+    fn long_text_is_cut_at_a_character_and_says_how_long_it_was() {
+        assert_eq!(shorten(b"short", 300), "short");
+        assert_eq!(shorten("aébc".as_bytes(), 2), "aé… (4 characters)");
+        assert_eq!(shorten(b"", 0), "");
+    }
+
+    #[test]
+    fn ids_link_by_column_name_and_value() {
+        let cols: Vec<String> = [
+            "id",
+            "run_id",
+            "generation",
+            "robot",
+            "source_trial_id",
+            "x",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        let robot = crate::ids::robot_id(2, 3, 4);
+        let trial = crate::ids::trial_id(robot, 5);
+        let row = vec![
+            Value::Int(robot),
+            Value::Int(2),
+            Value::Int(3),
+            Value::Int(robot),
+            Value::Int(trial),
+            Value::Int(robot),
+        ];
+        let link = |i| id_link(0, &cols, &row, i);
+        assert_eq!(link(0).unwrap(), format!("/db/0/robot/{robot}"));
+        assert_eq!(link(1).unwrap(), "/db/0/run/2");
+        assert_eq!(link(2).unwrap(), "/db/0/run/2/gen/3");
+        assert_eq!(link(3).unwrap(), format!("/db/0/robot/{robot}"));
+        assert_eq!(link(4).unwrap(), format!("/db/0/robot/{robot}#trial-5"));
+        assert_eq!(link(5), None, "an unknown column is not a link");
+        let runs = vec![Value::Int(7)];
+        assert_eq!(id_link(1, &cols[..1], &runs, 0).unwrap(), "/db/1/run/7");
+        let trial_id = vec![Value::Int(trial)];
+        assert_eq!(
+            id_link(0, &cols[..1], &trial_id, 0).unwrap(),
+            format!("/db/0/robot/{robot}#trial-5")
+        );
     }
 }

@@ -1,20 +1,17 @@
-//! What the server holds between requests: the opened databases, what never changes about a
-//! run (its scenario and condition), the progress samples the rates come from, and the
-//! replay cache.
+//! What the server holds between requests: the databases (each opened once through the
+//! store's read-only open), what never changes about a run (its scenario and condition,
+//! decoded by the store once), the SQL page's turns and the replay cache.
 
 use super::error::{PageError, ServeError, parse};
 use super::replay::ReplayCache;
 use super::sql;
 use crate::scenario::{Condition, Scenario};
 use crate::store::{RunRow, Store};
-use sqlx::sqlite::{SqliteConnectOptions, SqlitePool, SqlitePoolOptions};
+use sqlx::sqlite::SqlitePool;
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
-use std::sync::Mutex;
-use std::time::{Duration, Instant};
-
-/// How long a page query waits for a lock (a reader only waits on a WAL checkpoint).
-const BUSY_TIMEOUT: Duration = Duration::from_secs(5);
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use tokio::sync::Semaphore;
 
 /// One database given with `--db`.
 #[derive(Debug)]
@@ -23,11 +20,10 @@ pub struct Db {
     pub index: usize,
     /// The file.
     pub path: PathBuf,
-    /// The store's read API (schema checked at open).
+    /// The store's read model, opened read-only (with its immutable fallback for a file in a
+    /// directory this process cannot write).
     pub store: Store,
-    /// A read-only pool for the server's own queries ([`super::queries`]).
-    pub pool: SqlitePool,
-    /// A read-only pool for the SQL page, locked down by [`sql::lock_down`].
+    /// The store's side pool for the SQL page, locked down by [`sql::lock_down`].
     pub sql: SqlitePool,
 }
 
@@ -41,20 +37,13 @@ impl Db {
     }
 }
 
-/// What a run's stored scenario says (parsed once: it never changes).
+/// What a run's stored scenario says (decoded once by the store: it never changes).
 #[derive(Clone, Debug)]
 pub struct RunInfo {
     /// The run's condition.
     pub condition: Condition,
     /// The run's scenario.
     pub scenario: Scenario,
-}
-
-/// A run's robot count at a moment, for its rate.
-#[derive(Clone, Copy, Debug)]
-struct Sample {
-    at: Instant,
-    robots: u64,
 }
 
 /// The server's state.
@@ -64,8 +53,9 @@ pub struct AppState {
     pub dbs: Vec<Db>,
     /// Rendered replays.
     pub replays: ReplayCache,
+    /// Turns of the SQL page: [`sql::AT_ONCE`] queries at a time, across all databases.
+    pub sql_turns: Arc<Semaphore>,
     infos: Mutex<HashMap<(usize, i64), RunInfo>>,
-    samples: Mutex<HashMap<(usize, i64), (Sample, Sample)>>,
 }
 
 impl AppState {
@@ -84,25 +74,23 @@ impl AppState {
                 return Err(ServeError::Duplicate(path.display().to_string()));
             }
             let store = Store::open_read_only(path).await?;
-            let pool = read_only_pool(path, 4, false)
-                .await
-                .map_err(|e| open_error(path, e))?;
-            let sql = read_only_pool(path, 2, true)
-                .await
-                .map_err(|e| open_error(path, e))?;
+            let sql = store
+                .side_pool(sql::AT_ONCE as u32, |conn, _| {
+                    Box::pin(sql::lock_down(conn))
+                })
+                .await?;
             dbs.push(Db {
                 index,
                 path: path.clone(),
                 store,
-                pool,
                 sql,
             });
         }
         Ok(AppState {
             dbs,
             replays: ReplayCache::new(replay_permits()),
+            sql_turns: Arc::new(Semaphore::new(sql::AT_ONCE)),
             infos: Mutex::new(HashMap::new()),
-            samples: Mutex::new(HashMap::new()),
         })
     }
 
@@ -123,20 +111,16 @@ impl AppState {
         })
     }
 
-    /// The run's scenario and condition, parsed from its row once.
+    /// The run's scenario and condition, decoded by the store from its row once.
     pub fn run_info(&self, db: &Db, run: &RunRow) -> Result<RunInfo, PageError> {
         let key = (db.index, run.id);
         if let Some(i) = self.infos.lock().expect("not poisoned").get(&key) {
             return Ok(i.clone());
         }
-        let origin = format!("{} run {} (stored scenario)", db.path.display(), run.id);
-        let scenario = Scenario::parse(&run.run.scenario_text, &origin)
-            .map_err(|e| PageError::internal(e.to_string()))?;
-        let condition: Condition = serde_json::from_str(&run.run.condition_json)
-            .map_err(|e| PageError::internal(format!("{origin}: unreadable condition ({e})")))?;
+        let decoded = db.store.decode_run(run.clone())?;
         let info = RunInfo {
-            condition,
-            scenario,
+            condition: decoded.condition,
+            scenario: decoded.scenario,
         };
         self.infos
             .lock()
@@ -144,63 +128,10 @@ impl AppState {
             .insert(key, info.clone());
         Ok(info)
     }
-
-    /// Records a running run's robot count and returns its rate in robots per minute, from
-    /// the first sample this server took (or the last minute's, once there is one), when at
-    /// least two seconds lie between them.
-    pub fn rate(&self, db: usize, run: i64, robots: u64) -> Option<f64> {
-        let now = Sample {
-            at: Instant::now(),
-            robots,
-        };
-        let mut samples = self.samples.lock().expect("not poisoned");
-        let (base, last) = samples.entry((db, run)).or_insert((now, now));
-        if robots < last.robots {
-            // The file was replaced: start over.
-            *base = now;
-        }
-        *last = now;
-        let secs = now.at.duration_since(base.at).as_secs_f64();
-        let rate = (secs >= 2.0).then(|| (now.robots - base.robots) as f64 / secs * 60.0);
-        if secs > 120.0 {
-            // Keep the window near the last minute or two, so the rate follows the run.
-            *base = Sample {
-                at: now.at - Duration::from_secs(60),
-                robots: now.robots - ((now.robots - base.robots) as f64 * 60.0 / secs) as u64,
-            };
-        }
-        rate
-    }
 }
 
 /// At most this many replays simulate at once: half the cores (at least one), so a burst
 /// of replay requests leaves a core to answer pages.
 fn replay_permits() -> usize {
     std::thread::available_parallelism().map_or(1, |n| (n.get() / 2).max(1))
-}
-
-fn open_error(path: &Path, e: sqlx::Error) -> ServeError {
-    ServeError::Open(crate::store::StoreError::Sqlite {
-        path: path.to_path_buf(),
-        what: "opening the database read-only".into(),
-        source: e,
-    })
-}
-
-/// A pool of read-only connections (SQLite's read-only open: never a write, never the
-/// writer's lock); `locked` pools are the SQL page's.
-async fn read_only_pool(path: &Path, n: u32, locked: bool) -> Result<SqlitePool, sqlx::Error> {
-    let options = SqliteConnectOptions::new()
-        .filename(path)
-        .read_only(true)
-        .create_if_missing(false)
-        .busy_timeout(BUSY_TIMEOUT)
-        .statement_cache_capacity(if locked { 0 } else { 100 });
-    let mut pool = SqlitePoolOptions::new()
-        .max_connections(n)
-        .min_connections(0);
-    if locked {
-        pool = pool.after_connect(|conn, _| Box::pin(sql::lock_down(conn)));
-    }
-    pool.connect_with(options).await
 }

@@ -1,20 +1,22 @@
-//! `/`: the study: every run of every database, grouped by environment and condition, and
-//! the report's figures (median and 25-75 % band per condition, fitness and before-learning),
-//! refreshing while runs write.
+//! `/`: the study: every run of every database, grouped by environment and condition, with
+//! what each is doing ([`Activity`]: running only while a process holds its database's
+//! writer lock) and, while it runs, its pace and time left from its own stored generation
+//! timings; then each environment's compare view ([`super::compare`]) with its defaults. The
+//! page refreshes itself while a run is running, and stops once none is.
 
-use super::error::PageError;
-use super::layout::{self, fit_opt};
-use super::queries;
+use super::compare::{self, View};
+use super::error::{PageError, Params};
+use super::layout::{self, fit};
+use super::run::pace_text;
+use super::sql::encode;
 use super::state::AppState;
-use crate::report::ReportConfig;
-use crate::report::chart::chart_svg;
-use crate::report::study::{
-    RunCurve, SeriesKind, build_series, condition_label, environment_chart, environment_title,
-};
+use super::table::{self, Answer, Ask, DataTable, Value};
+use crate::report::study::{condition_label, environment_title};
 use crate::scenario::Condition;
-use crate::store::RunState;
+use crate::store::{Activity, RunPace};
 use axum::extract::State;
-use maud::{Markup, PreEscaped, html};
+use axum::response::Response;
+use maud::{Markup, html};
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
@@ -25,111 +27,167 @@ struct RunLine {
     run_id: i64,
     condition: Condition,
     repetition: u32,
-    status: RunState,
+    activity: Activity,
+    advice: Option<String>,
     done: u32,
     planned: u32,
     robots: u64,
     population: usize,
     best: Option<f64>,
-    rate: Option<f64>,
+    best_robot: Option<i64>,
+    pace: Option<RunPace>,
 }
 
-/// `GET /`.
-pub async fn page(State(state): State<Arc<AppState>>) -> Result<Markup, PageError> {
+impl RunLine {
+    /// Robots stored in the generation being run.
+    fn in_generation(&self) -> u64 {
+        self.robots
+            .saturating_sub(u64::from(self.done) * self.population as u64)
+    }
+
+    fn seconds_left(&self) -> Option<f64> {
+        self.pace
+            .filter(|_| self.activity.is_running())
+            .map(|p| p.seconds_left(self.done, self.planned, self.robots))
+    }
+}
+
+/// `GET /` (and its downloads: `format=csv|json` with `table=runs`, `series-ENV` or
+/// `comparisons-ENV`; `figure=compare-ENV`).
+pub async fn page(State(state): State<Arc<AppState>>, q: Params) -> Result<Response, PageError> {
+    let ask = Ask::of(&q)?;
     let mut lines: Vec<RunLine> = Vec::new();
-    let mut curves: Vec<RunCurve> = Vec::new();
-    let mut notes: Vec<String> = Vec::new();
     for db in &state.dbs {
         let runs = db.store.runs().await?;
         let status = db.store.status().await?;
-        let means = queries::finished_means(&db.pool).await?;
+        let paces = db.store.run_paces().await?;
         for run in &runs {
             let info = state.run_info(db, run)?;
             let Some(st) = status.iter().find(|s| s.run_id == run.id) else {
                 continue; // created between the two reads; the next refresh shows it
             };
-            let rate = (st.status == RunState::Running)
-                .then(|| state.rate(db.index, run.id, st.robots))
-                .flatten();
             lines.push(RunLine {
                 db: db.index,
                 db_name: db.name(),
                 run_id: run.id,
                 condition: info.condition.clone(),
                 repetition: run.run.repetition,
-                status: st.status,
+                activity: st.activity,
+                advice: st.activity.advice(&db.path),
                 done: st.generations_done,
                 planned: st.generations_planned,
                 robots: st.robots,
                 population: info.scenario.evolution.population,
                 best: st.best_fitness,
-                rate,
-            });
-            let mine: Vec<&queries::FinishedMeans> =
-                means.iter().filter(|m| m.run_id == run.id).collect();
-            // Only the finished generations from 0 on, as `report` counts them.
-            let consecutive = mine
-                .iter()
-                .enumerate()
-                .take_while(|(i, m)| m.generation as usize == *i)
-                .count();
-            if consecutive == 0 {
-                continue;
-            }
-            if let Some(other) = curves.iter().find(|c| {
-                c.scenario_hash == run.run.scenario_hash
-                    && c.condition.name() == info.condition.name()
-                    && c.repetition == run.run.repetition
-            }) {
-                notes.push(format!(
-                    "{} repetition {} is in both {} and {}; its curve is counted once",
-                    info.condition.name(),
-                    run.run.repetition,
-                    other.db.display(),
-                    db.path.display()
-                ));
-                continue;
-            }
-            curves.push(RunCurve {
-                db: db.path.clone(),
-                run_id: run.id,
-                scenario_hash: run.run.scenario_hash.clone(),
-                condition: info.condition.clone(),
-                repetition: run.run.repetition,
-                generations: run.run.generations,
-                mean: mine[..consecutive].iter().map(|m| m.mean).collect(),
-                before: mine[..consecutive].iter().map(|m| m.before).collect(),
+                best_robot: st.best_robot,
+                pace: paces.get(&run.id).copied(),
             });
         }
     }
-    let live = lines.iter().any(|l| l.status == RunState::Running);
-    let charts = charts(&curves)?;
+    let (curves, notes) = compare::curves(&state).await?;
+    let live = lines.iter().any(|l| l.activity.is_running());
+    let mut tables = vec![runs_table(&lines)];
+    let mut figures = Vec::new();
+    let mut sections = Vec::new();
+    for (env, example) in compare::environments(&curves) {
+        let view = View::default_of(&compare::conditions_of(&curves, &env));
+        let s = compare::section(&curves, &env, &example, &view)?;
+        tables.push(s.series.clone().renamed(&format!("series-{env}")));
+        tables.push(s.table.clone().renamed(&format!("comparisons-{env}")));
+        figures.push((format!("compare-{env}"), s.svg.clone()));
+        sections.push((env, view, s));
+    }
+    let stopped = lines
+        .iter()
+        .filter(|l| matches!(l.activity, Activity::Stopped | Activity::Interrupted))
+        .count();
     let body = html! {
         h1 { "Study" }
         p.muted {
-            (lines.len()) " runs in " (state.dbs.len()) " database(s): "
+            (layout::count(lines.len(), "run", "runs")) " in "
+            (layout::count(state.dbs.len(), "database", "databases")) ": "
             @for (i, db) in state.dbs.iter().enumerate() {
                 @if i > 0 { ", " }
                 (db.index) " = " (db.path.display())
             }
-            @if live { " · refreshing every 5 s while runs write" }
+            @if live { " · refreshing every 5 s while a run is running" }
+            " · " (table::links("/", "runs"))
+        }
+        @if stopped > 0 {
+            p.error {
+                (layout::count(stopped, "run is", "runs are")) " stopped before finishing; "
+                code { "lamarck resume --db FILE" } " continues them (the status column says which)."
+            }
         }
         @for n in &notes { p.error { (n) } }
-        (runs_table(&lines))
-        h2 { "Fitness over generations" }
-        @if charts.is_empty() {
+        (runs_table_html(&lines))
+        h2 { "Compare conditions" }
+        @if sections.is_empty() {
             p.muted { "No run has a finished generation yet." }
         }
-        @for (title, svg) in &charts {
-            h3 { (title) }
-            div.chart { (PreEscaped(svg)) }
+        @for (env, view, s) in &sections {
+            h3 {
+                (s.title) " · "
+                a href=(format!("/compare/{}", encode(env))) { "choose conditions, raw or smoothed, every run's line, last generations →" }
+            }
+            (compare::render(s, view, "/", &format!("-{env}")))
         }
     };
-    Ok(layout::page("Study", body, live))
+    Answer {
+        title: "Study".into(),
+        body,
+        live,
+        tables,
+        figures,
+        stem: "study".into(),
+    }
+    .respond(&ask)
+}
+
+/// The runs as data.
+fn runs_table(lines: &[RunLine]) -> DataTable {
+    let mut t = DataTable::new(
+        "runs",
+        &[
+            "database",
+            "run_id",
+            "condition",
+            "repetition",
+            "status",
+            "generations_done",
+            "generations_planned",
+            "robots",
+            "best_fitness",
+            "best_robot",
+            "seconds_per_generation",
+            "seconds_left",
+        ],
+    );
+    for l in lines {
+        t.push(vec![
+            Value::Int(l.db as i64),
+            Value::Int(l.run_id),
+            Value::text(l.condition.name()),
+            Value::Int(i64::from(l.repetition)),
+            Value::text(l.activity.as_str()),
+            Value::Int(i64::from(l.done)),
+            Value::Int(i64::from(l.planned)),
+            Value::Int(l.robots as i64),
+            Value::real(l.best),
+            Value::int(l.best_robot),
+            Value::real(
+                l.pace
+                    .filter(|_| l.activity.is_running())
+                    .map(|p| p.seconds_per_generation),
+            ),
+            Value::real(l.seconds_left()),
+        ]);
+    }
+    t
 }
 
 /// The runs grouped by environment (in the report's order) and condition.
-fn runs_table(lines: &[RunLine]) -> Markup {
+fn runs_table_html(lines: &[RunLine]) -> Markup {
     let mut groups: BTreeMap<String, BTreeMap<String, Vec<&RunLine>>> = BTreeMap::new();
     for l in lines {
         groups
@@ -148,73 +206,39 @@ fn runs_table(lines: &[RunLine]) -> Markup {
                     tr {
                         th.l { "run" } th.l { "database" } th { "repetition" } th.l { "status" }
                         th { "generations done / planned" } th { "best fitness" }
-                        th { "this generation" } th { "rate" }
+                        th { "this generation" } th.l { "pace" }
                     }
                     @for l in runs {
-                        tr class=(if l.status == RunState::Running { "running" } else { "" }) {
+                        tr class=(if l.activity.is_running() { "running" } else { "" }) {
                             td.l { a href=(format!("/db/{}/run/{}", l.db, l.run_id)) { "run " (l.run_id) } }
                             td.l { (l.db_name) }
                             td { (l.repetition) }
-                            td.l { (l.status.as_str()) }
+                            td.l {
+                                (l.activity.as_str())
+                                @if let Some(a) = &l.advice { br; span.muted { (a) } }
+                            }
                             td { (l.done) " / " (l.planned) }
-                            td { (fit_opt(l.best)) }
-                            td { (progress(l)) }
-                            td { (rate(l)) }
+                            td {
+                                @match (l.best, l.best_robot) {
+                                    (Some(b), Some(id)) => a href=(format!("/db/{}/robot/{id}", l.db)) { (fit(b)) },
+                                    (Some(b), None) => (fit(b)),
+                                    (None, _) => "–",
+                                }
+                            }
+                            td {
+                                @if l.activity.is_running() && l.population > 0 {
+                                    (l.in_generation()) " / " (l.population) " robots"
+                                } @else { "–" }
+                            }
+                            td.l {
+                                @if l.activity.is_running() {
+                                    (pace_text(l.pace.as_ref(), l.done, l.planned, l.robots))
+                                } @else { "–" }
+                            }
                         }
                     }
                 }
             }
         }
     }
-}
-
-/// Robots stored in the generation being run, of the population.
-fn progress(l: &RunLine) -> String {
-    if l.status != RunState::Running || l.population == 0 {
-        return "–".into();
-    }
-    let in_gen = l
-        .robots
-        .saturating_sub(u64::from(l.done) * l.population as u64);
-    format!("{in_gen} / {} robots", l.population)
-}
-
-/// Robots per minute seen by this server, and the time left at that rate.
-fn rate(l: &RunLine) -> String {
-    match l.rate {
-        Some(r) if r > 0.0 => {
-            let total = u64::from(l.planned) * l.population as u64;
-            let left = total.saturating_sub(l.robots) as f64 / r;
-            format!("{r:.1} robots/min, ~{left:.0} min left")
-        }
-        Some(_) => "no robot in the last minute".into(),
-        None if l.status == RunState::Running => "measuring…".into(),
-        None => "–".into(),
-    }
-}
-
-/// The report's per-environment figures as inline SVG: (title, svg).
-fn charts(curves: &[RunCurve]) -> Result<Vec<(String, String)>, PageError> {
-    let series = build_series(curves, &ReportConfig::new(Vec::new(), ".".into()));
-    let mut envs: Vec<(String, Condition)> = Vec::new();
-    for (c, s) in &series {
-        if !envs.iter().any(|(e, _)| *e == s.environment) {
-            envs.push((s.environment.clone(), c.clone()));
-        }
-    }
-    let mut out = Vec::new();
-    for (env, example) in &envs {
-        for (kind, what) in [
-            (SeriesKind::Fitness, "fitness"),
-            (SeriesKind::BeforeLearning, "before-learning fitness"),
-        ] {
-            if let Some(chart) = environment_chart(&series, env, example, kind) {
-                out.push((
-                    format!("{}: {what}", environment_title(example)),
-                    chart_svg(&chart)?,
-                ));
-            }
-        }
-    }
-    Ok(out)
 }

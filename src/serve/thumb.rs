@@ -2,6 +2,7 @@
 //! terrain profile with the goal arrow.
 
 use crate::body::{Body, Voxel};
+use crate::episode::Goal;
 use crate::report::render::voxel_colour;
 use crate::terrain::Terrain;
 use maud::{Markup, PreEscaped, html};
@@ -12,38 +13,28 @@ fn hex(v: Voxel) -> String {
     format!("#{:02x}{:02x}{:02x}", c.0, c.1, c.2)
 }
 
-/// The body as an SVG of `cell` pixels per voxel (row 0 at the top, as in the text form);
-/// an unreadable body is drawn as a crossed box, with the text as its tooltip.
-pub fn body(text: &str, cell: u32) -> Markup {
+/// The body as an SVG of `cell` pixels per voxel (row 0 at the top, as in the text form),
+/// with its text form as the tooltip.
+pub fn body(b: &Body, cell: u32) -> Markup {
     let n = crate::body::GRID as u32;
     let side = n * cell;
     let mut s = String::new();
     let _ = write!(
         s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{side}" height="{side}" viewBox="0 0 {side} {side}"><title>{text}</title>"#
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{side}" height="{side}" viewBox="0 0 {side} {side}"><title>{b}</title>"#
     );
-    match Body::parse(text) {
-        Ok(b) => {
-            for row in 0..n as usize {
-                for col in 0..n as usize {
-                    let v = b.get(row, col);
-                    if v == Voxel::Empty {
-                        continue;
-                    }
-                    let _ = write!(
-                        s,
-                        r##"<rect x="{}" y="{}" width="{cell}" height="{cell}" fill="{}" stroke="#1e1e1e" stroke-width="0.5"/>"##,
-                        col as u32 * cell,
-                        row as u32 * cell,
-                        hex(v)
-                    );
-                }
+    for row in 0..n as usize {
+        for col in 0..n as usize {
+            let v = b.get(row, col);
+            if v == Voxel::Empty {
+                continue;
             }
-        }
-        Err(_) => {
             let _ = write!(
                 s,
-                r##"<path d="M0 0L{side} {side}M{side} 0L0 {side}" stroke="#b00020"/>"##
+                r##"<rect x="{}" y="{}" width="{cell}" height="{cell}" fill="{}" stroke="#1e1e1e" stroke-width="0.5"/>"##,
+                col as u32 * cell,
+                row as u32 * cell,
+                hex(v)
             );
         }
     }
@@ -63,9 +54,18 @@ pub fn key() -> Markup {
     }
 }
 
-/// The terrain's surface as a profile `w` × `h` pixels, with the goal direction as an arrow
-/// (`right` or `left`). Flat ground is drawn over the same width as a rugged profile.
-pub fn terrain(t: &Terrain, goal: &str, w: u32, h: u32) -> Markup {
+/// How a goal direction is stored and shown: `right` or `left`.
+pub fn goal_name(g: Goal) -> &'static str {
+    match g {
+        Goal::Right => "right",
+        Goal::Left => "left",
+    }
+}
+
+/// The terrain's surface as a profile `w` × `h` pixels, with the goal direction as an arrow.
+/// Flat ground is drawn over the same width as a rugged profile.
+pub fn terrain(t: &Terrain, goal: Goal, w: u32, h: u32) -> Markup {
+    let goal = goal_name(goal);
     let (heights, _) = t.columns();
     let heights: Vec<i32> = match t {
         Terrain::Flat => vec![0; 60],

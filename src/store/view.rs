@@ -247,9 +247,12 @@ impl Store {
     /// A robot's trials by index, without their genomes.
     pub async fn trial_views(&self, robot_id: i64) -> Result<Vec<TrialView>, StoreError> {
         let rows = sqlx::query(
-            "SELECT t.id, t.idx, t.kind, t.source_trial_id, t.fitness, s.fitness AS source_fitness \
-             FROM trials t LEFT JOIN trials s ON s.id = t.source_trial_id \
-             WHERE t.robot_id = ? ORDER BY t.idx",
+            // The copied trial's fitness by a correlated subquery, not a LEFT JOIN: SQLite
+            // materialises the whole `trials` view (schema 2) as a LEFT JOIN's right side,
+            // which read every trial of the file (75 ms a robot on 120 MB; 0.04 ms this way).
+            "SELECT t.id, t.idx, t.kind, t.source_trial_id, t.fitness, \
+             (SELECT s.fitness FROM trials s WHERE s.id = t.source_trial_id) AS source_fitness \
+             FROM trials t WHERE t.robot_id = ? ORDER BY t.idx",
         )
         .bind(robot_id)
         .fetch_all(&self.pool)

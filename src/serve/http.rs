@@ -1,0 +1,348 @@
+//! The connections: HTTP/1.1 over TCP with hyper, one request per connection, each request's
+//! head read and checked by [`Gate`] before hyper sees it.
+//!
+//! Why not `axum::serve`: hyper answers a request it cannot take (an address over 64 KB, too
+//! many or too long headers, bytes that are not HTTP) itself, with an empty body and no way
+//! to add one, and docs/serve.md promises a page that says what was wrong for every 4xx. The
+//! gate reads the head first, answers those cases with such a page (400, 408, 414, 431), and
+//! hands every other request to hyper unchanged. One request per connection (no keep-alive)
+//! keeps that simple: a connection's first head is its only one. On loopback a new
+//! connection costs some 50 µs.
+
+use super::error::error_page;
+use axum::Router;
+use axum::http::StatusCode;
+use hyper_util::rt::TokioIo;
+use hyper_util::service::TowerToHyperService;
+use std::future::Future;
+use std::io;
+use std::pin::Pin;
+use std::task::{Context, Poll, ready};
+use std::time::Duration;
+use tokio::io::{AsyncRead, AsyncWrite, ReadBuf};
+use tokio::net::{TcpListener, TcpStream};
+
+/// The longest request line taken, bytes: below hyper's own limit on the address (65 534),
+/// so hyper never refuses one with its empty answer.
+pub const MAX_REQUEST_LINE: usize = 65_000;
+
+/// The longest request head (request line and headers) taken, bytes.
+pub const MAX_HEAD: usize = 128 << 10;
+
+/// Headers taken at most (hyper's default).
+pub const MAX_HEADERS: usize = 100;
+
+/// How long a client may take to send its request head.
+pub const HEAD_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// How long, and how many bytes, a refused request's remaining bytes are read and dropped
+/// before the connection closes: closing with unread bytes would reset the connection and
+/// could throw away the page before the client reads it.
+const DRAIN: (Duration, usize) = (Duration::from_secs(2), 4 << 20);
+
+/// What a head in the making says.
+#[derive(Debug, PartialEq, Eq)]
+pub enum Verdict {
+    /// The head is not complete yet.
+    More,
+    /// A complete, well-formed head of `len` bytes: hand it to hyper.
+    Pass,
+    /// Answer with this status and message instead.
+    Refuse(StatusCode, String),
+}
+
+/// Checks the bytes of a request received so far (see the module doc).
+pub fn check_head(buf: &[u8]) -> Verdict {
+    let line_end = buf.iter().position(|&b| b == b'\n');
+    let line_len = line_end.unwrap_or(buf.len());
+    if line_len > MAX_REQUEST_LINE {
+        return Verdict::Refuse(
+            StatusCode::URI_TOO_LONG,
+            format!(
+                "the request's address is longer than {MAX_REQUEST_LINE} bytes; an SQL statement \
+                 is at most {} bytes, and no page needs a longer address",
+                super::sql::MAX_SQL
+            ),
+        );
+    }
+    if line_end.is_none() {
+        return Verdict::More;
+    }
+    let end = find(buf, b"\r\n\r\n")
+        .map(|i| i + 4)
+        .or_else(|| find(buf, b"\n\n").map(|i| i + 2));
+    let Some(end) = end else {
+        if buf.len() > MAX_HEAD {
+            return Verdict::Refuse(
+                StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE,
+                format!("the request's headers are longer than {MAX_HEAD} bytes in all"),
+            );
+        }
+        return Verdict::More;
+    };
+    if end > MAX_HEAD {
+        return Verdict::Refuse(
+            StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE,
+            format!("the request's headers are longer than {MAX_HEAD} bytes in all"),
+        );
+    }
+    let mut headers = [httparse::EMPTY_HEADER; MAX_HEADERS];
+    let mut req = httparse::Request::new(&mut headers);
+    match req.parse(&buf[..end]) {
+        Ok(httparse::Status::Complete(_)) => Verdict::Pass,
+        Ok(httparse::Status::Partial) => Verdict::More,
+        Err(httparse::Error::TooManyHeaders) => Verdict::Refuse(
+            StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE,
+            format!("the request has more than {MAX_HEADERS} headers"),
+        ),
+        Err(e) => Verdict::Refuse(
+            StatusCode::BAD_REQUEST,
+            format!("the request is not HTTP/1.1 this server can read ({e})"),
+        ),
+    }
+}
+
+fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
+    hay.windows(needle.len()).position(|w| w == needle)
+}
+
+/// A complete HTTP/1.1 answer of `status` with the error page for `message`.
+fn refusal(status: StatusCode, message: &str) -> Vec<u8> {
+    let body = error_page(status, message);
+    let mut out = format!(
+        "HTTP/1.1 {} {}\r\ncontent-type: text/html; charset=utf-8\r\ncontent-length: {}\r\n\
+         connection: close\r\nx-frame-options: DENY\r\nx-content-type-options: nosniff\r\n\r\n",
+        status.as_u16(),
+        status.canonical_reason().unwrap_or("Error"),
+        body.len()
+    )
+    .into_bytes();
+    out.extend_from_slice(body.as_bytes());
+    out
+}
+
+enum State {
+    /// Reading the head.
+    Head(Vec<u8>),
+    /// Handing the checked head (and anything read after it) to hyper.
+    Replay(Vec<u8>, usize),
+    /// Reads go straight to the socket.
+    Open,
+    /// Writing a refusal.
+    Refuse(Vec<u8>, usize),
+    /// Reading and dropping what the refused client still sends (`usize`: bytes left).
+    Drain(usize),
+    /// Done: reads end.
+    Closed,
+}
+
+/// A connection whose request head is read and checked before hyper reads it (see the
+/// module doc). Writes pass straight through.
+pub struct Gate<IO> {
+    io: IO,
+    state: State,
+    deadline: Pin<Box<tokio::time::Sleep>>,
+}
+
+impl<IO> Gate<IO> {
+    /// A gate in front of `io`.
+    pub fn new(io: IO) -> Gate<IO> {
+        Gate {
+            io,
+            state: State::Head(Vec::new()),
+            deadline: Box::pin(tokio::time::sleep(HEAD_TIMEOUT)),
+        }
+    }
+}
+
+impl<IO: AsyncRead + AsyncWrite + Unpin> Gate<IO> {
+    fn refuse(&mut self, status: StatusCode, message: &str) {
+        self.state = State::Refuse(refusal(status, message), 0);
+    }
+}
+
+impl<IO: AsyncRead + AsyncWrite + Unpin> AsyncRead for Gate<IO> {
+    fn poll_read(
+        self: Pin<&mut Self>,
+        cx: &mut Context<'_>,
+        out: &mut ReadBuf<'_>,
+    ) -> Poll<io::Result<()>> {
+        let me = self.get_mut();
+        loop {
+            match &mut me.state {
+                State::Head(buf) => {
+                    if me.deadline.as_mut().poll(cx).is_ready() {
+                        me.refuse(
+                            StatusCode::REQUEST_TIMEOUT,
+                            &format!(
+                                "the request's head did not arrive within {} s",
+                                HEAD_TIMEOUT.as_secs()
+                            ),
+                        );
+                        continue;
+                    }
+                    let mut chunk = [0u8; 8192];
+                    let mut rb = ReadBuf::new(&mut chunk);
+                    ready!(Pin::new(&mut me.io).poll_read(cx, &mut rb))?;
+                    if rb.filled().is_empty() {
+                        // The client closed early: hyper sees what there is, then the end.
+                        let rest = std::mem::take(buf);
+                        me.state = State::Replay(rest, 0);
+                        continue;
+                    }
+                    buf.extend_from_slice(rb.filled());
+                    match check_head(buf) {
+                        Verdict::More => {}
+                        Verdict::Pass => {
+                            let head = std::mem::take(buf);
+                            me.state = State::Replay(head, 0);
+                        }
+                        Verdict::Refuse(status, message) => me.refuse(status, &message),
+                    }
+                }
+                State::Replay(buf, at) => {
+                    if *at >= buf.len() {
+                        me.state = State::Open;
+                        continue;
+                    }
+                    let n = (buf.len() - *at).min(out.remaining());
+                    out.put_slice(&buf[*at..*at + n]);
+                    *at += n;
+                    return Poll::Ready(Ok(()));
+                }
+                State::Open => return Pin::new(&mut me.io).poll_read(cx, out),
+                State::Refuse(answer, at) => {
+                    while *at < answer.len() {
+                        let n = ready!(Pin::new(&mut me.io).poll_write(cx, &answer[*at..]))?;
+                        if n == 0 {
+                            return Poll::Ready(Err(io::ErrorKind::WriteZero.into()));
+                        }
+                        *at += n;
+                    }
+                    ready!(Pin::new(&mut me.io).poll_flush(cx))?;
+                    me.deadline
+                        .as_mut()
+                        .reset(tokio::time::Instant::now() + DRAIN.0);
+                    me.state = State::Drain(DRAIN.1);
+                }
+                State::Drain(left) => {
+                    if me.deadline.as_mut().poll(cx).is_ready() || *left == 0 {
+                        me.state = State::Closed;
+                        continue;
+                    }
+                    let mut chunk = [0u8; 8192];
+                    let mut rb = ReadBuf::new(&mut chunk);
+                    match ready!(Pin::new(&mut me.io).poll_read(cx, &mut rb)) {
+                        Ok(()) if !rb.filled().is_empty() => {
+                            *left = left.saturating_sub(rb.filled().len());
+                        }
+                        _ => me.state = State::Closed,
+                    }
+                }
+                State::Closed => return Poll::Ready(Ok(())),
+            }
+        }
+    }
+}
+
+impl<IO: AsyncWrite + Unpin> AsyncWrite for Gate<IO> {
+    fn poll_write(
+        self: Pin<&mut Self>,
+        cx: &mut Context<'_>,
+        buf: &[u8],
+    ) -> Poll<io::Result<usize>> {
+        Pin::new(&mut self.get_mut().io).poll_write(cx, buf)
+    }
+
+    fn poll_write_vectored(
+        self: Pin<&mut Self>,
+        cx: &mut Context<'_>,
+        bufs: &[io::IoSlice<'_>],
+    ) -> Poll<io::Result<usize>> {
+        Pin::new(&mut self.get_mut().io).poll_write_vectored(cx, bufs)
+    }
+
+    fn is_write_vectored(&self) -> bool {
+        self.io.is_write_vectored()
+    }
+
+    fn poll_flush(self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<io::Result<()>> {
+        Pin::new(&mut self.get_mut().io).poll_flush(cx)
+    }
+
+    fn poll_shutdown(self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<io::Result<()>> {
+        Pin::new(&mut self.get_mut().io).poll_shutdown(cx)
+    }
+}
+
+/// How long answers in flight (a replay takes seconds) may finish after the stop signal.
+const FINISH: Duration = Duration::from_secs(5);
+
+/// Serves `app` on `listener` until `stop` resolves, then lets the answers in flight finish
+/// (for at most [`FINISH`]).
+pub async fn serve(listener: TcpListener, app: Router, stop: impl Future<Output = ()>) {
+    let mut tasks = tokio::task::JoinSet::new();
+    tokio::pin!(stop);
+    loop {
+        tokio::select! {
+            () = &mut stop => break,
+            accepted = listener.accept() => match accepted {
+                Ok((stream, _)) => {
+                    tasks.spawn(connection(stream, app.clone()));
+                }
+                // Out of file descriptors and the like: wait for connections to end.
+                Err(_) => tokio::time::sleep(Duration::from_millis(50)).await,
+            },
+            Some(_) = tasks.join_next(), if !tasks.is_empty() => {}
+        }
+    }
+    let _ =
+        tokio::time::timeout(FINISH, async { while tasks.join_next().await.is_some() {} }).await;
+}
+
+/// One connection: one request, checked by the gate, answered by `app`.
+async fn connection(stream: TcpStream, app: Router) {
+    let _ = stream.set_nodelay(true);
+    let io = TokioIo::new(Gate::new(stream));
+    let _ = hyper::server::conn::http1::Builder::new()
+        .keep_alive(false)
+        .max_buf_size(MAX_HEAD + 8192)
+        .serve_connection(io, TowerToHyperService::new(app))
+        .await;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn heads_pass_wait_or_are_refused_with_a_status() {
+        assert_eq!(check_head(b"GET / HTTP/1.1\r\nHost: x\r\n"), Verdict::More);
+        assert_eq!(
+            check_head(b"GET / HTTP/1.1\r\nHost: x\r\n\r\n"),
+            Verdict::Pass
+        );
+        assert_eq!(check_head(b"GET /"), Verdict::More);
+        let long = format!("GET /sql?q={} HTTP/1.1", "x".repeat(MAX_REQUEST_LINE));
+        assert!(matches!(
+            check_head(long.as_bytes()),
+            Verdict::Refuse(StatusCode::URI_TOO_LONG, _)
+        ));
+        let many: String = (0..MAX_HEADERS + 1)
+            .map(|i| format!("h{i}: v\r\n"))
+            .collect();
+        assert!(matches!(
+            check_head(format!("GET / HTTP/1.1\r\n{many}\r\n").as_bytes()),
+            Verdict::Refuse(StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE, _)
+        ));
+        let big = format!("GET / HTTP/1.1\r\nx: {}\r\n", "y".repeat(MAX_HEAD));
+        assert!(matches!(
+            check_head(big.as_bytes()),
+            Verdict::Refuse(StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE, _)
+        ));
+        assert!(matches!(
+            check_head(b"\x16\x03\x01 binary\r\n\r\n"),
+            Verdict::Refuse(StatusCode::BAD_REQUEST, _)
+        ));
+    }
+}
