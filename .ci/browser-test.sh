@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The real-browser check of `lamarck serve`: headless Chromium (Debian's `chromium` package)
-# loads every page of a tiny-scenario database and must see no JavaScript error, a screenshot
-# that is not one colour, and the replay loaded into the robot page (tests/browser.rs, which
-# a plain `cargo test` skips as ignored). About 30 s.
+# loads every page of a tiny-scenario database (the compare views, the SVG figures and a replay
+# GIF included) and must see no console message and a screenshot that is not one colour, the
+# replay loaded into the robot page with its controls wired, and the CSV and JSON downloads
+# parse (tests/browser.rs, which a plain `cargo test` skips as ignored). About 30 s.
 #
 # Run as root on a Debian-like machine when Chromium is missing (CI does: `.ci/run` calls it):
 # it installs the package. Set LAMARCK_SKIP_BROWSER=1 to skip.

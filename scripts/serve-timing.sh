@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Times every page of `lamarck serve` on one database: each page is requested 5 times over
 # loopback and the fastest, median and slowest wall times (curl's time_total) are printed, as a
-# Markdown table. The pages are those of run RUN (default 1): the study, the run, its last
-# stored generation, that generation's best robot (whose ancestry reaches generation 0), the
-# robot's best-trial replay (first: rendered; then: cached) and the SQL page's examples.
+# Markdown table. The pages are those of run RUN (default 1): the study (with each
+# environment's compare view), the compare view of RUN's environment (default, and smoothed
+# with every run's line), the run, its last stored generation, that generation's best robot
+# (whose ancestry reaches generation 0), the robot's best-trial replay (first: rendered; then:
+# cached) and its GIF, two downloads, and the SQL page's examples.
 #
 #   scripts/serve-timing.sh DB [RUN]
 set -euo pipefail
@@ -25,14 +27,17 @@ for _ in $(seq 100); do
 done
 [ -n "$addr" ] || { echo "serve did not start" >&2; cat "$log" >&2; exit 1; }
 
-# The first cell of a one-row SQL page answer.
+# The first cell of a one-row SQL answer (its CSV download's second line).
 value() {
-    curl -s -G "http://$addr/sql" --data db=0 --data-urlencode "q=$1" |
-        grep -o '<td class="l">[^<]*</td>' | head -n 1 | sed 's/<[^>]*>//g'
+    curl -s -G "http://$addr/sql" --data db=0 --data format=csv --data-urlencode "q=$1" |
+        sed -n 2p | cut -d, -f1
 }
 gen=$(value "SELECT max(generation) FROM robots WHERE run_id = $run")
 robot=$(value "SELECT id FROM robots WHERE run_id = $run AND generation = $gen ORDER BY fitness DESC LIMIT 1")
-echo "database $db ($(du -h "$db" | cut -f1)), run $run, generation $gen, robot $robot"
+# The environment is the condition's name after learner and inheritance.
+env=$(value "SELECT condition FROM runs WHERE id = $run" | cut -d- -f3-)
+runs=$(value "SELECT count(*) FROM runs")
+echo "database $db ($(du -h "$db" | cut -f1), $runs runs), run $run, generation $gen, robot $robot, environment $env"
 
 # Prints the fastest, median and slowest of 5 requests of $1 (ms) with its status code.
 timed() {
@@ -48,13 +53,19 @@ timed() {
 echo
 echo "| page | status | fastest ms | median ms | slowest ms |"
 echo "| --- | --- | --- | --- | --- |"
-timed "study \`/\`" "/"
+timed "study \`/\` (runs, and each environment's compare view)" "/"
+timed "compare view \`/compare/$env\`" "/compare/$env"
+timed "compare view, smoothed, every run's line" "/compare/$env?lines=smoothed&runs=1"
+timed "study runs table as CSV" "/?format=csv&table=runs"
 timed "run \`/db/0/run/$run\`" "/db/0/run/$run"
 timed "generation \`/db/0/run/$run/gen/$gen\`" "/db/0/run/$run/gen/$gen"
 timed "robot \`/db/0/robot/$robot\`" "/db/0/robot/$robot"
 first=$(curl -s -o /dev/null -w '%{time_total}' "http://$addr/db/0/robot/$robot/replay/best")
 awk -v t="$first" 'BEGIN { printf "| replay of the best trial, first request (rendered) | 200 | %.1f | %.1f | %.1f |\n", t * 1000, t * 1000, t * 1000 }'
 timed "replay of the best trial, cached" "/db/0/robot/$robot/replay/best"
+first=$(curl -s -o /dev/null -w '%{time_total}' "http://$addr/db/0/robot/$robot/replay/best.gif")
+awk -v t="$first" 'BEGIN { printf "| replay of the best trial as GIF (rendered) | 200 | %.1f | %.1f | %.1f |\n", t * 1000, t * 1000, t * 1000 }'
+timed "genome as JSON" "/db/0/robot/$robot/genome.json"
 n=0
 while IFS= read -r q; do
     n=$((n + 1))
