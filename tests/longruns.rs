@@ -143,25 +143,40 @@ fn status_shows_a_running_runs_pace_and_time_left_and_the_results_stay_identical
     let mut first = spawn(&["run", s(&sc), "--db", s(&db), "--threads", "2"]);
     let t0 = Instant::now();
     // Stop the run once some run has a finished (so timed) generation and is still going.
-    while timed_running(&db).is_empty() {
+    let timed = loop {
+        let timed = timed_running(&db);
+        if !timed.is_empty() {
+            break timed;
+        }
         assert!(first.try_wait().unwrap().is_none(), "the run ended first");
         assert!(
             t0.elapsed() < Duration::from_secs(120),
             "no generation finished"
         );
         std::thread::sleep(Duration::from_millis(20));
-    }
-    first.kill().unwrap();
-    first.wait().unwrap();
-    let timed = timed_running(&db);
-    assert!(
-        !timed.is_empty(),
-        "a run in progress with a finished generation"
-    );
+    };
     for (gens, pace, left) in &timed {
         assert_ne!(pace, "-", "a run at {gens} has a pace");
         assert_ne!(left, "-", "and a time left");
     }
+    first.kill().unwrap();
+    first.wait().unwrap();
+    // Killed, its runs are no longer running (no process holds the writer lock): stopped,
+    // without a pace, and status says how to continue them.
+    assert!(
+        timed_running(&db).is_empty(),
+        "a killed run shows as running"
+    );
+    let out = run(&["status", "--db", s(&db)]);
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        table.lines().skip(1).any(|l| l.contains(" stopped ")),
+        "{table}"
+    );
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("lamarck resume --db"),
+        "{out:?}"
+    );
     // The timings are not results: the resumed database equals the uninterrupted one.
     run_ok(&["resume", "--db", s(&db), "--threads", "2"]);
     assert!(
