@@ -195,6 +195,130 @@ fn learn_prints_every_trial_and_the_best_one() {
 }
 
 #[test]
+fn learn_json_gives_each_trial_with_its_genome_and_plain_fitness() {
+    let walker = "00000/00000/03330/01010/01010";
+    let dir = tempfile::tempdir().unwrap();
+    let base = [
+        "learn",
+        "--body",
+        walker,
+        "--learner",
+        "rl",
+        "--trials",
+        "3",
+        "--steps",
+        "60",
+        "--seed",
+        "4",
+    ];
+    let out = stdout_ok(&[&base[..], &["--json", "--plain"]].concat());
+    let trials: Vec<serde_json::Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(trials.len(), 3, "{out}");
+    let spec = EpisodeSpec {
+        steps: 60,
+        ..EpisodeSpec::default()
+    };
+    let body = Body::parse(walker).unwrap();
+    for (i, t) in trials.iter().enumerate() {
+        assert_eq!(t["index"], i);
+        let genome: Vec<f64> = serde_json::from_value(t["genome"].clone()).unwrap();
+        assert_eq!(genome.len(), 321);
+        // The plain fitness is the start-of-episode actor's own episode, without learning.
+        let plain = evaluate_genome(&body, &Terrain::Flat, &spec, &genome).unwrap();
+        assert_eq!(t["plain"].as_f64().unwrap(), plain, "{t}");
+    }
+    // --genome starts the lifetime from a given genome: trial 0 stores it unchanged.
+    let start: Vec<f64> = serde_json::from_value(trials[1]["genome"].clone()).unwrap();
+    let file = dir.path().join("start.json");
+    std::fs::write(&file, serde_json::to_string(&start).unwrap()).unwrap();
+    let out = stdout_ok(&[&base[..], &["--json", "--genome", s(&file)]].concat());
+    let first: serde_json::Value = serde_json::from_str(out.lines().next().unwrap()).unwrap();
+    assert_eq!(first["genome"], trials[1]["genome"]);
+    assert!(first.get("plain").is_none(), "only with --plain");
+    // A scenario's condition by a number it does not have names the valid ones.
+    expect(
+        &[
+            "learn",
+            "--body",
+            walker,
+            "--scenario",
+            "scenarios/quickstart.toml",
+            "--condition",
+            "7",
+        ],
+        2,
+        &["--condition 7", "0-1", "bo-lamarckian-rugged-c20"],
+    );
+    // By name, the condition's settings apply: quickstart's 300-step episodes, 16 BO trials.
+    let out = stdout_ok(&[
+        "learn",
+        "--body",
+        walker,
+        "--scenario",
+        "scenarios/quickstart.toml",
+        "--condition",
+        "bo-darwinian-rugged-c20",
+        "--json",
+    ]);
+    assert_eq!(out.lines().count(), 16, "{out}");
+}
+
+#[test]
+fn calibrate_prints_best_so_far_and_the_rl_gain_per_body() {
+    let out = stdout_ok(&[
+        "calibrate",
+        "--bodies",
+        "00000/00000/03330/01010/01010",
+        "--seeds",
+        "2",
+        "--trials",
+        "12",
+        "--steps",
+        "40",
+        "--threads",
+        "2",
+    ]);
+    assert!(
+        out.contains("## BO on 00000/00000/03330/01010/01010"),
+        "{out}"
+    );
+    assert!(
+        out.contains("## RL on 00000/00000/03330/01010/01010"),
+        "{out}"
+    );
+    assert!(out.contains("median best after 10 / 25 / 50"), "{out}");
+    assert!(out.contains("of 2 seeds positive"), "{out}");
+    // Seed 1's BO best of 12 is the best of `lamarck learn --seed 1`'s trials.
+    let learn = stdout_ok(&[
+        "learn",
+        "--body",
+        "00000/00000/03330/01010/01010",
+        "--trials",
+        "12",
+        "--steps",
+        "40",
+        "--seed",
+        "1",
+    ]);
+    let best: f64 = learn_output(&learn).1.1.parse().unwrap();
+    let row = out
+        .lines()
+        .skip_while(|l| !l.starts_with("## BO"))
+        .find(|l| l.trim_start().starts_with("1 "))
+        .unwrap();
+    let cols: Vec<f64> = row.split_whitespace().map(|c| c.parse().unwrap()).collect();
+    assert!((cols[4] - best).abs() < 1e-3, "{row} vs {best}");
+    expect(
+        &["calibrate", "--learners", "ga"],
+        2,
+        &["ga is not bo or rl"],
+    );
+}
+
+#[test]
 fn lineage_prints_the_stored_ancestry_chain() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("tiny.db");
