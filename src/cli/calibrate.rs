@@ -76,7 +76,18 @@ pub fn calibrate(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
         for body in &bodies {
             for s in 1..=a.seeds {
                 let setting = a.world.setting_for(body, s)?;
-                let spec = setting.learner(kind, &a.budget)?;
+                // --lr is DDPG's; the BO lifetimes beside it keep their budget only.
+                let budget = match kind {
+                    LearnerKind::Bo => BudgetArgs {
+                        trials: a.budget.trials,
+                        lr: None,
+                    },
+                    LearnerKind::Rl => BudgetArgs {
+                        trials: a.budget.trials,
+                        lr: a.budget.lr,
+                    },
+                };
+                let spec = setting.learner(kind, &budget)?;
                 let life = setting.life;
                 let p = lamarck::brain::param_count(life.spec.inputs());
                 let start = Seed {

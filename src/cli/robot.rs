@@ -97,10 +97,10 @@ pub struct EvaluateArgs {
 pub struct BudgetArgs {
     /// Trials (BO) or episodes (RL) [default: 50, or the scenario's with --scenario].
     #[arg(long)]
-    trials: Option<usize>,
+    pub(super) trials: Option<usize>,
     /// DDPG's Adam learning rate of actor and critic [default: 1e-4, or the scenario's].
     #[arg(long)]
-    lr: Option<f64>,
+    pub(super) lr: Option<f64>,
 }
 
 /// `lamarck learn`'s arguments.
