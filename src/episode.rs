@@ -241,6 +241,89 @@ impl Controller for Brain {
     }
 }
 
+/// One episode advanced from outside, a simulation step at a time: what [`run`] drives with a
+/// [`Controller`], and what a caller that is itself driven (a gymnasium environment, whose
+/// `step` is called by the learner) holds between calls. Progress, divergence and the score
+/// are computed here once, so an episode stepped this way scores bit for bit as [`run`] does.
+pub struct Episode {
+    world: World,
+    sense: SenseOptions,
+    steps: usize,
+    /// The mean corner x as built (step 0), metres.
+    x0: f64,
+    sign: f64,
+    /// The mean x before the step that diverged, once one has.
+    diverged_at: Option<f64>,
+}
+
+impl Episode {
+    /// Builds the world of an episode at step 0.
+    pub fn new(body: &Body, terrain: &Terrain, spec: &EpisodeSpec) -> Episode {
+        let world = World::new(body, terrain, &spec.world);
+        let x0 = world.mean_x();
+        Episode {
+            world,
+            sense: spec.sense_options(),
+            steps: spec.steps,
+            x0,
+            sign: spec.goal.sign(),
+            diverged_at: None,
+        }
+    }
+
+    /// The world (after the last step taken; after a divergence, the diverged state).
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// Simulation steps taken.
+    pub fn step_index(&self) -> usize {
+        self.world.step_index()
+    }
+
+    /// Whether a step diverged ([`crate::world::DIVERGED_SPEED`]): the episode is then over.
+    pub fn diverged(&self) -> bool {
+        self.diverged_at.is_some()
+    }
+
+    /// Whether the episode is over: every step taken, or one diverged.
+    pub fn is_over(&self) -> bool {
+        self.diverged() || self.step_index() >= self.steps
+    }
+
+    /// Writes every actuator's inputs (SPEC §3) into `obs` (`actuators × inputs`).
+    pub fn observe(&self, obs: &mut [f32]) {
+        self.world.sense(self.sense, obs);
+    }
+
+    /// Sets the actions held from now on (see [`World::set_actions`]).
+    pub fn set_actions(&mut self, actions: &[f32]) {
+        self.world.set_actions(actions);
+    }
+
+    /// Advances one simulation step, unless the episode is over. Returns false when it is
+    /// over or this step diverged; a diverged episode is scored at the state before the step.
+    pub fn step(&mut self) -> bool {
+        if self.is_over() {
+            return false;
+        }
+        let x_before = self.world.mean_x();
+        self.world.step();
+        if self.world.max_corner_speed() > crate::world::DIVERGED_SPEED {
+            self.diverged_at = Some(x_before);
+            return false;
+        }
+        true
+    }
+
+    /// Goal-signed displacement of the mean corner x since step 0, in voxel lengths: the
+    /// fitness so far, and the episode's fitness once it is over.
+    pub fn progress(&self) -> f64 {
+        let x = self.diverged_at.unwrap_or_else(|| self.world.mean_x());
+        (x - self.x0) / VOXEL as f64 * self.sign
+    }
+}
+
 /// Runs one episode and returns its fitness. `observer`, if given, sees the world after
 /// building and after every simulation step (rendering uses it). An episode whose simulation
 /// diverges (a corner faster than [`crate::world::DIVERGED_SPEED`]) ends there: it is scored
@@ -253,66 +336,56 @@ pub fn run(
     controller: &mut dyn Controller,
     mut observer: Option<&mut dyn FnMut(&World)>,
 ) -> f64 {
-    let mut world = World::new(body, terrain, &spec.world);
-    let n_act = world.actuator_count();
+    let mut episode = Episode::new(body, terrain, spec);
+    let n_act = episode.world().actuator_count();
     let inputs = spec.inputs();
-    let sense = spec.sense_options();
     let mut obs = vec![0.0f32; n_act * inputs];
     let mut actions = vec![1.0f32; n_act];
-    let x0 = world.mean_x();
-    let sign = spec.goal.sign();
-    // Voxel lengths towards the goal from the start, of a mean x in metres.
-    let towards_goal = |x: f64| (x - x0) / VOXEL as f64 * sign;
-    let progress = |w: &World| towards_goal(w.mean_x());
     if let Some(o) = observer.as_mut() {
-        o(&world);
+        o(episode.world());
     }
     let reading = controller
         .reading_after()
         .filter(|&k| (1..spec.control_every).contains(&k));
-    let mut diverged_at = None;
     for t in 0..spec.steps {
         if t % spec.control_every == 0 {
-            world.sense(sense, &mut obs);
+            episode.observe(&mut obs);
             let view = ControlStep {
                 step: t,
                 obs: &obs,
                 n_act,
                 inputs,
-                progress: progress(&world),
+                progress: episode.progress(),
                 last: false,
             };
             controller.control(&view, &mut actions);
-            world.set_actions(&actions);
+            episode.set_actions(&actions);
         }
-        let x_before = world.mean_x();
-        world.step();
-        if world.max_corner_speed() > crate::world::DIVERGED_SPEED {
-            diverged_at = Some(x_before);
+        if !episode.step() {
             break;
         }
         if let Some(o) = observer.as_mut() {
-            o(&world);
+            o(episode.world());
         }
         if let Some(k) = reading
             && (t + 1) % spec.control_every == k
         {
-            world.sense(sense, &mut obs);
+            episode.observe(&mut obs);
             controller.read(&ControlStep {
                 step: t + 1,
                 obs: &obs,
                 n_act,
                 inputs,
-                progress: progress(&world),
+                progress: episode.progress(),
                 last: false,
             });
         }
     }
     // A diverged world is not sensed: the last call sees the last valid observation.
-    if diverged_at.is_none() {
-        world.sense(sense, &mut obs);
+    if !episode.diverged() {
+        episode.observe(&mut obs);
     }
-    let fitness = towards_goal(diverged_at.unwrap_or_else(|| world.mean_x()));
+    let fitness = episode.progress();
     let view = ControlStep {
         step: spec.steps,
         obs: &obs,
@@ -352,6 +425,44 @@ mod tests {
                 0.6
             };
             actions.fill(u);
+        }
+    }
+
+    #[test]
+    fn an_episode_stepped_from_outside_scores_as_run_does() {
+        // The brain's own loop (act every 5 steps, hold) written against `Episode`, as a
+        // gymnasium environment drives it: the same fitness, bit for bit, on both terrains.
+        let body = Body::parse("00000/00000/03330/01010/01010").unwrap();
+        let spec = EpisodeSpec {
+            steps: 120,
+            sensor: true,
+            goal: Goal::Left,
+            ..EpisodeSpec::default()
+        };
+        let mut rng = crate::seed::rng(7);
+        let genome = crate::evolve::inheritance::random_genome(
+            crate::brain::param_count(spec.inputs()),
+            &mut rng,
+        );
+        let brain = Brain::decode(&genome, spec.inputs()).unwrap();
+        let rugged = Terrain::Rugged(crate::terrain::RuggedProfile::random(&mut rng));
+        for terrain in [Terrain::Flat, rugged] {
+            let mut ep = Episode::new(&body, &terrain, &spec);
+            let n = ep.world().actuator_count();
+            let (mut obs, mut actions) = (vec![0.0; n * spec.inputs()], vec![0.0; n]);
+            while !ep.is_over() {
+                if ep.step_index() % spec.control_every == 0 {
+                    ep.observe(&mut obs);
+                    brain.act(&obs, &mut actions);
+                    ep.set_actions(&actions);
+                }
+                ep.step();
+            }
+            assert_eq!(ep.step_index(), 120);
+            assert!(!ep.step(), "an episode that is over takes no step");
+            assert_eq!(ep.step_index(), 120);
+            let fitness = evaluate_genome(&body, &terrain, &spec, &genome).unwrap();
+            assert_eq!(ep.progress().to_bits(), fitness.to_bits(), "{terrain:?}");
         }
     }
 

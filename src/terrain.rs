@@ -50,6 +50,18 @@ impl RuggedProfile {
         RuggedProfile::random_with(FLAT_START, rng)
     }
 
+    /// The profile of one seed outside any experiment: what `lamarck evaluate --terrain rugged
+    /// --seed S` and `lamarck learn` walk on, and Python's `terrain="rugged", seed=S`, so both
+    /// draw the same ground from the same number.
+    pub fn from_seed(seed: u64) -> RuggedProfile {
+        RuggedProfile::random(&mut crate::seed::rng(crate::seed::derive(
+            seed,
+            0,
+            0,
+            crate::seed::Purpose::Environment,
+        )))
+    }
+
     /// A fresh profile whose first `flat_start` columns are flat (the paper says 10, the
     /// authors' generator makes 11). `flat_start` must be at least 1.
     pub fn random_with<R: Rng + ?Sized>(flat_start: usize, rng: &mut R) -> RuggedProfile {
@@ -205,6 +217,14 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn a_seed_names_one_valid_profile() {
+        let a = RuggedProfile::from_seed(3);
+        assert_eq!(a, RuggedProfile::from_seed(3));
+        assert_ne!(a, RuggedProfile::from_seed(4));
+        rules_hold(&a);
+    }
 
     fn rules_hold(p: &RuggedProfile) {
         p.check().unwrap();

@@ -751,6 +751,155 @@ async fn the_lineage_of_a_three_generation_chain_comes_back_in_order() {
     assert!(matches!(err, StoreError::NotFound { .. }), "{err}");
 }
 
+#[tokio::test]
+async fn whole_tables_read_as_columns_agree_with_the_row_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = db(&dir, "columns.db");
+    let (store, run_id, ids) = three_generation_fixture(&path).await;
+    store.close().await;
+    let store = Store::open_read_only(&path).await.unwrap();
+
+    let gens = store.generations(None).await.unwrap();
+    assert_eq!(
+        gens.iter().map(|g| g.generation).collect::<Vec<_>>(),
+        [0, 1, 2]
+    );
+    assert_eq!(gens[1], store.generation(run_id, 1).await.unwrap().unwrap());
+    assert!(
+        store
+            .generations(Some(run_id + 1))
+            .await
+            .unwrap()
+            .is_empty()
+    );
+
+    let robots = store.robot_columns(None).await.unwrap();
+    let flat: Vec<i64> = ids.concat();
+    assert_eq!(robots.id, flat);
+    assert_eq!(robots.parent_id[..2], [None, None]);
+    assert_eq!(robots.parent_id[2], Some(ids[0][1]));
+    assert_eq!(robots.fitness, [1.0, 2.0, 3.0, 1.5, 4.0, 5.0]);
+    assert_eq!(robots.seed[1], 1001);
+    assert!(robots.own_genome.iter().all(|&g| g));
+    assert_eq!(store.robot_columns(Some(run_id)).await.unwrap(), robots);
+    assert!(
+        store
+            .robot_columns(Some(run_id + 1))
+            .await
+            .unwrap()
+            .id
+            .is_empty()
+    );
+
+    let trials = store.trial_columns(None, None).await.unwrap();
+    assert_eq!(trials.id.len(), 12);
+    assert_eq!(
+        store.trial_columns(Some(run_id), None).await.unwrap(),
+        trials
+    );
+    let one = store.trial_columns(None, Some(ids[2][1])).await.unwrap();
+    let stored = store.stored_robot(ids[2][1]).await.unwrap().unwrap();
+    assert_eq!(
+        one.id,
+        stored.trials.iter().map(|t| t.id).collect::<Vec<_>>()
+    );
+    assert_eq!(one.kind, [TrialKind::Inherited, TrialKind::Inherited]);
+    assert_eq!(
+        one.source_trial_id,
+        stored
+            .trials
+            .iter()
+            .map(|t| t.trial.source_trial_id)
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(one.fitness, [5.0, -100.0]);
+    // The row reads give the genomes the columns leave out, bit for bit.
+    assert_eq!(stored.robot.robot, robot_with(&store, run_id, 2, 1).await);
+    let t = store.stored_trial(one.id[0]).await.unwrap().unwrap();
+    assert_eq!(t, stored.trials[0]);
+    assert_eq!(bits(&t.trial.genome), bits(&genes(9, 5)));
+    assert_eq!(store.stored_robot(ids[2][1] + 1000).await.unwrap(), None);
+    assert_eq!(store.stored_trial(one.id[0] + 1000).await.unwrap(), None);
+}
+
+async fn robot_with(store: &Store, run_id: i64, generation: u32, slot: u32) -> NewRobot {
+    store.robots(run_id, generation).await.unwrap()[slot as usize]
+        .robot
+        .robot
+        .clone()
+}
+
+#[tokio::test]
+async fn any_select_reads_as_typed_columns_and_cannot_write() {
+    use lamarck::store::Values;
+    let dir = tempfile::tempdir().unwrap();
+    let path = db(&dir, "select.db");
+    let (store, _, ids) = three_generation_fixture(&path).await;
+    store.close().await;
+    let store = Store::open_read_only(&path).await.unwrap();
+    let t = store
+        .select(
+            "SELECT id, parent_id, fitness, body, genome, NULL AS nil, \
+             CASE WHEN slot = 0 THEN 1 ELSE 'one' END AS mixed FROM robots ORDER BY id",
+        )
+        .await
+        .unwrap();
+    assert_eq!(t.rows, 6);
+    let names: Vec<&str> = t.columns.iter().map(|c| c.0.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "id",
+            "parent_id",
+            "fitness",
+            "body",
+            "genome",
+            "nil",
+            "mixed"
+        ]
+    );
+    assert_eq!(
+        t.columns[0].1,
+        Values::Int(ids.concat().into_iter().map(Some).collect())
+    );
+    let Values::Int(parents) = &t.columns[1].1 else {
+        panic!("{:?}", t.columns[1].1)
+    };
+    assert_eq!(parents[..3], [None, None, Some(ids[0][1])]);
+    assert!(matches!(&t.columns[2].1, Values::Real(v) if v[0] == Some(1.0)));
+    assert!(matches!(&t.columns[3].1, Values::Text(v) if v[0].as_deref() == Some(BODY)));
+    assert!(matches!(&t.columns[4].1, Values::Blob(v) if v[0].as_ref().map(Vec::len) == Some(40)));
+    assert_eq!(t.columns[5].1, Values::Real(vec![None; 6]));
+    assert!(
+        matches!(&t.columns[6].1, Values::Text(v) if v[0].as_deref() == Some("1") && v[1].as_deref() == Some("one"))
+    );
+
+    let empty = store
+        .select("SELECT id, body FROM robots WHERE id < 0")
+        .await
+        .unwrap();
+    assert_eq!(empty.rows, 0);
+    assert_eq!(
+        empty
+            .columns
+            .iter()
+            .map(|c| c.0.as_str())
+            .collect::<Vec<_>>(),
+        ["id", "body"]
+    );
+
+    let before = std::fs::read(&path).unwrap();
+    let err = store.select("DELETE FROM robots").await.unwrap_err();
+    assert!(err.to_string().contains("DELETE FROM robots"), "{err}");
+    let err = store
+        .select("SELECT nonsense FROM robots")
+        .await
+        .unwrap_err();
+    assert!(err.to_string().contains("no such column"), "{err}");
+    assert_eq!(store.robot_columns(None).await.unwrap().id.len(), 6);
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+}
+
 /// A robot's (fitness, before-learning fitness).
 type Fitness = (f64, Option<f64>);
 

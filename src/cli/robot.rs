@@ -192,9 +192,7 @@ impl WorldArgs {
     fn terrain(&self, seed_value: u64) -> Terrain {
         match self.terrain {
             TerrainArg::Flat => Terrain::Flat,
-            TerrainArg::Rugged => Terrain::Rugged(RuggedProfile::random(&mut seed::rng(
-                seed::derive(seed_value, 0, 0, seed::Purpose::Environment),
-            ))),
+            TerrainArg::Rugged => Terrain::Rugged(RuggedProfile::from_seed(seed_value)),
         }
     }
 

@@ -21,6 +21,7 @@
 //! being killed (what resume needs); the last commits may be lost on power failure, which
 //! resume also handles, as it re-runs whatever is absent.
 
+mod columns;
 mod dump;
 mod error;
 pub mod genome;
@@ -34,6 +35,7 @@ mod view;
 mod write;
 mod writer;
 
+pub use columns::{RobotColumns, Table, TrialColumns, Values};
 pub use error::StoreError;
 pub use lock::{lock_path, writer_present};
 pub use model::Run;
