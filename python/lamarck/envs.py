@@ -174,7 +174,9 @@ class WalkerVecEnv(VectorEnv):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        super().reset(seed=seed)
+        # gymnasium seeds the vector's own generator from an int only; per-robot seeds (a
+        # list) go to the robots alone.
+        super().reset(seed=seed if isinstance(seed, int) else None)
         obs = self._vec.reset(seed)
         self._started = True
         return obs, {"progress": self._vec.progress}
