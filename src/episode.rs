@@ -451,7 +451,7 @@ mod tests {
             let n = ep.world().actuator_count();
             let (mut obs, mut actions) = (vec![0.0; n * spec.inputs()], vec![0.0; n]);
             while !ep.is_over() {
-                if ep.step_index() % spec.control_every == 0 {
+                if ep.step_index().is_multiple_of(spec.control_every) {
                     ep.observe(&mut obs);
                     brain.act(&obs, &mut actions);
                     ep.set_actions(&actions);

@@ -101,8 +101,8 @@ class Rollout:
 def rollout(
     body: Body,
     genome: Any,
-    terrain: Terrain | None = None,
-    seed: int | None = None,
+    terrain: Terrain = "flat",
+    seed: int = 1,
     goal: str = "right",
     sensor: bool = False,
     steps: int = 500,

@@ -129,6 +129,11 @@ class WalkerEnv(gym.Env):
         """Every corner mass's (x, y) now, metres, (corners, 2)."""
         return self._walker.corner_positions()
 
+    def terrain_columns(self) -> tuple[list[int], int]:
+        """The current ground as column heights in voxels (column i spans x from x0 + i to
+        x0 + i + 1 voxels) and x0, the x of column 0's left edge, in voxels."""
+        return self._walker.terrain_columns()
+
 
 class WalkerVecEnv(VectorEnv):
     """N robots of one body stepped together in Rust threads (the GIL released), with

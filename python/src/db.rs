@@ -370,7 +370,7 @@ impl Database {
         let store = self.store.clone();
         let steps = self.block(py, async move { store.lineage(robot_id).await })?;
         let out = PyDict::new(py);
-        out.set_item("depth", ints(py, (0..steps.len() as i64).map(|d| d)))?;
+        out.set_item("depth", ints(py, 0..steps.len() as i64))?;
         out.set_item("robot_id", ints(py, steps.iter().map(|s| s.robot_id)))?;
         out.set_item("run_id", ints(py, steps.iter().map(|s| s.run_id)))?;
         out.set_item(

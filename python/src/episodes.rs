@@ -22,7 +22,10 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 /// goal: "right" (+x) or "left" (-x). steps: simulation steps of 0.01 s.
 /// The GIL is released while the episode runs.
 #[pyfunction]
-#[pyo3(signature = (body, genome, terrain = None, seed = None, goal = "right", sensor = false, steps = 500))]
+#[pyo3(
+    signature = (body, genome, terrain = None, seed = None, goal = "right", sensor = false, steps = 500),
+    text_signature = "(body, genome, terrain='flat', seed=1, goal='right', sensor=False, steps=500)"
+)]
 pub fn evaluate(
     py: Python<'_>,
     body: &Bound<'_, PyAny>,
@@ -47,8 +50,10 @@ pub fn evaluate(
 /// on the body grid, `steps_run` and `diverged`. If the simulation diverges, the rows after
 /// the last valid step are NaN.
 #[pyfunction]
-#[pyo3(signature = (body, genome, terrain = None, seed = None, goal = "right", sensor = false, steps = 500))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(
+    signature = (body, genome, terrain = None, seed = None, goal = "right", sensor = false, steps = 500),
+    text_signature = "(body, genome, terrain='flat', seed=1, goal='right', sensor=False, steps=500)"
+)]
 pub fn rollout<'py>(
     py: Python<'py>,
     body: &Bound<'py, PyAny>,
@@ -82,8 +87,10 @@ pub fn rollout<'py>(
 /// genomes: a 2-D array (one genome per row) or a sequence of genomes.
 /// threads: None for every core. Every other argument is `evaluate`'s, shared by all.
 #[pyfunction]
-#[pyo3(signature = (bodies, genomes, terrain = None, seed = None, goal = "right", sensor = false, steps = 500, threads = None))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(
+    signature = (bodies, genomes, terrain = None, seed = None, goal = "right", sensor = false, steps = 500, threads = None),
+    text_signature = "(bodies, genomes, terrain='flat', seed=1, goal='right', sensor=False, steps=500, threads=None)"
+)]
 pub fn evaluate_many<'py>(
     py: Python<'py>,
     bodies: &Bound<'py, PyAny>,
@@ -200,7 +207,6 @@ pub fn inputs(sensor: bool) -> usize {
 }
 
 /// Body, terrain and episode settings of one robot, from `evaluate`'s arguments.
-#[allow(clippy::too_many_arguments)]
 fn robot(
     py: Python<'_>,
     body: &Bound<'_, PyAny>,

@@ -8,6 +8,9 @@
 //! problems are `lamarck.DatabaseError` (`FileNotFoundError` for a missing file). Nothing a
 //! caller passes reaches a Rust panic.
 
+// The functions Python calls take the CLI's episode arguments one by one, as keywords.
+#![allow(clippy::too_many_arguments)]
+
 use pyo3::prelude::*;
 
 mod args;

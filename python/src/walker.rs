@@ -30,7 +30,6 @@ struct Setup {
 }
 
 impl Setup {
-    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         body: &Bound<'_, PyAny>,
@@ -210,7 +209,6 @@ pub struct Walker {
 impl Walker {
     #[new]
     #[pyo3(signature = (body, terrain = None, seed = None, goal = "right", sensor = false, steps = 500, control_every = 5))]
-    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         body: &Bound<'_, PyAny>,
@@ -349,7 +347,6 @@ pub struct VecWalker {
 impl VecWalker {
     #[new]
     #[pyo3(signature = (num_envs, body, terrain = None, seed = None, goal = "right", sensor = false, steps = 500, control_every = 5, threads = None))]
-    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         num_envs: i64,
