@@ -182,6 +182,25 @@ def main() -> int:
     print(f"  2 threads  {statistics.median(two) * 1e3:8.1f} ms  "
           f"({args.genomes / statistics.median(two):,.0f} episodes/s)")
     print(f"  speed-up on 2 threads: {median_ratio(one, two):.2f}x (median of {args.rounds} rounds)")
+
+    # The vector environment: robot-steps per second on 1 and 2 threads, in turns.
+    n, calls = 16, max(args.lamarck_steps // 16 // 5, 20)
+    vecs = {t: lamarck.WalkerVecEnv(n, body=BODY, threads=t) for t in (1, 2)}
+    for v in vecs.values():
+        v.reset(seed=0)
+    rates: dict[int, list[float]] = {1: [], 2: []}
+    actions = rng.uniform(0, 1, (calls, n, vecs[1].single_action_space.shape[0])).astype(np.float32)
+    for _ in range(args.rounds):
+        for t, v in vecs.items():
+            start = time.perf_counter()
+            for a in actions:
+                v.step(a)
+            rates[t].append(calls * n / (time.perf_counter() - start))
+    print()
+    print(f"WalkerVecEnv, {n} robots, control_every=5 (robot-steps per second):")
+    for t in (1, 2):
+        print(f"  {t} thread{'s' if t > 1 else ' '}  {fmt(rates[t])}")
+    print(f"  speed-up on 2 threads: {median_ratio(rates[2], rates[1]):.2f}x")
     return 0
 
 

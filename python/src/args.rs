@@ -188,11 +188,8 @@ fn check_genome(genes: &[f64], inputs: usize, which: Option<usize>) -> PyResult<
         } else {
             "with the sensor; 321 with sensor=False"
         };
-        let what = match which {
-            Some(i) => format!("genome {i}"),
-            None => "genome".into(),
-        };
-        PyValueError::new_err(format!("{what}: {e} ({sensor})"))
+        let which = which.map(|i| format!("genomes[{i}]: ")).unwrap_or_default();
+        PyValueError::new_err(format!("{which}{e} ({sensor})"))
     })
 }
 

@@ -253,7 +253,7 @@ fn body_list(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Body>> {
             args::body(b).map_err(|e| {
                 PyErr::from_type(
                     e.get_type(obj.py()),
-                    format!("body {i}: {}", e.value(obj.py())),
+                    format!("bodies[{i}]: {}", e.value(obj.py())),
                 )
             })
         })

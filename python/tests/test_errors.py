@@ -52,8 +52,7 @@ def test_a_body_of_the_wrong_kind_is_a_type_error():
 def test_a_bad_genome_is_a_value_error(genome, sensor, match):
     with pytest.raises(ValueError, match=match):
         lamarck.evaluate(WALKER, genome, sensor=sensor)
-    with pytest.raises(ValueError, match=match.replace("genome has", "genome 1: genome has")
-                       .replace("genome value", "genome 1: genome value")):
+    with pytest.raises(ValueError, match=r"genomes\[1\]: " + match):
         lamarck.evaluate_many(WALKER, [np.zeros(331 if sensor else 321), genome], sensor=sensor)
     with pytest.raises(ValueError, match=match):
         lamarck.Brain(genome, sensor=sensor)
@@ -88,7 +87,7 @@ def test_bad_counts_are_value_errors():
         lamarck.evaluate_many(WALKER, [G], threads=0)
     with pytest.raises(ValueError, match="3 bodies for 2 genomes"):
         lamarck.evaluate_many([WALKER] * 3, [G, G])
-    with pytest.raises(ValueError, match="body 1: body `x`"):
+    with pytest.raises(ValueError, match=r"bodies\[1\]: body `x`"):
         lamarck.evaluate_many([WALKER, "x"], [G, G])
     with pytest.raises(ValueError, match="control_every must be at least 1"):
         lamarck.WalkerEnv(control_every=0)

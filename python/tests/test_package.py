@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import pydoc
 import re
 import subprocess
@@ -42,3 +43,15 @@ def test_the_example_runs_with_or_without_matplotlib(tmp_path):
         assert "matplotlib is not installed" in p.stdout
     else:
         assert out.stat().st_size > 1000 and f"wrote {out}" in p.stdout
+
+
+def test_the_benchmark_script_runs_without_evogym():
+    # Only that it runs and prints its figures: speed is read from its output, never asserted.
+    p = subprocess.run(
+        [sys.executable, str(REPO / "python" / "bench" / "walker_vs_evogym.py"),
+         "--rounds", "1", "--lamarck-steps", "500", "--genomes", "2", "--cpu", "-1"],
+        capture_output=True, text=True, check=True,
+        env={k: v for k, v in os.environ.items() if k != "EVOGYM_PYTHON"},
+    )
+    assert "EvoGym: not timed" in p.stdout
+    assert "control_every=1" in p.stdout and p.stdout.count("speed-up on 2 threads") == 2
