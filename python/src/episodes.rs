@@ -207,7 +207,7 @@ pub fn inputs(sensor: bool) -> usize {
 }
 
 /// Body, terrain and episode settings of one robot, from `evaluate`'s arguments.
-fn robot(
+pub fn robot(
     py: Python<'_>,
     body: &Bound<'_, PyAny>,
     terrain: Option<&Bound<'_, PyAny>>,

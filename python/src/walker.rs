@@ -4,7 +4,7 @@
 //! episode scores here bit for bit as `evaluate` scores it when given the same actions.
 
 use crate::args;
-use crate::episodes::{parallel_map, terrain_or_flat};
+use crate::episodes::{parallel_map, robot};
 use lamarck::body::Body;
 use lamarck::brain::{ACTION_MAX, ACTION_MIN};
 use lamarck::episode::{Episode, EpisodeSpec};
@@ -40,12 +40,10 @@ impl Setup {
         steps: i64,
         control_every: i64,
     ) -> PyResult<Setup> {
-        let body = args::body(body)?;
         let seeded = terrain
             .and_then(|t| t.cast::<PyString>().ok())
             .is_some_and(|s| s.to_str().is_ok_and(|s| s == "rugged"));
-        let terrain = terrain_or_flat(py, terrain, seed)?;
-        let spec = args::spec(goal, sensor, steps)?;
+        let (body, terrain, spec) = robot(py, body, terrain, seed, goal, sensor, steps)?;
         let control_every = args::control_every(control_every)?;
         let actuators = body.actuators().len();
         Ok(Setup {
