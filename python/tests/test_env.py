@@ -157,3 +157,8 @@ def test_the_vector_environment_takes_one_seed_per_robot():
     assert (obs[1] == lamarck.WalkerEnv(body=BODY, terrain="rugged").reset(seed=9)[0]).all()
     with pytest.raises(ValueError, match="3 seeds for 2 robots"):
         vec.reset(seed=[1, 2, 3])
+
+
+def test_the_module_prefix_imports_lamarck_for_gymnasium():
+    env = gym.make("lamarck:lamarck/Walker-v0", body=BODY)
+    assert env.spec.id == "lamarck/Walker-v0" and env.observation_space.shape == (3, 30)
