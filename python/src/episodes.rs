@@ -11,7 +11,9 @@ use numpy::{IntoPyArray, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// Fitness of one episode of a fixed genome, bit for bit what `lamarck evaluate` prints for
 /// the same arguments: the goal-signed displacement of the mean corner x, in voxels.
@@ -260,41 +262,34 @@ fn body_list(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Body>> {
         .collect()
 }
 
-/// `f(0..n)` on `threads` threads, each taking the next index when it is free; results in
-/// index order whatever order they finish in.
+/// `f(0..n)` on `threads` threads of a shared pool; results in index order whatever order
+/// they finish in.
 pub fn parallel_map<R: Send>(n: usize, threads: usize, f: impl Fn(usize) -> R + Sync) -> Vec<R> {
-    let threads = threads.min(n).max(1);
-    if threads == 1 {
+    if threads <= 1 || n <= 1 {
         return (0..n).map(f).collect();
     }
-    let next = AtomicUsize::new(0);
-    let parts: Vec<Vec<(usize, R)>> = std::thread::scope(|s| {
-        let handles: Vec<_> = (0..threads)
-            .map(|_| {
-                s.spawn(|| {
-                    let mut mine = Vec::new();
-                    loop {
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        if i >= n {
-                            break mine;
-                        }
-                        mine.push((i, f(i)));
-                    }
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
-            .collect()
-    });
-    let mut out: Vec<Option<R>> = (0..n).map(|_| None).collect();
-    for (i, r) in parts.into_iter().flatten() {
-        out[i] = Some(r);
-    }
-    out.into_iter()
-        .map(|r| r.expect("every index is taken once"))
-        .collect()
+    pool(threads).install(|| (0..n).into_par_iter().map(&f).collect())
+}
+
+/// The pool of `threads` workers, built once per thread count and kept for the process.
+fn pool(threads: usize) -> Arc<rayon::ThreadPool> {
+    static POOLS: OnceLock<Mutex<HashMap<usize, Arc<rayon::ThreadPool>>>> = OnceLock::new();
+    let mut pools = POOLS
+        .get_or_init(Default::default)
+        .lock()
+        .unwrap_or_else(|p| p.into_inner());
+    pools
+        .entry(threads)
+        .or_insert_with(|| {
+            Arc::new(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .thread_name(|i| format!("lamarck-{i}"))
+                    .build()
+                    .expect("starting the worker threads"),
+            )
+        })
+        .clone()
 }
 
 /// What `rollout` recorded.
