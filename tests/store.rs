@@ -815,11 +815,8 @@ async fn whole_tables_read_as_columns_agree_with_the_row_reads() {
     assert_eq!(one.fitness, [5.0, -100.0]);
     // The row reads give the genomes the columns leave out, bit for bit.
     assert_eq!(stored.robot.robot, robot_with(&store, run_id, 2, 1).await);
-    let t = store.stored_trial(one.id[0]).await.unwrap().unwrap();
-    assert_eq!(t, stored.trials[0]);
-    assert_eq!(bits(&t.trial.genome), bits(&genes(9, 5)));
+    assert_eq!(bits(&stored.trials[0].trial.genome), bits(&genes(9, 5)));
     assert_eq!(store.stored_robot(ids[2][1] + 1000).await.unwrap(), None);
-    assert_eq!(store.stored_trial(one.id[0] + 1000).await.unwrap(), None);
 }
 
 async fn robot_with(store: &Store, run_id: i64, generation: u32, slot: u32) -> NewRobot {

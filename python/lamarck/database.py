@@ -48,8 +48,10 @@ class Database:
     def runs(self) -> pd.DataFrame:
         """One row per run: run_id, scenario, condition (and its learner, inheritance,
         environment, change, sensor), repetition, seed (uint64), status as `lamarck status`
-        shows it (running, finished, interrupted), generations_done, generations (planned),
-        robots stored, best_fitness, created_at."""
+        shows it (running while a process holds the database's writer lock, stopped when
+        stored as running but its writer is gone — `lamarck resume --db` continues it —,
+        interrupted, finished), stored_status (`runs.status` itself), generations_done,
+        generations (planned), robots stored, best_fitness and best_robot, created_at."""
         return _frame(self._db.runs_columns())
 
     def generations(self, run_id: int | None = None) -> pd.DataFrame:

@@ -7,7 +7,7 @@ use crate::errors;
 use crate::walker::terrain_value;
 use lamarck::learn::best_of;
 use lamarck::report::replay::{TrialChoice, load_trial, resimulate};
-use lamarck::store::{Store, TrialRow, Values};
+use lamarck::store::{Activity, Store, TrialRow, Values};
 use numpy::IntoPyArray;
 use numpy::ndarray::Array1;
 use pyo3::exceptions::PyValueError;
@@ -141,13 +141,18 @@ impl Database {
             strs(
                 py,
                 runs.iter().map(|r| {
-                    status
-                        .get(&r.id())
-                        .map_or(r.row.status, |s| s.status)
-                        .as_str()
-                        .to_string()
+                    // As `lamarck status` says it: stored as running with no writer holding
+                    // the lock is "stopped" (the store's liveness).
+                    status.get(&r.id()).map_or_else(
+                        || Activity::of(r.row.status, false).as_str().to_string(),
+                        |s| s.activity.as_str().to_string(),
+                    )
                 }),
             )?,
+        )?;
+        out.set_item(
+            "stored_status",
+            strs(py, runs.iter().map(|r| r.row.status.as_str().to_string()))?,
         )?;
         out.set_item(
             "generations_done",
@@ -183,6 +188,16 @@ impl Database {
                         .unwrap_or(f64::NAN)
                 }),
             ),
+        )?;
+        out.set_item(
+            "best_robot",
+            nullable_ints(
+                py,
+                &runs
+                    .iter()
+                    .map(|r| status.get(&r.id()).and_then(|s| s.best_robot))
+                    .collect::<Vec<_>>(),
+            )?,
         )?;
         out.set_item(
             "created_at",
@@ -413,9 +428,14 @@ impl Database {
                     "give exactly one of robot_id (its best trial's genome) and trial_id",
                 ));
             }
-            (None, Some(t)) => self
-                .block(py, async move { store.stored_trial(t).await })?
-                .ok_or_else(|| not_stored(&self.path, format!("trial {t}")))?,
+            (None, Some(t)) => {
+                // Trial ids are derived: (robot id << 14) | index (docs/schema.md).
+                let (robot, idx) = (t >> lamarck::ids::TRIAL_BITS, lamarck::ids::trial_index(t));
+                let genome = self
+                    .block(py, async move { store.trial_genome(robot, idx).await })?
+                    .ok_or_else(|| not_stored(&self.path, format!("trial {t}")))?;
+                return Ok(genome.into_pyarray(py));
+            }
             (Some(r), None) => {
                 let robot = self
                     .block(py, async move { store.stored_robot(r).await })?

@@ -39,6 +39,9 @@ def test_runs_say_what_lamarck_status_says(db, tiny_db, lamarck_bin):
     for r in runs.itertuples():
         line = next(l for l in status.splitlines() if l.split()[:2] == [str(r.run_id), r.condition])
         assert r.status in line.split() and f"{r.best_fitness:.3f}" in line
+    robots = db.robots().set_index("robot_id")
+    assert list(robots.fitness.loc[runs.best_robot.astype("int64")]) == list(runs.best_fitness)
+    assert (runs.stored_status == "finished").all()
     assert db.world_version == lamarck.WORLD_VERSION
 
 

@@ -72,6 +72,7 @@ def test_ctrl_c_stops_cleanly_and_the_same_call_continues(tmp_path):
                             stderr=subprocess.PIPE, text=True)
     # Read while it writes: wait for a few robots, never failing.
     seen = 0
+    statuses = set()
     deadline = time.time() + 120
     while seen < 12 and time.time() < deadline and proc.poll() is None:
         if db.exists():
@@ -79,6 +80,7 @@ def test_ctrl_c_stops_cleanly_and_the_same_call_continues(tmp_path):
                 with lamarck.open(db) as d:
                     n = len(d.robots())
                     d.trials()
+                    statuses.update(d.runs().status)
             except lamarck.DatabaseError as e:
                 # Only before the schema is in place can a read find no lamarck tables yet.
                 assert "not a lamarck" in str(e) or "no such table" in str(e), e
@@ -87,6 +89,7 @@ def test_ctrl_c_stops_cleanly_and_the_same_call_continues(tmp_path):
             seen = n
         time.sleep(0.05)
     assert proc.poll() is None, "the run ended before it could be interrupted"
+    assert statuses == {"running"}, statuses
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 42, err
@@ -106,3 +109,25 @@ def test_ctrl_c_stops_cleanly_and_the_same_call_continues(tmp_path):
         assert resumed.equals(reference)
     with lamarck.open(db) as d:
         assert list(d.runs().status) == ["finished"]
+
+
+def test_a_killed_run_reads_as_stopped(tmp_path):
+    scenario = tmp_path / "long.toml"
+    scenario.write_text(LONG.format(generations=40))
+    db = tmp_path / "killed.db"
+    proc = subprocess.Popen([sys.executable, "-c", RUNNER, str(scenario), str(db)])
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        try:
+            with lamarck.open(db) as d:
+                if len(d.robots()) >= 4:
+                    break
+        except (FileNotFoundError, lamarck.DatabaseError):
+            pass
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run ended before it could be killed"
+    proc.kill()
+    proc.wait()
+    with lamarck.open(db) as d:
+        runs = d.runs()
+    assert list(runs.status) == ["stopped"] and list(runs.stored_status) == ["running"]

@@ -6,7 +6,7 @@
 //! Rows are decoded by the same functions resume's reads use (`read.rs`), so a stored value
 //! that cannot be read is reported the same way whichever reader meets it.
 
-use super::rows::{GenerationRow, StoredRobot, TrialRow};
+use super::rows::{GenerationRow, StoredRobot};
 use super::{Store, StoreError};
 use crate::learn::TrialKind;
 use sqlx::sqlite::SqliteRow;
@@ -206,19 +206,6 @@ impl Store {
                 .map(|r| self.trial_row(r))
                 .collect::<Result<_, _>>()?,
         }))
-    }
-
-    /// One trial with its genome, `None` if it is not stored.
-    pub async fn stored_trial(&self, trial_id: i64) -> Result<Option<TrialRow>, StoreError> {
-        let row = sqlx::query(AssertSqlSafe(format!(
-            "SELECT {} FROM trials WHERE id = ?",
-            super::read::TRIAL_COLUMNS
-        )))
-        .bind(trial_id)
-        .fetch_optional(&self.pool)
-        .await
-        .map_err(|e| self.err(format!("reading trial {trial_id}"), e))?;
-        row.map(|r| self.trial_row(&r)).transpose()
     }
 
     /// Runs one SQL query over the store's read-only connections and returns its result as
