@@ -358,10 +358,9 @@ pub fn learn(a: LearnArgs) -> anyhow::Result<ExitCode> {
     let mut l = learn::driver::build(&spec, life, vec![start], learn_seed)?;
     let t0 = Instant::now();
     while let Some(trial) = learn::driver::step(&mut *l, life, None) {
-        let plain = a.plain.then(|| match spec {
-            LearnerSpec::Bo(_) => trial.fitness.unwrap_or(f64::NAN),
-            LearnerSpec::Rl(_) => life.evaluate(&trial.genome),
-        });
+        let plain = a
+            .plain
+            .then(|| learn::calibrate::plain_fitness(&spec, life, &trial));
         if a.json {
             print_lines([serde_json::to_string(&TrialLine {
                 index: trial.index,

@@ -9,7 +9,7 @@
 //! fitness of the start genome: [`RlGain`]. For BO every trial is already a plain episode, and
 //! the figure is the best fitness so far after a number of trials ([`best_so_far`]).
 
-use super::{LearnError, LearnerSpec, Lifetime, Seed, Trial, driver};
+use super::{LearnError, LearnerSpec, Lifetime, Seed, Trial, best_of, driver};
 use serde::Serialize;
 
 /// Trial counts at which [`best_so_far`] is reported (the and the authors' table).
@@ -40,23 +40,27 @@ pub fn measure(
 ) -> Result<Measured, LearnError> {
     let mut learner = driver::build(spec, life, vec![start], rng_seed)?;
     let trials = driver::live(&mut *learner, life);
-    let plain = match spec {
-        LearnerSpec::Bo(_) => trials
-            .iter()
-            .map(|t| t.fitness.unwrap_or(f64::NAN))
-            .collect(),
-        LearnerSpec::Rl(_) => trials.iter().map(|t| life.evaluate(&t.genome)).collect(),
-    };
+    let plain = trials
+        .iter()
+        .map(|t| plain_fitness(spec, life, t))
+        .collect();
     Ok(Measured { trials, plain })
+}
+
+/// The plain-episode fitness of a told trial's genome: a BO trial is a plain episode already
+/// (its own fitness), a DDPG trial's start-of-episode actor is run once without learning.
+pub fn plain_fitness(spec: &LearnerSpec, life: &Lifetime, trial: &Trial) -> f64 {
+    match spec {
+        LearnerSpec::Bo(_) => trial.fitness.unwrap_or(f64::NAN),
+        LearnerSpec::Rl(_) => life.evaluate(&trial.genome),
+    }
 }
 
 /// The best trial fitness among the first `n` trials (all of them if fewer).
 pub fn best_so_far(trials: &[Trial], n: usize) -> f64 {
-    trials
-        .iter()
-        .take(n)
-        .filter_map(|t| t.fitness)
-        .fold(f64::NEG_INFINITY, f64::max)
+    best_of(trials.iter().take(n))
+        .and_then(|t| t.fitness)
+        .unwrap_or(f64::NEG_INFINITY)
 }
 
 /// What one DDPG lifetime learned, in voxels of plain fitness.
