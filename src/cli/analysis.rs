@@ -26,9 +26,53 @@ pub struct FinalGenerations {
 pub struct CompareArgs {
     #[command(flatten)]
     runs: FinalGenerations,
-    /// Compare before-learning fitness instead of fitness.
-    #[arg(long)]
+    /// Compare before-learning fitness instead of fitness (`--measure before`).
+    #[arg(long, conflicts_with = "measure")]
     before: bool,
+    /// What each run's value measures: `fitness`; `before` (the stored before-learning
+    /// fitness: Lamarckian BO's best inherited trial against Darwinian's trial 0, unequal by
+    /// construction); `before-trial0` (every robot's trial 0, one evaluation each: Lamarckian's
+    /// first inherited trial against Darwinian's own genome).
+    #[arg(long, value_enum, default_value_t = MeasureArg::Fitness)]
+    measure: MeasureArg,
+    /// One value per goal direction: each run's last `--last` generations with the goal at +x,
+    /// and those with it at -x, compared separately (bidirectional environments).
+    #[arg(long)]
+    by_goal: bool,
+    /// Also write every run's value that the tests used to this CSV (run, condition,
+    /// environment, measure, goals, generations averaged, value), which `lamarck recompute`
+    /// reads back.
+    #[arg(long = "runs", value_name = "FILE")]
+    runs_csv: Option<PathBuf>,
+    /// Print CSV (full precision) instead of the aligned table.
+    #[arg(long)]
+    csv: bool,
+}
+
+/// `--measure` values.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum MeasureArg {
+    /// The population's mean fitness.
+    Fitness,
+    /// The stored before-learning fitness.
+    Before,
+    /// Every robot's trial 0.
+    #[value(name = "before-trial0")]
+    BeforeTrial0,
+}
+
+/// `lamarck recompute`'s arguments.
+#[derive(clap::Args)]
+pub struct RecomputeArgs {
+    /// Runs CSVs written by `compare --runs`: their comparisons are recomputed and printed as
+    /// `compare` prints them.
+    #[arg(long, num_args = 1..)]
+    runs: Vec<PathBuf>,
+    /// A declared-tests CSV (docs/REPLICATION.md, "Recomputing the numbers"): every test's p
+    /// from its runs CSV or its reported U and n, the Holm values per family and Stouffer's
+    /// combined verdict per finding, each checked against the reported value it carries.
+    #[arg(long)]
+    tests: Option<PathBuf>,
     /// Print CSV (full precision) instead of the aligned table.
     #[arg(long)]
     csv: bool,
@@ -143,19 +187,89 @@ pub struct ReplayArgs {
 }
 
 pub fn compare(a: CompareArgs) -> anyhow::Result<ExitCode> {
-    use lamarck::report::compare as cmp;
-    let runs = runtime()?.block_on(cmp::collect(&a.runs.db, a.runs.last, a.before))?;
-    for c in runs.iter().filter(|c| c.shortest < a.runs.last) {
+    use lamarck::report::compare::{self as cmp, Measure};
+    let measure = match (a.before, a.measure) {
+        (true, _) | (false, MeasureArg::Before) => Measure::Before,
+        (false, MeasureArg::Fitness) => Measure::Fitness,
+        (false, MeasureArg::BeforeTrial0) => Measure::BeforeTrial0,
+    };
+    let options = cmp::Options {
+        last: a.runs.last,
+        measure,
+        by_goal: a.by_goal,
+    };
+    let (values, notes) = runtime()?.block_on(cmp::run_values(&a.runs.db, options))?;
+    for n in &notes {
+        eprintln!("note: {n}");
+    }
+    let runs: Vec<cmp::ConditionRuns> = cmp::group(&values).into_iter().map(|(_, c)| c).collect();
+    // Split by goal, a run has about half its generations of each goal: not worth a note.
+    for c in runs.iter().filter(|c| c.shortest < a.runs.last && !a.by_goal) {
         eprintln!(
             "note: --last {} is more than the {} generations of {}'s runs; its values average \
              whole runs",
             a.runs.last, c.shortest, c.condition
         );
     }
+    if let Some(path) = &a.runs_csv {
+        std::fs::write(path, cmp::runs_csv(&values))
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+    }
     let comparisons = cmp::compare(&runs);
     match a.csv {
         true => print(cmp::csv(&comparisons))?,
         false => print(cmp::table(&comparisons))?,
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn recompute(a: RecomputeArgs) -> anyhow::Result<ExitCode> {
+    use lamarck::report::{compare as cmp, recompute as re};
+    if a.runs.is_empty() && a.tests.is_none() {
+        return Err(ReportError::Usage(
+            "give runs CSVs (--runs FILE...), a declared-tests CSV (--tests FILE), or both".into(),
+        )
+        .into());
+    }
+    if !a.runs.is_empty() {
+        let comparisons = re::comparisons(&re::read_runs(&a.runs)?);
+        let mut last = None;
+        for (measure, c) in comparisons {
+            let one = std::slice::from_ref(&c);
+            let text = match a.csv {
+                true if last.is_none() => cmp::csv(one),
+                true => cmp::csv(one)
+                    .lines()
+                    .skip(1)
+                    .map(|l| format!("{l}\n"))
+                    .collect(),
+                false if last == Some(measure) => cmp::table(one)
+                    .lines()
+                    .skip(1)
+                    .map(|l| format!("{l}\n"))
+                    .collect(),
+                false => format!("{}:\n{}", measure.describe(), cmp::table(one)),
+            };
+            print(text)?;
+            last = Some(measure);
+        }
+    }
+    if let Some(tests) = &a.tests {
+        let r = re::recompute_tests(tests)?;
+        match a.csv {
+            true => print(format!("{}\n{}", re::tests_csv(&r), re::verdicts_csv(&r)))?,
+            false => print(r.to_string())?,
+        }
+        let bad = r.mismatches();
+        if !bad.is_empty() {
+            return Err(ReportError::Data(format!(
+                "{}: {} reported numbers differ from their recomputation: {}",
+                tests.display(),
+                bad.len(),
+                bad.join("; ")
+            ))
+            .into());
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

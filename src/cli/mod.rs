@@ -55,6 +55,9 @@ enum Command {
     Export(inspect::ExportArgs),
     /// Compare conditions at the final generations: Mann-Whitney U over runs, per environment.
     Compare(analysis::CompareArgs),
+    /// Recompute compare's tests from `compare --runs` CSVs, and a declared-tests CSV's p,
+    /// Holm values and combined (Stouffer) verdicts, checking each reported number.
+    Recompute(analysis::RecomputeArgs),
     /// Re-simulate the best trial of every robot `compare --last` averages: list those whose
     /// simulation diverged, and compare the conditions again without them.
     Audit(analysis::AuditArgs),
@@ -92,6 +95,7 @@ impl Cli {
             Command::Export(a) => inspect::export(a),
             Command::Merge(a) => inspect::merge(a),
             Command::Compare(a) => analysis::compare(a),
+            Command::Recompute(a) => analysis::recompute(a),
             Command::Audit(a) => analysis::audit(a),
             Command::Report(a) => analysis::report(a),
             Command::FixedRobots(a) => analysis::fixed_robots(a),

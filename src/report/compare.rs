@@ -7,10 +7,12 @@
 //! one environment is compared with a two-sided Mann-Whitney U test over the runs
 //! ([`crate::stats::mann_whitney`]).
 
-use crate::report::ReportError;
-use crate::report::study::{RunCurve, load_curves};
+use crate::episode::Goal;
+use crate::report::study::{RunCurve, curves_of, load_curves};
+use crate::report::{ReportError, csv_num, open_all};
 use crate::stats::{MannWhitney, mann_whitney};
-use std::collections::BTreeMap;
+use crate::store::Values;
+use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
 
 /// One condition's per-run values.
@@ -51,6 +53,153 @@ impl Comparison {
     }
 }
 
+/// What a run's value measures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Measure {
+    /// The population's mean fitness (after learning).
+    Fitness,
+    /// The stored before-learning fitness (SPEC §5): a Lamarckian BO robot's best inherited
+    /// trial, a Darwinian robot's trial 0, an RL robot's first episode. Between the BO
+    /// inheritances it is unequal by construction: the best of `inherited_samples`
+    /// re-evaluations against one evaluation.
+    Before,
+    /// Every robot's trial 0, one evaluation each: a Darwinian robot's own genome, a Lamarckian
+    /// BO robot's first inherited trial (its parent's best trial re-evaluated on its body), an
+    /// RL robot's first episode. Equal by construction between the inheritances.
+    BeforeTrial0,
+}
+
+impl Measure {
+    /// Every measure, in output order.
+    pub const ALL: [Measure; 3] = [Measure::Fitness, Measure::Before, Measure::BeforeTrial0];
+
+    /// The name in the runs CSV.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Measure::Fitness => "fitness",
+            Measure::Before => "before-best-inherited",
+            Measure::BeforeTrial0 => "before-trial0",
+        }
+    }
+
+    /// The measure named `s` in a runs CSV.
+    pub fn parse(s: &str) -> Option<Measure> {
+        Measure::ALL.into_iter().find(|m| m.as_str() == s)
+    }
+
+    /// What the table's heading says about it.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Measure::Fitness => "fitness",
+            Measure::Before => {
+                "before learning, stored (Lamarckian BO: best inherited trial; Darwinian: \
+                 trial 0; unequal by construction between the BO inheritances)"
+            }
+            Measure::BeforeTrial0 => {
+                "before learning, trial 0 (one evaluation each: equal by construction)"
+            }
+        }
+    }
+}
+
+/// Which of the final generations a run's value averages.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Goals {
+    /// The last `last` finished generations, whatever their goal.
+    All,
+    /// The last `last` finished generations with the goal at +x.
+    Right,
+    /// The last `last` finished generations with the goal at −x.
+    Left,
+}
+
+impl Goals {
+    /// The name in the runs CSV.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Goals::All => "all",
+            Goals::Right => "right",
+            Goals::Left => "left",
+        }
+    }
+
+    /// The goals named `s` in a runs CSV.
+    pub fn parse(s: &str) -> Option<Goals> {
+        [Goals::All, Goals::Right, Goals::Left]
+            .into_iter()
+            .find(|g| g.as_str() == s)
+    }
+
+    fn admits(self, goal: Goal) -> bool {
+        match self {
+            Goals::All => true,
+            Goals::Right => goal == Goal::Right,
+            Goals::Left => goal == Goal::Left,
+        }
+    }
+}
+
+/// How `compare` reads each run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Options {
+    /// How many final generations each value averages (of the goal chosen, with `by_goal`).
+    pub last: usize,
+    /// What is measured.
+    pub measure: Measure,
+    /// One value per goal direction (the last `last` generations with the goal at +x, and
+    /// those at −x) instead of one over the last `last` generations: in the bidirectional
+    /// environments, whose goal alternates, an odd `last` weighs one goal more.
+    pub by_goal: bool,
+}
+
+/// One run's value: a row of `compare --runs`, what its tests used.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunValue {
+    /// The database's file name.
+    pub db: String,
+    /// The run's id there.
+    pub run_id: i64,
+    /// Its repetition.
+    pub repetition: u32,
+    /// Its condition.
+    pub condition: String,
+    /// Its environment.
+    pub environment: String,
+    /// What `value` measures.
+    pub measure: Measure,
+    /// Which goal's generations it averages.
+    pub goals: Goals,
+    /// The generations averaged.
+    pub generations: Vec<u32>,
+    /// The mean of `measure` over `generations`.
+    pub value: f64,
+}
+
+/// The header of the runs CSV ([`runs_csv`]).
+pub const RUNS_HEADER: &str =
+    "db,run_id,repetition,condition,environment,measure,goals,generations,value";
+
+/// The per-run values as CSV (full precision; generations joined by `;`).
+pub fn runs_csv(values: &[RunValue]) -> String {
+    let mut s = format!("{RUNS_HEADER}\n");
+    for v in values {
+        let generations: Vec<String> = v.generations.iter().map(u32::to_string).collect();
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{}\n",
+            v.db,
+            v.run_id,
+            v.repetition,
+            v.condition,
+            v.environment,
+            v.measure.as_str(),
+            v.goals.as_str(),
+            generations.join(";"),
+            csv_num(v.value)
+        ));
+    }
+    s
+}
+
 /// Reads every finished run of the databases: the mean of its last `last` generations' mean
 /// fitness (`before = true`: mean before-learning fitness instead). The runs are read as the
 /// report reads them ([`load_curves`]), so a run given twice is refused here too rather than
@@ -64,29 +213,224 @@ pub async fn collect(
     Ok(condition_runs(&curves, last, before))
 }
 
+/// Every finished run's value as `options` asks, from the databases: the rows of
+/// `compare --runs`, which [`group`] turns into the compared samples. The notes name the
+/// conditions whose window weighs the two goal directions unequally (an odd `last` in a
+/// bidirectional environment without `by_goal`).
+pub async fn run_values(
+    dbs: &[PathBuf],
+    options: Options,
+) -> Result<(Vec<RunValue>, Vec<String>), ReportError> {
+    let stores = open_all(dbs).await?;
+    let (curves, _) = curves_of(&stores, dbs).await?;
+    let mut extra: HashMap<(PathBuf, i64), Vec<(Goal, Option<f64>)>> = HashMap::new();
+    for (store, db) in stores.iter().zip(dbs) {
+        for (run_id, per) in generation_extras(store, options.measure).await? {
+            extra.insert((db.clone(), run_id), per);
+        }
+    }
+    let goals: &[Goals] = if options.by_goal {
+        &[Goals::Right, Goals::Left]
+    } else {
+        &[Goals::All]
+    };
+    let mut out = Vec::new();
+    let mut notes = Vec::new();
+    for run in &curves {
+        let per = extra.get(&(run.db.clone(), run.run_id));
+        let series: Vec<Option<f64>> = match options.measure {
+            Measure::Fitness => run.mean.iter().copied().map(Some).collect(),
+            Measure::Before => run.before.clone(),
+            Measure::BeforeTrial0 => (0..run.mean.len())
+                .map(|g| per.and_then(|p| p.get(g)).and_then(|(_, t)| *t))
+                .collect(),
+        };
+        let goal_of = |g: usize| per.and_then(|p| p.get(g)).map(|(goal, _)| *goal);
+        for &which in goals {
+            let chosen = final_generations(run, &series, options.last, |g| {
+                goal_of(g).is_some_and(|goal| which.admits(goal))
+            });
+            let Some(generations) = chosen else { continue };
+            let right = generations
+                .iter()
+                .filter(|&&g| goal_of(g as usize) == Some(Goal::Right))
+                .count();
+            let left = generations.len() - right;
+            let condition = run.condition.name();
+            if which == Goals::All && right != left && right.min(left) > 0 {
+                let note = format!(
+                    "{condition}: the last {} generations hold {right} with the goal at +x and \
+                     {left} at -x, so the goals weigh unequally (an even --last, or --by-goal, \
+                     weighs them equally)",
+                    generations.len()
+                );
+                if !notes.contains(&note) {
+                    notes.push(note);
+                }
+            }
+            let value = generations
+                .iter()
+                .map(|&g| series[g as usize].unwrap_or(f64::NAN))
+                .sum::<f64>()
+                / generations.len() as f64;
+            out.push(RunValue {
+                db: file_name(&run.db),
+                run_id: run.run_id,
+                repetition: run.repetition,
+                condition,
+                environment: run.condition.environment_name(),
+                measure: options.measure,
+                goals: which,
+                generations,
+                value,
+            });
+        }
+    }
+    Ok((out, notes))
+}
+
+/// The generations a finished run's value averages: its last `last` finished generations
+/// that `admit` accepts. `None` for an unfinished run, one missing a value in `series`, or
+/// one with no admitted generation.
+fn final_generations(
+    run: &RunCurve,
+    series: &[Option<f64>],
+    last: usize,
+    admit: impl Fn(usize) -> bool,
+) -> Option<Vec<u32>> {
+    // Unfinished runs, and runs missing a value (a before-learning one), are left out.
+    if run.mean.len() < run.generations as usize || series.iter().any(Option::is_none) {
+        return None;
+    }
+    let mut chosen: Vec<u32> = (0..series.len())
+        .rev()
+        .filter(|&g| admit(g))
+        .take(last.max(1))
+        .map(|g| g as u32)
+        .collect();
+    chosen.reverse();
+    (!chosen.is_empty()).then_some(chosen)
+}
+
+/// Per run, each finished generation's goal and (for [`Measure::BeforeTrial0`]) the mean
+/// fitness of its robots' trial 0, in generation order.
+async fn generation_extras(
+    store: &crate::store::Store,
+    measure: Measure,
+) -> Result<BTreeMap<i64, Vec<(Goal, Option<f64>)>>, ReportError> {
+    // Trial 0 through the unique (robot_id, idx) key: one lookup per robot.
+    let trial0 = match measure {
+        Measure::BeforeTrial0 => {
+            "(SELECT avg(t.fitness) FROM robots r JOIN trials t ON t.robot_id = r.id \
+             AND t.idx = 0 WHERE r.run_id = g.run_id AND r.generation = g.generation)"
+        }
+        _ => "NULL",
+    };
+    let table = store
+        .select(&format!(
+            "SELECT g.run_id, g.generation, g.goal, {trial0} AS trial0 FROM generations g \
+             WHERE g.mean_fitness IS NOT NULL ORDER BY g.run_id, g.generation"
+        ))
+        .await?;
+    let column = |name: &str| {
+        table
+            .columns
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v)
+    };
+    let bad = || ReportError::Data("the generations table has unexpected column types".into());
+    let (Some(Values::Int(run)), Some(Values::Text(goal))) = (column("run_id"), column("goal"))
+    else {
+        return if table.rows == 0 {
+            Ok(BTreeMap::new())
+        } else {
+            Err(bad())
+        };
+    };
+    let trial0: Vec<Option<f64>> = match column("trial0") {
+        Some(Values::Real(v)) => v.clone(),
+        Some(Values::Int(v)) => v.iter().map(|x| x.map(|x| x as f64)).collect(),
+        _ => return Err(bad()),
+    };
+    let mut out: BTreeMap<i64, Vec<(Goal, Option<f64>)>> = BTreeMap::new();
+    for i in 0..table.rows {
+        let goal = match goal[i].as_deref() {
+            Some("right") => Goal::Right,
+            Some("left") => Goal::Left,
+            other => {
+                return Err(ReportError::Data(format!(
+                    "generation goal {other:?} is neither right nor left"
+                )));
+            }
+        };
+        out.entry(run[i].ok_or_else(bad)?)
+            .or_default()
+            .push((goal, trial0[i]));
+    }
+    Ok(out)
+}
+
+fn file_name(db: &std::path::Path) -> String {
+    db.file_name().map_or_else(
+        || db.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    )
+}
+
+/// The compared samples of per-run values: one per measure, goal and condition, the values
+/// in the given order, so `compare` and `recompute` (which reads them back from the runs CSV)
+/// compare the same samples in the same order. With goals split, the environment is named
+/// with its goal (`bidirectional +x`, `bidirectional -x`), so each goal's conditions are
+/// paired.
+pub fn group(values: &[RunValue]) -> Vec<(Measure, ConditionRuns)> {
+    let mut by: BTreeMap<(Measure, Goals, String), ConditionRuns> = BTreeMap::new();
+    for v in values {
+        let environment = match v.goals {
+            Goals::All => v.environment.clone(),
+            Goals::Right => format!("{} +x", v.environment),
+            Goals::Left => format!("{} -x", v.environment),
+        };
+        let n = v.generations.len();
+        by.entry((v.measure, v.goals, v.condition.clone()))
+            .and_modify(|c| c.shortest = c.shortest.min(n))
+            .or_insert_with(|| ConditionRuns {
+                condition: v.condition.clone(),
+                environment,
+                shortest: n,
+                values: Vec::new(),
+            })
+            .values
+            .push(v.value);
+    }
+    by.into_iter().map(|((m, _, _), c)| (m, c)).collect()
+}
+
 /// [`collect`]'s values from curves already read (`lamarck serve`'s compare view reads them
 /// once for its figures and its table).
 pub fn condition_runs(curves: &[RunCurve], last: usize, before: bool) -> Vec<ConditionRuns> {
     let mut by: BTreeMap<String, ConditionRuns> = BTreeMap::new();
     for run in curves {
-        let means: Vec<f64> = if before {
-            run.before.iter().flatten().copied().collect()
+        let series: Vec<Option<f64>> = if before {
+            run.before.clone()
         } else {
-            run.mean.clone()
+            run.mean.iter().copied().map(Some).collect()
         };
-        // Unfinished runs, and runs missing a before-learning value, are left out.
-        if means.len() < run.generations as usize || means.is_empty() {
+        let Some(generations) = final_generations(run, &series, last, |_| true) else {
             continue;
-        }
-        let tail = &means[means.len().saturating_sub(last.max(1))..];
-        let value = tail.iter().sum::<f64>() / tail.len() as f64;
+        };
+        let value = generations
+            .iter()
+            .map(|&g| series[g as usize].unwrap_or(f64::NAN))
+            .sum::<f64>()
+            / generations.len() as f64;
         let condition = run.condition.name();
         by.entry(condition.clone())
-            .and_modify(|c| c.shortest = c.shortest.min(means.len()))
+            .and_modify(|c| c.shortest = c.shortest.min(run.mean.len()))
             .or_insert_with(|| ConditionRuns {
                 condition,
                 environment: run.condition.environment_name(),
-                shortest: means.len(),
+                shortest: run.mean.len(),
                 values: Vec::new(),
             })
             .values
@@ -126,29 +470,126 @@ pub fn compare(runs: &[ConditionRuns]) -> Vec<Comparison> {
     out
 }
 
+/// One field of a comparison: its CSV column, its full-precision CSV text, and how the table
+/// shows it (`None`: shown with the field before it).
+struct Field {
+    name: &'static str,
+    csv: String,
+    shown: Option<Shown>,
+}
+
+/// A table column: heading, width, alignment, text, and what follows the padded text.
+struct Shown {
+    head: &'static str,
+    width: usize,
+    left: bool,
+    text: String,
+    suffix: &'static str,
+}
+
+impl Shown {
+    fn new(head: &'static str, width: usize, left: bool, text: String) -> Shown {
+        Shown {
+            head,
+            width,
+            left,
+            text,
+            suffix: "",
+        }
+    }
+
+    fn pad(&self, text: &str) -> String {
+        match self.left {
+            true => format!("{text:<w$}", w = self.width),
+            false => format!("{text:>w$}", w = self.width),
+        }
+    }
+}
+
+impl Comparison {
+    /// The comparison's fields, in [`CSV_HEADER`]'s order: the one place both outputs take
+    /// them from.
+    fn fields(&self) -> [Field; 11] {
+        let field = |name, csv: String, shown| Field { name, csv, shown };
+        let name = |head, text: &str| Some(Shown::new(head, 36, true, text.to_string()));
+        let median = |head, x: f64| Some(Shown::new(head, 9, false, format!("{x:.3}")));
+        [
+            field(
+                "environment",
+                self.environment.clone(),
+                Some(Shown::new(
+                    "environment",
+                    22,
+                    true,
+                    self.environment.clone(),
+                )),
+            ),
+            field("condition_a", self.a.0.clone(), name("a", &self.a.0)),
+            field("median_a", csv_num(self.a.1), median("median a", self.a.1)),
+            field("condition_b", self.b.0.clone(), name("b", &self.b.0)),
+            field("median_b", csv_num(self.b.1), median("median b", self.b.1)),
+            field(
+                "runs_a",
+                self.n.0.to_string(),
+                Some(Shown::new(
+                    "n",
+                    5,
+                    false,
+                    format!("{:>2}/{:<2}", self.n.0, self.n.1),
+                )),
+            ),
+            field("runs_b", self.n.1.to_string(), None),
+            field(
+                "u",
+                csv_num(self.test.u),
+                Some(Shown::new("U", 6, false, format!("{:.1}", self.test.u))),
+            ),
+            field(
+                "p_a_beats_b",
+                csv_num(self.superiority()),
+                Some(Shown::new(
+                    "P(a>b)",
+                    7,
+                    false,
+                    format!("{:.2}", self.superiority()),
+                )),
+            ),
+            field(
+                "p",
+                csv_num(self.test.p),
+                Some(Shown {
+                    suffix: if self.test.exact { "" } else { " (approx.)" },
+                    ..Shown::new("p", 8, false, p_text(self.test.p))
+                }),
+            ),
+            field("exact", self.test.exact.to_string(), None),
+        ]
+    }
+}
+
 /// The comparisons as a text table.
 pub fn table(comparisons: &[Comparison]) -> String {
-    let mut s = format!(
-        "{:<22} {:<36} {:>9} {:<36} {:>9} {:>5} {:>6} {:>7} {:>8}\n",
-        "environment", "a", "median a", "b", "median b", "n", "U", "P(a>b)", "p"
-    );
+    let shown = |c: &Comparison| c.fields().into_iter().filter_map(|f| f.shown);
+    // The headings do not depend on the values: any comparison's give them.
+    let blank = Comparison {
+        environment: String::new(),
+        a: (String::new(), 0.0),
+        b: (String::new(), 0.0),
+        test: MannWhitney {
+            u: 0.0,
+            p: 1.0,
+            exact: true,
+        },
+        n: (0, 0),
+    };
+    let head: Vec<String> = shown(&blank).map(|s| s.pad(s.head)).collect();
+    let mut out = head.join(" ") + "\n";
     for c in comparisons {
-        s.push_str(&format!(
-            "{:<22} {:<36} {:>9.3} {:<36} {:>9.3} {:>2}/{:<2} {:>6.1} {:>7.2} {:>8}{}\n",
-            c.environment,
-            c.a.0,
-            c.a.1,
-            c.b.0,
-            c.b.1,
-            c.n.0,
-            c.n.1,
-            c.test.u,
-            c.superiority(),
-            p_text(c.test.p),
-            if c.test.exact { "" } else { " (approx.)" }
-        ));
+        let row: Vec<String> = shown(c).map(|s| s.pad(&s.text) + s.suffix).collect();
+        out.push_str(&row.join(" "));
+        out.push('\n');
     }
-    s
+    out
 }
 
 /// The CSV header of [`csv`].
@@ -159,20 +600,11 @@ pub const CSV_HEADER: &str =
 pub fn csv(comparisons: &[Comparison]) -> String {
     let mut s = format!("{CSV_HEADER}\n");
     for c in comparisons {
-        s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{}\n",
-            c.environment,
-            c.a.0,
-            c.a.1,
-            c.b.0,
-            c.b.1,
-            c.n.0,
-            c.n.1,
-            c.test.u,
-            c.superiority(),
-            c.test.p,
-            c.test.exact
-        ));
+        let fields = c.fields();
+        debug_assert!(fields.iter().map(|f| f.name).eq(CSV_HEADER.split(',')));
+        let row: Vec<String> = fields.into_iter().map(|f| f.csv).collect();
+        s.push_str(&row.join(","));
+        s.push('\n');
     }
     s
 }

@@ -30,6 +30,7 @@ pub mod audit;
 pub mod chart;
 pub mod compare;
 pub mod fixed;
+pub mod recompute;
 pub mod render;
 pub mod replay;
 pub mod stats;

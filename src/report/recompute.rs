@@ -1,0 +1,539 @@
+//! `lamarck recompute`: every reported number again, from committed files alone.
+//!
+//! Two inputs, both CSV. A *runs* file (`compare --runs`) holds each run's value that a test
+//! used; recomputing its comparisons gives `compare`'s table and CSV exactly (the same
+//! grouping, [`super::compare::group`], and the same test). A *declared-tests* file names the
+//! tests a study declared, one per row: the finding and sample it belongs to, its Holm family,
+//! the condition the paper predicts higher and the one it predicts lower, and either a runs
+//! file to read them from or, for experiments whose runs are lost, the reported U and n
+//! (docs/REPLICATION.md: the databases of the first three rounds are gone). From those it
+//! computes every two-sided p ([`crate::stats::u_test_p`], the exact test `compare` uses), the
+//! Holm values per family, each test's one-sided mid-p in the predicted direction, and per
+//! finding Stouffer's weighted Z over its independent samples, weights √(n_higher + n_lower)
+//! (the declared verdict, docs/REPLICATION.md "The fair analysis"). Where a row carries the
+//! reported p or Holm value, the recomputed one must round to it, digit for digit.
+
+use super::ReportError;
+use super::compare::{Comparison, ConditionRuns, Goals, Measure, RUNS_HEADER, RunValue, group};
+use crate::stats::{Alternative, MannWhitney, holm, mann_whitney_with, stouffer, u_test_p};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The header of a declared-tests file.
+pub const TESTS_HEADER: &str = "finding,sample,family,independent,measure,environment,higher,\
+lower,runs,n_higher,n_lower,u_higher,p,holm,summary";
+
+/// Reads runs CSVs back into the values `compare --runs` wrote.
+pub fn read_runs(paths: &[PathBuf]) -> Result<Vec<RunValue>, ReportError> {
+    let mut out = Vec::new();
+    for path in paths {
+        let text = read(path)?;
+        let mut lines = text.lines().enumerate();
+        match lines.next() {
+            Some((_, h)) if h == RUNS_HEADER => {}
+            other => {
+                return Err(ReportError::Usage(format!(
+                    "{}: the first line is {:?}, not a runs CSV's header {RUNS_HEADER:?} \
+                     (written by `lamarck compare --runs`)",
+                    path.display(),
+                    other.map_or("", |(_, h)| h)
+                )));
+            }
+        }
+        for (i, line) in lines {
+            let at = |what: &str| format!("{}:{}: {what}", path.display(), i + 1);
+            let f: Vec<&str> = line.split(',').collect();
+            if f.len() != 9 {
+                return Err(ReportError::Usage(at(&format!(
+                    "{} fields where the header has 9",
+                    f.len()
+                ))));
+            }
+            let num = |k: usize, name: &str| {
+                f[k].parse::<f64>().map_err(|_| {
+                    ReportError::Usage(at(&format!("{name} {:?} is not a number", f[k])))
+                })
+            };
+            let int = |k: usize, name: &str| {
+                f[k].parse::<i64>().map_err(|_| {
+                    ReportError::Usage(at(&format!("{name} {:?} is not an integer", f[k])))
+                })
+            };
+            let generations = f[7]
+                .split(';')
+                .map(|g| g.parse::<u32>())
+                .collect::<Result<Vec<u32>, _>>()
+                .map_err(|_| {
+                    ReportError::Usage(at(&format!(
+                        "generations {:?} is not a ;-separated list of generation numbers",
+                        f[7]
+                    )))
+                })?;
+            out.push(RunValue {
+                db: f[0].to_string(),
+                run_id: int(1, "run_id")?,
+                repetition: u32::try_from(int(2, "repetition")?)
+                    .map_err(|_| ReportError::Usage(at("repetition out of range")))?,
+                condition: f[3].to_string(),
+                environment: f[4].to_string(),
+                measure: Measure::parse(f[5]).ok_or_else(|| {
+                    ReportError::Usage(at(&format!(
+                        "measure {:?} is not one of fitness, before-best-inherited, before-trial0",
+                        f[5]
+                    )))
+                })?,
+                goals: Goals::parse(f[6]).ok_or_else(|| {
+                    ReportError::Usage(at(&format!("goals {:?} is not all, right or left", f[6])))
+                })?,
+                generations,
+                value: num(8, "value")?,
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// The comparisons of runs files, as `compare` made them: per measure, every pair of
+/// conditions within an environment.
+pub fn comparisons(values: &[RunValue]) -> Vec<(Measure, Comparison)> {
+    let grouped = group(values);
+    let mut out = Vec::new();
+    for m in Measure::ALL {
+        let runs: Vec<ConditionRuns> = grouped
+            .iter()
+            .filter(|(g, _)| *g == m)
+            .map(|(_, c)| c.clone())
+            .collect();
+        out.extend(super::compare::compare(&runs).into_iter().map(|c| (m, c)));
+    }
+    out
+}
+
+/// One declared test, recomputed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Test {
+    /// The finding it tests (its combined verdict's key).
+    pub finding: String,
+    /// The sample (experiment) it is.
+    pub sample: String,
+    /// Its Holm family (empty: none).
+    pub family: String,
+    /// Whether it enters its finding's combination (an independent sample).
+    pub independent: bool,
+    /// What is measured.
+    pub measure: String,
+    /// The environment.
+    pub environment: String,
+    /// The condition the paper predicts higher, and the one it predicts lower.
+    pub higher: String,
+    /// The lower.
+    pub lower: String,
+    /// Runs of each, when known.
+    pub n: Option<(usize, usize)>,
+    /// The two-sided test (U of `higher`), when its U is known.
+    pub test: Option<MannWhitney>,
+    /// The one-sided mid-p of `higher` > `lower`.
+    pub mid_p: Option<f64>,
+    /// The Holm value within its family, when every member's p is known.
+    pub holm: Option<f64>,
+    /// The reported p and Holm value (text as printed), if given.
+    pub reported: (String, String),
+    /// Where the summary table of docs/REPLICATION.md prints it (`ROW@COLUMN`), if it does.
+    pub summary: String,
+}
+
+impl Test {
+    /// The reported numbers that the recomputed ones do not round to.
+    pub fn mismatches(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let mut check = |what: &str, reported: &str, got: Option<f64>| {
+            if let (false, Some(got)) = (reported.is_empty(), got)
+                && !rounds_to(got, reported)
+            {
+                out.push(format!(
+                    "{} {} {}: reported {what} {reported}, recomputed {got:.3e}",
+                    self.finding, self.sample, self.environment
+                ));
+            }
+        };
+        check("p", &self.reported.0, self.test.map(|t| t.p));
+        check("Holm", &self.reported.1, self.holm);
+        out
+    }
+}
+
+/// One finding's combined verdict.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Verdict {
+    /// The finding.
+    pub finding: String,
+    /// The samples combined.
+    pub samples: Vec<String>,
+    /// Independent samples left out because their U was not recorded.
+    pub unrecorded: Vec<String>,
+    /// Stouffer's Z and one-sided p, when at least one sample is known.
+    pub combined: Option<crate::stats::Stouffer>,
+}
+
+/// What `recompute --tests` found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Recomputed {
+    /// Every declared test, in file order.
+    pub tests: Vec<Test>,
+    /// Per finding, in order of first appearance.
+    pub verdicts: Vec<Verdict>,
+}
+
+impl Recomputed {
+    /// Every reported number that does not match.
+    pub fn mismatches(&self) -> Vec<String> {
+        self.tests.iter().flat_map(Test::mismatches).collect()
+    }
+}
+
+/// Recomputes a declared-tests file (see the module doc); runs files it names are read
+/// relative to its folder.
+pub fn recompute_tests(path: &Path) -> Result<Recomputed, ReportError> {
+    let text = read(path)?;
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, h)) if h == TESTS_HEADER => {}
+        other => {
+            return Err(ReportError::Usage(format!(
+                "{}: the first line is {:?}, not a declared-tests header {TESTS_HEADER:?}",
+                path.display(),
+                other.map_or("", |(_, h)| h)
+            )));
+        }
+    }
+    let folder = path.parent().unwrap_or(Path::new("."));
+    let mut runs_cache: BTreeMap<String, Vec<RunValue>> = BTreeMap::new();
+    let mut tests = Vec::new();
+    for (i, line) in lines {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let at = |what: String| ReportError::Usage(format!("{}:{}: {what}", path.display(), i + 1));
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != 15 {
+            return Err(at(format!("{} fields where the header has 15", f.len())));
+        }
+        let count = |k: usize, name: &str| -> Result<Option<usize>, ReportError> {
+            match f[k] {
+                "" => Ok(None),
+                v => v
+                    .parse()
+                    .map(Some)
+                    .map_err(|_| at(format!("{name} {v:?} is not a count"))),
+            }
+        };
+        let independent = match f[3] {
+            "yes" => true,
+            "no" => false,
+            v => return Err(at(format!("independent {v:?} is neither yes nor no"))),
+        };
+        let (higher, lower) = (f[6].to_string(), f[7].to_string());
+        let (mut n, mut test, mut mid_p) = (None, None, None);
+        if !f[8].is_empty() {
+            let values = match runs_cache.get(f[8]) {
+                Some(v) => v,
+                None => {
+                    let v = read_runs(&[folder.join(f[8])])?;
+                    runs_cache.entry(f[8].to_string()).or_insert(v)
+                }
+            };
+            let measure = Measure::parse(f[4])
+                .ok_or_else(|| at(format!("measure {:?} is not a runs CSV measure", f[4])))?;
+            let sample = |condition: &str| -> Vec<f64> {
+                group(values)
+                    .into_iter()
+                    .find(|(m, c)| {
+                        *m == measure && c.environment == f[5] && c.condition == condition
+                    })
+                    .map(|(_, c)| c.values)
+                    .unwrap_or_default()
+            };
+            let (h, l) = (sample(&higher), sample(&lower));
+            if h.is_empty() || l.is_empty() {
+                return Err(at(format!(
+                    "{} has no {} runs of {higher} and {lower} in {}",
+                    f[8], f[4], f[5]
+                )));
+            }
+            n = Some((h.len(), l.len()));
+            test = mann_whitney_with(&h, &l, Alternative::TwoSided);
+            mid_p = mann_whitney_with(&h, &l, Alternative::GreaterMidP).map(|t| t.p);
+        } else if let (Some(a), Some(b)) = (count(9, "n_higher")?, count(10, "n_lower")?) {
+            n = Some((a, b));
+            if !f[11].is_empty() {
+                let u: f64 = f[11]
+                    .parse()
+                    .map_err(|_| at(format!("u_higher {:?} is not a number", f[11])))?;
+                test = u_test_p(u, a, b, Alternative::TwoSided);
+                if test.is_none() {
+                    return Err(at(format!(
+                        "u_higher {u} is not a whole number of run pairs in 0..={}",
+                        a * b
+                    )));
+                }
+                mid_p = u_test_p(u, a, b, Alternative::GreaterMidP).map(|t| t.p);
+            }
+        }
+        tests.push(Test {
+            finding: f[0].to_string(),
+            sample: f[1].to_string(),
+            family: f[2].to_string(),
+            independent,
+            measure: f[4].to_string(),
+            environment: f[5].to_string(),
+            higher,
+            lower,
+            n,
+            test,
+            mid_p,
+            holm: None,
+            reported: (f[12].to_string(), f[13].to_string()),
+            summary: f[14].to_string(),
+        });
+    }
+    // Holm within each family whose members' p are all known.
+    let families: Vec<String> = tests
+        .iter()
+        .map(|t| t.family.clone())
+        .filter(|f| !f.is_empty())
+        .collect();
+    for family in families {
+        let members: Vec<usize> = (0..tests.len())
+            .filter(|&i| tests[i].family == family)
+            .collect();
+        let p: Option<Vec<f64>> = members
+            .iter()
+            .map(|&i| tests[i].test.map(|t| t.p))
+            .collect();
+        if let Some(p) = p {
+            for (&i, h) in members.iter().zip(holm(&p)) {
+                tests[i].holm = Some(h);
+            }
+        }
+    }
+    let mut verdicts: Vec<Verdict> = Vec::new();
+    for t in tests.iter().filter(|t| t.independent) {
+        let at = match verdicts.iter().position(|v| v.finding == t.finding) {
+            Some(k) => k,
+            None => {
+                verdicts.push(Verdict {
+                    finding: t.finding.clone(),
+                    samples: Vec::new(),
+                    unrecorded: Vec::new(),
+                    combined: None,
+                });
+                verdicts.len() - 1
+            }
+        };
+        match t.mid_p {
+            Some(_) => verdicts[at].samples.push(t.sample.clone()),
+            None => verdicts[at].unrecorded.push(t.sample.clone()),
+        }
+    }
+    for v in &mut verdicts {
+        let used: Vec<&Test> = tests
+            .iter()
+            .filter(|t| t.independent && t.finding == v.finding && t.mid_p.is_some())
+            .collect();
+        let p: Vec<f64> = used.iter().filter_map(|t| t.mid_p).collect();
+        let w: Vec<f64> = used
+            .iter()
+            .filter_map(|t| t.n.map(|(a, b)| ((a + b) as f64).sqrt()))
+            .collect();
+        v.combined = stouffer(&p, &w);
+    }
+    Ok(Recomputed { tests, verdicts })
+}
+
+/// Whether `x` printed with `reported`'s precision is `reported`: "0.018" has 3 decimals,
+/// "6.0e-5" and "2e-9" are scientific with 1 and 0 decimals.
+pub fn rounds_to(x: f64, reported: &str) -> bool {
+    let decimals = |s: &str| s.split('.').nth(1).map_or(0, str::len);
+    let printed = match reported.split_once('e') {
+        Some((mantissa, _)) => format!("{x:.*e}", decimals(mantissa)),
+        None => format!("{x:.*}", decimals(reported)),
+    };
+    printed == reported
+}
+
+/// The recomputed tests and verdicts as CSV: per test, then per finding.
+pub fn tests_csv(r: &Recomputed) -> String {
+    let opt = |x: Option<f64>| x.map_or(String::new(), super::csv_num);
+    let mut s = String::from(
+        "finding,sample,family,independent,measure,environment,higher,lower,n_higher,n_lower,\
+         u_higher,p,holm,mid_p_higher,reported_p,reported_holm,summary\n",
+    );
+    for t in &r.tests {
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            t.finding,
+            t.sample,
+            t.family,
+            if t.independent { "yes" } else { "no" },
+            t.measure,
+            t.environment,
+            t.higher,
+            t.lower,
+            t.n.map_or(String::new(), |n| n.0.to_string()),
+            t.n.map_or(String::new(), |n| n.1.to_string()),
+            opt(t.test.map(|t| t.u)),
+            opt(t.test.map(|t| t.p)),
+            opt(t.holm),
+            opt(t.mid_p),
+            t.reported.0,
+            t.reported.1,
+            t.summary
+        ));
+    }
+    s
+}
+
+/// The per-finding verdicts as CSV.
+pub fn verdicts_csv(r: &Recomputed) -> String {
+    let mut s = String::from("finding,samples,unrecorded,stouffer_z,stouffer_p\n");
+    for v in &r.verdicts {
+        s.push_str(&format!(
+            "{},{},{},{},{}\n",
+            v.finding,
+            v.samples.join(";"),
+            v.unrecorded.join(";"),
+            v.combined.map_or(String::new(), |c| super::csv_num(c.z)),
+            v.combined.map_or(String::new(), |c| super::csv_num(c.p)),
+        ));
+    }
+    s
+}
+
+impl std::fmt::Display for Recomputed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let p = |x: Option<f64>| x.map_or("-".to_string(), super::compare::p_text);
+        writeln!(
+            f,
+            "{:<22} {:<14} {:<24} {:>7} {:>6} {:>8} {:>8} {:>8}  reported",
+            "finding", "sample", "environment", "n", "U", "p", "Holm", "mid-p"
+        )?;
+        for t in &self.tests {
+            let check = match (t.test, t.mismatches().is_empty()) {
+                (None, _) => "U not recorded",
+                (Some(_), true) => "ok",
+                (Some(_), false) => "MISMATCH",
+            };
+            writeln!(
+                f,
+                "{:<22} {:<14} {:<24} {:>7} {:>6} {:>8} {:>8} {:>8}  p {} Holm {}: {check}",
+                t.finding,
+                t.sample,
+                t.environment,
+                t.n.map_or("-".into(), |(a, b)| format!("{a}/{b}")),
+                t.test.map_or("-".into(), |t| format!("{:.1}", t.u)),
+                p(t.test.map(|t| t.p)),
+                p(t.holm),
+                p(t.mid_p),
+                if t.reported.0.is_empty() {
+                    "-"
+                } else {
+                    &t.reported.0
+                },
+                if t.reported.1.is_empty() {
+                    "-"
+                } else {
+                    &t.reported.1
+                },
+            )?;
+        }
+        writeln!(f)?;
+        writeln!(
+            f,
+            "combined (Stouffer, one-sided mid-p, weights sqrt(runs)):"
+        )?;
+        for v in &self.verdicts {
+            writeln!(
+                f,
+                "{:<22} Z = {:>6} p = {:>8} over {}{}",
+                v.finding,
+                v.combined.map_or("-".into(), |c| format!("{:.2}", c.z)),
+                p(v.combined.map(|c| c.p)),
+                v.samples.join(", "),
+                if v.unrecorded.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (U not recorded: {})", v.unrecorded.join(", "))
+                }
+            )?;
+        }
+        Ok(())
+    }
+}
+
+fn read(path: &Path) -> Result<String, ReportError> {
+    std::fs::read_to_string(path)
+        .map_err(|e| ReportError::Usage(format!("cannot read {}: {e}", path.display())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_reported_number_matches_at_its_own_precision() {
+        assert!(rounds_to(0.0183, "0.018"));
+        assert!(!rounds_to(0.0186, "0.018"));
+        assert!(rounds_to(6.04e-5, "6.0e-5"));
+        assert!(rounds_to(2.04e-9, "2e-9"));
+        assert!(rounds_to(1.0, "1.0"));
+        assert!(rounds_to(2.0 / 252.0, "0.008"));
+        assert!(!rounds_to(2.0 / 252.0, "0.0080"));
+    }
+
+    #[test]
+    fn declared_tests_give_p_holm_and_the_combined_verdict() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("tests.csv");
+        // Two 5-run samples of one finding, complete separation in the predicted direction
+        // (U = 25) and U = 21 (p = 0.095), one Holm family over both.
+        std::fs::write(
+            &path,
+            format!(
+                "{TESTS_HEADER}\n\
+                 f,one,fam,yes,fitness,env,h,l,,5,5,25,0.008,0.016,\n\
+                 f,two,fam,yes,fitness,env,h,l,,5,5,21,0.095,0.095,\n\
+                 f,old,,yes,fitness,env,h,l,,5,5,,0.69,,\n\
+                 f,copy,,no,fitness,env,h,l,,5,5,10,0.69,,\n"
+            ),
+        )
+        .unwrap();
+        let r = recompute_tests(&path).unwrap();
+        assert!(r.mismatches().is_empty(), "{:?}", r.mismatches());
+        assert_eq!(r.tests[0].holm, Some(2.0 * 2.0 / 252.0));
+        assert_eq!(r.tests[2].test, None);
+        let v = &r.verdicts[0];
+        assert_eq!(v.samples, vec!["one", "two"]);
+        assert_eq!(v.unrecorded, vec!["old"]);
+        // Stouffer over the two recorded samples' mid-p (U = 25: 1/504), weights √10 each.
+        let mid = |u: f64| u_test_p(u, 5, 5, Alternative::GreaterMidP).unwrap().p;
+        let want = stouffer(&[mid(25.0), mid(21.0)], &[10f64.sqrt(), 10f64.sqrt()]).unwrap();
+        assert_eq!(v.combined, Some(want));
+        assert!((mid(25.0) - 1.0 / 504.0).abs() < 1e-15);
+        // A wrong reported value is caught.
+        std::fs::write(
+            &path,
+            format!("{TESTS_HEADER}\nf,one,,yes,fitness,env,h,l,,5,5,25,0.0079,,\nf,two,,yes,fitness,env,h,l,,5,5,24,0.0079,,\n"),
+        )
+        .unwrap();
+        let r = recompute_tests(&path).unwrap();
+        assert_eq!(r.mismatches().len(), 1, "{:?}", r.mismatches());
+        // Bad input names the file and line.
+        std::fs::write(
+            &path,
+            format!("{TESTS_HEADER}\nf,one,,maybe,fitness,env,h,l,,5,5,25,,,\n"),
+        )
+        .unwrap();
+        let e = recompute_tests(&path).unwrap_err().to_string();
+        assert!(e.contains("tests.csv:2") && e.contains("maybe"), "{e}");
+    }
+}
