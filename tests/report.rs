@@ -304,3 +304,231 @@ fn compare_pairs_conditions_across_databases_with_hand_computed_u() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("is in both"), "{err}");
 }
+
+/// The fixture study of `lamarck compare --runs`: its runs CSV is committed, and a fresh run
+/// must still write it, byte for byte; `lamarck recompute` on the committed file gives
+/// compare's comparisons exactly, and the declared-tests file built on it recomputes.
+#[test]
+fn compare_runs_csv_is_what_recompute_turns_back_into_compares_tests() {
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("recompute.db");
+    let scenario = fixtures.join("recompute.toml");
+    stdout_ok(&["run", s(&scenario), "--db", s(&db), "--threads", "1"]);
+    // Fitness, fitness per goal, then the two before-learning measures: recompute's order.
+    let calls: [&[&str]; 4] = [
+        &[],
+        &["--by-goal"],
+        &["--measure", "before"],
+        &["--measure", "before-trial0"],
+    ];
+    let (mut runs, mut compared) = (String::new(), String::new());
+    for (i, extra) in calls.iter().enumerate() {
+        let file = dir.path().join(format!("runs-{i}.csv"));
+        let mut args = vec![
+            "compare",
+            "--db",
+            s(&db),
+            "--last",
+            "2",
+            "--csv",
+            "--runs",
+            s(&file),
+        ];
+        args.extend_from_slice(extra);
+        let out = stdout_ok(&args);
+        let written = std::fs::read_to_string(&file).unwrap();
+        let skip = usize::from(i > 0);
+        for l in written.lines().skip(skip) {
+            runs.push_str(l);
+            runs.push('\n');
+        }
+        for l in out.lines().skip(skip) {
+            compared.push_str(l);
+            compared.push('\n');
+        }
+    }
+    let committed = fixtures.join("recompute-runs.csv");
+    assert_eq!(
+        runs,
+        std::fs::read_to_string(&committed).unwrap(),
+        "the committed runs CSV is this scenario's"
+    );
+    // 3 runs × (fitness, +x, -x, stored before, trial 0) × 2 conditions.
+    assert_eq!(runs.lines().count(), 1 + 3 * 5 * 2);
+    // A Darwinian robot's stored before-learning fitness is its trial 0: the measures agree
+    // there and differ for the Lamarckian runs (best inherited against first inherited).
+    // (Up to summation order: the stored mean and SQLite's avg add the robots differently.)
+    let value = |measure: &str, condition: &str| -> Vec<f64> {
+        runs.lines()
+            .filter(|l| {
+                l.contains(&format!(",{condition},")) && l.contains(&format!(",{measure},"))
+            })
+            .map(|l| l.rsplit(',').next().unwrap().parse().unwrap())
+            .collect()
+    };
+    let same = |a: Vec<f64>, b: Vec<f64>| a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-12);
+    let d = "bo-darwinian-bidirectional";
+    let l = "bo-lamarckian-bidirectional";
+    assert!(same(
+        value("before-best-inherited", d),
+        value("before-trial0", d)
+    ));
+    assert!(!same(
+        value("before-best-inherited", l),
+        value("before-trial0", l)
+    ));
+    assert_eq!(
+        stdout_ok(&["recompute", "--csv", "--runs", s(&committed)]),
+        compared,
+        "recompute gives compare's comparisons from the runs CSV alone"
+    );
+    let tests = fixtures.join("recompute-tests.csv");
+    let text = stdout_ok(&["recompute", "--tests", s(&tests)]);
+    assert!(
+        text.contains("combined (Stouffer") && !text.contains("MISMATCH"),
+        "{text}"
+    );
+    // A runs CSV with a damaged value is refused with its file and line.
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(
+        &bad,
+        runs.replacen(",fitness,all,2;3,", ",fitness,all,2;x,", 1),
+    )
+    .unwrap();
+    let out = run(&["recompute", "--runs", s(&bad)]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.csv:2") && err.contains("generations"),
+        "{err}"
+    );
+}
+
+/// Every p and Holm value in docs/REPLICATION.md's summary table is recomputed from the U and
+/// n its section reported (docs/replication/tests.csv), and must round to what the table
+/// prints; the few tests whose U was never recorded are listed here by name.
+#[test]
+fn the_replication_summary_table_recomputes_from_its_reported_u_and_n() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let tests = root.join("docs/replication/tests.csv");
+    let out = stdout_ok(&["recompute", "--csv", "--tests", s(&tests)]);
+    let doc = std::fs::read_to_string(root.join("docs/REPLICATION.md")).unwrap();
+    let start = doc
+        .find("### Summary of both rounds")
+        .expect("the summary section");
+    let rows: Vec<Vec<String>> = doc[start..]
+        .lines()
+        .skip_while(|l| !l.starts_with("| finding"))
+        .take_while(|l| l.starts_with('|'))
+        .map(|l| {
+            l.split(" | ")
+                .map(|c| c.trim_matches(['|', ' ']).to_string())
+                .collect()
+        })
+        .collect();
+    assert!(rows.len() > 8, "the summary table");
+    let cell = |row: &str, col: usize| -> &str {
+        let r = rows
+            .iter()
+            .find(|r| r[0].replace(',', "").starts_with(row))
+            .unwrap_or_else(|| panic!("no summary row {row:?}"));
+        &r[col]
+    };
+    let header: Vec<&str> = out.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let mut covered: Vec<(String, usize, String)> = Vec::new();
+    let mut unrecorded = Vec::new();
+    for line in out.lines().skip(1).take_while(|l| !l.is_empty()) {
+        let f: Vec<&str> = line.split(',').collect();
+        let summary = f[col("summary")];
+        let Some((place, texts)) = summary.split_once('=') else {
+            continue;
+        };
+        let (row, c) = place.split_once('@').unwrap();
+        let c: usize = c.parse().unwrap();
+        let here = cell(row, c);
+        let mut texts = texts.split(';');
+        let p_text = texts.next().unwrap();
+        assert!(
+            here.contains(p_text),
+            "{row} column {c}: {here:?} lacks p {p_text}"
+        );
+        covered.push((row.to_string(), c, p_text.to_string()));
+        let p = f[col("p")];
+        match p.parse::<f64>() {
+            Ok(p) => assert!(
+                lamarck::report::recompute::rounds_to(p, p_text),
+                "{row} column {c}: the table says p = {p_text}, recomputed {p}"
+            ),
+            Err(_) => unrecorded.push(format!("{} {}", f[col("finding")], f[col("sample")])),
+        }
+        if let Some(h_text) = texts.next() {
+            assert!(
+                here.contains("Holm") && here.contains(h_text),
+                "{row} column {c}: {here:?} lacks Holm {h_text}"
+            );
+            if let Ok(h) = f[col("holm")].parse::<f64>() {
+                assert!(
+                    lamarck::report::recompute::rounds_to(h, h_text),
+                    "{row} column {c}: Holm {h_text}, recomputed {h}"
+                );
+            }
+        }
+    }
+    // The converse: every p the table prints is one of the tests above.
+    for r in &rows[2..] {
+        for (c, text) in r.iter().enumerate().skip(1) {
+            for number in p_values(text) {
+                let label = r[0].replace(',', "");
+                assert!(
+                    covered
+                        .iter()
+                        .any(|(row, cc, p)| label.starts_with(row.as_str())
+                            && *cc == c
+                            && *p == number),
+                    "{label} column {c}: p = {number} is in no declared test of docs/replication/tests.csv"
+                );
+            }
+        }
+    }
+    unrecorded.sort();
+    assert_eq!(
+        unrecorded,
+        [
+            "2-no-sensor-bo exp1-authors",
+            "2-no-sensor-rl exp1-authors",
+            "2-no-sensor-rl round1",
+            "3-sensor-bo exp1-authors",
+            "3-sensor-bo exp1-paper",
+            "3-sensor-rl exp1-authors",
+            "3-sensor-rl round1",
+            "before-sensor-bo bo20-w1",
+            "before-sensor-bo exp1-authors",
+        ],
+        "tests whose U no committed text records"
+    );
+}
+
+/// The p-values a summary cell prints after "p = ": one number or a range `a-b` (a minus
+/// after an `e` is an exponent's).
+fn p_values(cell: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    for (i, _) in cell.match_indices("p = ") {
+        let token: String = cell[i + 4..]
+            .chars()
+            .take_while(|c| c.is_ascii_digit() || matches!(c, '.' | 'e' | '-'))
+            .collect();
+        let token = token.trim_end_matches('.');
+        let mut start = 0;
+        let bytes = token.as_bytes();
+        for k in 1..bytes.len() {
+            if bytes[k] == b'-' && bytes[k - 1] != b'e' {
+                out.push(token[start..k].to_string());
+                start = k + 1;
+            }
+        }
+        out.push(token[start..].to_string());
+    }
+    out
+}

@@ -204,7 +204,10 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<ExitCode> {
     }
     let runs: Vec<cmp::ConditionRuns> = cmp::group(&values).into_iter().map(|(_, c)| c).collect();
     // Split by goal, a run has about half its generations of each goal: not worth a note.
-    for c in runs.iter().filter(|c| c.shortest < a.runs.last && !a.by_goal) {
+    for c in runs
+        .iter()
+        .filter(|c| c.shortest < a.runs.last && !a.by_goal)
+    {
         eprintln!(
             "note: --last {} is more than the {} generations of {}'s runs; its values average \
              whole runs",
