@@ -223,7 +223,7 @@ pub async fn run_values(
 ) -> Result<(Vec<RunValue>, Vec<String>), ReportError> {
     let stores = open_all(dbs).await?;
     let (curves, _) = curves_of(&stores, dbs).await?;
-    let mut extra: HashMap<(PathBuf, i64), Vec<(Goal, Option<f64>)>> = HashMap::new();
+    let mut extra: HashMap<(PathBuf, i64), Vec<GenerationExtra>> = HashMap::new();
     for (store, db) in stores.iter().zip(dbs) {
         for (run_id, per) in generation_extras(store, options.measure).await? {
             extra.insert((db.clone(), run_id), per);
@@ -312,12 +312,15 @@ fn final_generations(
     (!chosen.is_empty()).then_some(chosen)
 }
 
+/// A finished generation's goal and, when asked for, its robots' mean trial-0 fitness.
+type GenerationExtra = (Goal, Option<f64>);
+
 /// Per run, each finished generation's goal and (for [`Measure::BeforeTrial0`]) the mean
 /// fitness of its robots' trial 0, in generation order.
 async fn generation_extras(
     store: &crate::store::Store,
     measure: Measure,
-) -> Result<BTreeMap<i64, Vec<(Goal, Option<f64>)>>, ReportError> {
+) -> Result<BTreeMap<i64, Vec<GenerationExtra>>, ReportError> {
     // Trial 0 through the unique (robot_id, idx) key: one lookup per robot.
     let trial0 = match measure {
         Measure::BeforeTrial0 => {
@@ -353,7 +356,7 @@ async fn generation_extras(
         Some(Values::Int(v)) => v.iter().map(|x| x.map(|x| x as f64)).collect(),
         _ => return Err(bad()),
     };
-    let mut out: BTreeMap<i64, Vec<(Goal, Option<f64>)>> = BTreeMap::new();
+    let mut out: BTreeMap<i64, Vec<GenerationExtra>> = BTreeMap::new();
     for i in 0..table.rows {
         let goal = match goal[i].as_deref() {
             Some("right") => Goal::Right,
