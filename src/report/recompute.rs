@@ -28,18 +28,12 @@ pub fn read_runs(paths: &[PathBuf]) -> Result<Vec<RunValue>, ReportError> {
     let mut out = Vec::new();
     for path in paths {
         let text = read(path)?;
-        let mut lines = text.lines().enumerate();
-        match lines.next() {
-            Some((_, h)) if h == RUNS_HEADER => {}
-            other => {
-                return Err(ReportError::Usage(format!(
-                    "{}: the first line is {:?}, not a runs CSV's header {RUNS_HEADER:?} \
-                     (written by `lamarck compare --runs`)",
-                    path.display(),
-                    other.map_or("", |(_, h)| h)
-                )));
-            }
-        }
+        let lines = body(
+            path,
+            &text,
+            RUNS_HEADER,
+            "a runs CSV (`lamarck compare --runs`)",
+        )?;
         for (i, line) in lines {
             let at = |what: &str| format!("{}:{}: {what}", path.display(), i + 1);
             let f: Vec<&str> = line.split(',').collect();
@@ -195,17 +189,7 @@ impl Recomputed {
 /// relative to its folder.
 pub fn recompute_tests(path: &Path) -> Result<Recomputed, ReportError> {
     let text = read(path)?;
-    let mut lines = text.lines().enumerate();
-    match lines.next() {
-        Some((_, h)) if h == TESTS_HEADER => {}
-        other => {
-            return Err(ReportError::Usage(format!(
-                "{}: the first line is {:?}, not a declared-tests header {TESTS_HEADER:?}",
-                path.display(),
-                other.map_or("", |(_, h)| h)
-            )));
-        }
-    }
+    let lines = body(path, &text, TESTS_HEADER, "a declared-tests CSV")?;
     let folder = path.parent().unwrap_or(Path::new("."));
     let mut runs_cache: BTreeMap<String, Vec<RunValue>> = BTreeMap::new();
     let mut tests = Vec::new();
@@ -467,6 +451,25 @@ impl std::fmt::Display for Recomputed {
             )?;
         }
         Ok(())
+    }
+}
+
+/// The numbered lines after `text`'s header, which must be `header` (else an error naming
+/// the file and what it should have been).
+fn body<'a>(
+    path: &Path,
+    text: &'a str,
+    header: &str,
+    what: &str,
+) -> Result<impl Iterator<Item = (usize, &'a str)>, ReportError> {
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, h)) if h == header => Ok(lines),
+        other => Err(ReportError::Usage(format!(
+            "{}: the first line is {:?}, not the header {header:?} of {what}",
+            path.display(),
+            other.map_or("", |(_, h)| h)
+        ))),
     }
 }
 
