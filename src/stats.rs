@@ -396,9 +396,10 @@ mod tests {
         let s = stouffer(&[0.05, 0.025], &[1.0, 1.0]).unwrap();
         assert!((s.z - 2.548_991).abs() < 1e-5, "{}", s.z);
         assert!((s.p - 0.005_401_8).abs() < 1e-6, "{}", s.p);
-        // Weighted, the example of scipy's combine_pvalues documentation (p = 0.1, 0.05,
-        // 0.02, 0.3 with weights 1, 2, 3, 4), its Z and p computed with Python's
+        // Weighted (p = 0.1, 0.05, 0.02, 0.3 with weights 1, 2, 3, 4), by the formula of
+        // scipy's combine_pvalues(method="stouffer") evaluated with Python's
         // statistics.NormalDist (Wichura's AS241 quantile): Z = 2.3424464, p = 0.0095789.
+        // (scipy itself was not at hand to run; its documented example was not checked.)
         let s = stouffer(&[0.1, 0.05, 0.02, 0.3], &[1.0, 2.0, 3.0, 4.0]).unwrap();
         assert!((s.z - 2.342_446_4).abs() < 1e-5, "{}", s.z);
         assert!((s.p - 0.009_578_9).abs() < 1e-6, "{}", s.p);
