@@ -495,8 +495,12 @@ mod tests {
                 "{placement:?}: {}",
                 gaps[0]
             );
-            // Landed well before the end.
-            assert!(gaps[60].abs() < 0.05, "{placement:?}: {}", gaps[60]);
+            // Landed well before the end (touched the ground by step 60; in world 4 the square
+            // gait then hops, so a corner is not on the ground at every step).
+            let landed = gaps[..=60]
+                .iter()
+                .fold(f32::INFINITY, |a, &g| a.min(g.abs()));
+            assert!(landed < 0.05, "{placement:?}: {landed}");
             // Fitness is the mean-x displacement from the world as built (step 0), as the
             // authors' `calculate_objective_value` measures it, fall included.
             assert_eq!(fitness, (xs[xs.len() - 1] - xs[0]) / VOXEL as f64);

@@ -3,13 +3,12 @@
 //! found, a world-2 explosion is told apart from a mismatch, and bad input is named.
 
 use lamarck::body::Body;
-use lamarck::episode::Goal;
+use lamarck::episode::EpisodeSpec;
 use lamarck::learn::Lifetime;
 use lamarck::report::audit::audit_trial;
 use lamarck::report::compare::collect;
 use lamarck::report::replay::load_trial;
 use lamarck::report::{AuditConfig, ReportError, TrialChoice, audit};
-use lamarck::scenario::Scenario;
 use lamarck::terrain::Terrain;
 use std::path::Path;
 
@@ -103,7 +102,7 @@ fn audit_matches_compare(db: &Path, before: bool) {
 }
 
 #[test]
-fn a_diverging_trial_is_found_and_a_world_2_explosion_is_told_from_a_mismatch() {
+fn a_diverging_trial_is_found_and_a_wrong_stored_fitness_is_a_mismatch() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("bo.db");
     stdout_ok(&[
@@ -114,7 +113,7 @@ fn a_diverging_trial_is_found_and_a_world_2_explosion_is_told_from_a_mismatch() 
         "--task-index",
         "1",
     ]);
-    // Any stored BO trial, turned into the blow-up: its scenario, body, ground, goal and genome.
+    // Any stored BO trial, turned into the blow-up: its body, ground, episode and genome.
     let runs = rt()
         .block_on(collect(std::slice::from_ref(&db), 1, false))
         .unwrap();
@@ -124,34 +123,24 @@ fn a_diverging_trial_is_found_and_a_world_2_explosion_is_told_from_a_mismatch() 
     let mut t = rt()
         .block_on(load_trial(&db, robot, TrialChoice::Best))
         .unwrap();
-    let sc = Scenario::load(Path::new(
-        "scenarios/replication2-lifetime/bidirectional-sensor.toml",
-    ))
-    .unwrap();
-    t.condition = sc.conditions[0].clone();
-    assert_eq!(t.condition.name(), "bo-darwinian-bidirectional-sensor");
     t.life = Lifetime {
         body: Body::parse(common::BLOWUP_BODY).unwrap(),
         terrain: Terrain::Flat,
-        spec: sc.episode_spec(&t.condition, Goal::Left),
+        spec: EpisodeSpec::default(),
     };
-    t.scenario = sc;
     let i = t.index;
     t.robot.trials[i].trial.genome = common::blowup_genome();
-    t.robot.trials[i].trial.fitness = common::BLOWUP_WORLD2_FITNESS;
-    // As a world-2 trial: the explosion is what the audit looks for, not an error.
-    let a = audit_trial(&t, false).unwrap();
-    assert!(a.diverged, "{a:?}");
-    assert!(a.steps > 50 && a.steps < a.planned, "{a:?}");
-    assert_eq!(a.stored, common::BLOWUP_WORLD2_FITNESS);
-    assert!(
-        a.replayed.abs() < 10.0,
-        "world 3 scores the state before: {a:?}"
-    );
-    assert!(a.peak_speed <= 30.0, "no diverged state is observed: {a:?}");
+    // What an episode without the divergence stop would have stored: a wild fitness.
+    t.robot.trials[i].trial.fitness = 92.3;
     // As a trial of this world, a fitness the re-simulation does not give is a mismatch.
     let e = audit_trial(&t, true).unwrap_err();
     assert!(matches!(e, ReportError::Mismatch { .. }), "{e}");
+    // Tolerated (as an older world's trial was), the divergence is what the audit reports.
+    let a = audit_trial(&t, false).unwrap();
+    assert!(a.diverged, "{a:?}");
+    assert!(a.steps > 50 && a.steps < a.planned, "{a:?}");
+    assert!(a.replayed.abs() < 10.0, "scored at the state before: {a:?}");
+    assert!(a.peak_speed <= 30.0, "no diverged state is observed: {a:?}");
     t.robot.trials[i].trial.fitness = a.replayed;
     let b = audit_trial(&t, true).unwrap();
     assert!(b.diverged && b.steps == a.steps && b.replayed == a.replayed);

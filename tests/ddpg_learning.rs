@@ -5,8 +5,10 @@ use lamarck::bench;
 use lamarck::body::Body;
 use lamarck::brain::{INPUTS, param_count};
 use lamarck::episode::EpisodeSpec;
+use lamarck::evolve::inheritance::random_genome;
+use lamarck::learn::calibrate::{self, MeanSe, RlGain};
 use lamarck::learn::ddpg::{Agent, DdpgConfig, DdpgError, DdpgLearner};
-use lamarck::learn::{Learner, Lifetime, Seed, Trial, TrialKind, best_of, live};
+use lamarck::learn::{Learner, LearnerSpec, Lifetime, Seed, Trial, TrialKind, best_of, live};
 use lamarck::seed;
 use lamarck::terrain::Terrain;
 use rand::RngExt;
@@ -255,119 +257,42 @@ fn the_agent_learns_a_task_with_a_known_answer_and_a_zero_learning_rate_does_not
     );
 }
 
-/// One seed's lifetime, evaluated without learning: the start genome's plain-episode fitness,
-/// the mean plain fitness of the start genomes of the last 10 learning episodes (episodes
-/// 39-48; 49 is the final re-run), and the same for a random drift of equal size.
-#[derive(Debug)]
-struct Gains {
-    first: f64,
-    best: f64,
-    unlearned: f64,
-    learned: f64,
-    drifted: f64,
-}
+/// The velocity-input scale of the world-level learning test: one voxel length per second
+/// (0.1 m/s). Under SPEC §3's 1 m/s a walker's velocity inputs are nearly constant (median
+/// 0.08) and DDPG at the paper's rate gains +0.27 ± 0.32 voxels (5 of 10 seeds) in world
+/// version 4; at 0.1 m/s it learns as the authors' code does in EvoGym (docs/CALIBRATION.md,
+/// "World version 4"). Before world version 4 no velocity scale met the bound: world 3's
+/// fitness was a chaotic function of the controller.
+const WORLD_TEST_VELOCITY_SCALE: f64 = 0.1;
 
-fn lifetime_gains(life: &Lifetime, config: &DdpgConfig, k: u64) -> Gains {
-    let start = random_seed(100 + k);
-    let mut l = learner(config.clone(), life, start.clone(), k);
-    let t = live(&mut l, life);
-    let late = &t[39..49];
-    // The control: each late genome's displacement from the start, gene by gene, with random
-    // signs. It moves the genome exactly as far, gene for gene, in a direction learning did
-    // not choose: parameter drift without learning.
-    let mut rng = seed::rng(seed::derive(k, 1, 0, seed::Purpose::Analysis));
-    let drifted: Vec<Vec<f64>> = late
-        .iter()
-        .map(|g| {
-            g.genome
-                .iter()
-                .zip(&start.genome)
-                .map(|(x, s0)| {
-                    let d = if rng.random_bool(0.5) { x - s0 } else { s0 - x };
-                    (s0 + d).clamp(-1.0, 1.0)
-                })
-                .collect()
-        })
-        .collect();
-    let mean = |v: &mut dyn Iterator<Item = f64>| v.sum::<f64>() / late.len() as f64;
-    Gains {
-        first: t[0].fitness.unwrap(),
-        best: best_of(&t).unwrap().fitness.unwrap(),
-        unlearned: life.evaluate(&start.genome),
-        learned: mean(&mut late.iter().map(|g| life.evaluate(&g.genome))),
-        drifted: mean(&mut drifted.iter().map(|g| life.evaluate(g))),
-    }
-}
-
-/// Mean and standard error of a sample.
-fn mean_se(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
-    (m, (var / n).sqrt())
-}
-
-/// Smallest per-seed gain (voxel lengths) that counts as walking farther. With a learning rate
-/// of 0 the genomes still pass through the actor's f32 parameters, which moves plain fitness
-/// by rounding only (below 1e-15 when measured); learning moves it by 0.01 to 1.
-const MIN_GAIN: f64 = 1e-3;
-
-/// The learning bound, separate from the test so a control can be swapped in: judged on
-/// plain (non-learning) episodes of the genomes, the late genomes walk farther than the start
-/// genome, by more than 0.3 voxel lengths on average and by more than [`MIN_GAIN`] on at least
-/// 7 of 10 seeds, and on average farther than an equal-size random drift of the start genome.
-/// A learning rate of 0 leaves every genome at its start (up to f32 rounding), which fails all
-/// three (gain 0.0000, 0 of 10 seeds). Measured at [`WORLD_TEST_LR`]: +0.944 ± 0.463 (SE), 8 of
-/// 10 seeds, against a drift's −0.219 ± 0.140.
-fn check_learning(results: &[Gains]) -> Result<String, String> {
-    let gain: Vec<f64> = results.iter().map(|r| r.learned - r.unlearned).collect();
-    let drift: Vec<f64> = results.iter().map(|r| r.drifted - r.unlearned).collect();
-    let (g, g_se) = mean_se(&gain);
-    let (d, d_se) = mean_se(&drift);
-    let improved = gain.iter().filter(|&&x| x > MIN_GAIN).count();
-    let summary = format!(
-        "late genomes gain {g:.4} ± {g_se:.4} (SE) over the start genome, positive on \
-         {improved} of {n} seeds (by > {MIN_GAIN}); an equal random drift gains {d:.4} ± {d_se:.4}",
-        n = results.len()
-    );
-    if g > 0.3 && improved >= 7 && g > d {
-        Ok(summary)
-    } else {
-        Err(summary)
-    }
-}
-
-/// The learning rate of the world-level learning test: 10× the paper's 1e-4.
-///
-/// In world version 2 the paper's rate does not move this walker's plain fitness measurably
-/// within one 50-episode lifetime (late genomes −0.012 ± 0.077 over the start genome with
-/// 250-step episodes on seeds 0-9; with 500: +0.093 ± 0.233 on seeds 0-9 and +0.451 ± 0.346
-/// on seeds 10-19; see
-/// [`print_gain_at_the_paper_learning_rate`]); in world version 1 it did (+0.281 ± 0.128), but
-/// that gain was mostly creep, which version 2 removed. At 1e-3 the walker learns: +0.94 ± 0.46
-/// on seeds 0-9 (8 of 10 positive) and +2.34 ± 0.54 on seeds 10-19 (10 of 10), 500-step
-/// episodes. That the agent learns at the paper's own rate is pinned by
-/// [`the_agent_learns_a_task_with_a_known_answer_and_a_zero_learning_rate_does_not`].
-const WORLD_TEST_LR: f64 = 1e-3;
-
-/// Steps per episode of the world-level learning test: the paper's 500 (100 transitions per
-/// episode, 4 900 per lifetime, so the 2 000-transition FIFO buffer wraps).
-const WORLD_TEST_STEPS: usize = 500;
-
-/// Lifetimes of seeds 0-9 in parallel on two threads.
-fn gains_of_ten_seeds(life: &Lifetime, config: &DdpgConfig) -> Vec<Gains> {
-    let seeds: Vec<u64> = (0..10).collect();
-    std::thread::scope(|s| {
+/// The plain-fitness gain of the walker's DDPG lifetimes of seeds 1-10 at learning rate `lr`,
+/// each exactly the lifetime `lamarck learn --learner rl --seed s` runs (its random start
+/// genome and learning stream) with 500-step episodes on flat ground, measured as
+/// `lamarck calibrate` measures it ([`lamarck::learn::calibrate::RlGain`]).
+fn calibrated_gains(lr: f64) -> Vec<f64> {
+    let mut spec = life(500).spec;
+    spec.sensing.velocity_scale = WORLD_TEST_VELOCITY_SCALE;
+    let life = Lifetime { spec, ..life(500) };
+    let learner = LearnerSpec::Rl(DdpgConfig {
+        lr,
+        ..DdpgConfig::default()
+    });
+    let one = |s: u64| {
+        let mut rng = seed::rng(seed::derive(s, 0, 0, seed::Purpose::Genome));
+        let start = Seed {
+            genome: random_genome(param_count(INPUTS), &mut rng),
+            kind: TrialKind::Initial,
+            source: None,
+        };
+        let learn_seed = seed::derive(s, 0, 0, seed::Purpose::Learning);
+        let m = calibrate::measure(&learner, &life, start, learn_seed).unwrap();
+        RlGain::of(&m).unwrap().gain
+    };
+    let seeds: Vec<u64> = (1..=10).collect();
+    std::thread::scope(|scope| {
         let handles: Vec<_> = seeds
             .chunks(5)
-            .map(|chunk| {
-                s.spawn(move || {
-                    chunk
-                        .iter()
-                        .map(|&k| lifetime_gains(life, config, k))
-                        .collect::<Vec<_>>()
-                })
-            })
+            .map(|chunk| scope.spawn(move || chunk.iter().map(|&s| one(s)).collect::<Vec<_>>()))
             .collect();
         handles
             .into_iter()
@@ -376,42 +301,38 @@ fn gains_of_ten_seeds(life: &Lifetime, config: &DdpgConfig) -> Vec<Gains> {
     })
 }
 
-/// DDPG learns to walk in the real world: judged on plain episodes, the start genomes of the
-/// last 10 learning episodes walk farther than the start genome ([`check_learning`]), on
-/// 10 seeds, at [`WORLD_TEST_LR`]. A learning rate of 0 leaves every genome where it started
-/// and fails the bound (gain exactly 0, 0 of 10 seeds: `with_a_zero_learning_rate_...`).
-#[test]
-fn learned_genomes_walk_farther_than_the_start_genome() {
-    let life = life(WORLD_TEST_STEPS);
-    let config = DdpgConfig {
-        lr: WORLD_TEST_LR,
-        ..DdpgConfig::default()
-    };
-    let results = gains_of_ten_seeds(&life, &config);
-    for (k, r) in results.iter().enumerate() {
-        println!("seed {k}: {r:?}");
-    }
-    match check_learning(&results) {
-        Ok(summary) => println!("{summary}"),
-        Err(summary) => panic!("no learning: {summary}"),
+/// Issue 23's learning bound: the start actors of the last 10 learning episodes walk, in
+/// plain episodes, at least 1.5 voxel lengths farther than the start actor on average, and
+/// farther on at least 8 of 10 seeds (the authors' code in EvoGym: +2.92 ± 0.79, 10 of 10).
+fn check_learning(gains: &[f64]) -> Result<String, String> {
+    let m = MeanSe::of(gains);
+    let summary = format!(
+        "gain {:+.3} ± {:.3} (SE), {} of {} seeds positive: {gains:.3?}",
+        m.mean, m.se, m.positive, m.n
+    );
+    if m.mean >= 1.5 && m.positive >= 8 {
+        Ok(summary)
+    } else {
+        Err(summary)
     }
 }
 
-/// Prints the same measure at the paper's learning rate, an open problem of world version 2
-/// (see [`WORLD_TEST_LR`]): `cargo test --release --test ddpg_learning
-/// print_gain_at_the_paper_learning_rate -- --ignored --nocapture`.
+/// DDPG learns within one lifetime at the paper's learning rate (1e-4, not 10×): on the walker
+/// the late start actors beat the start actor by the bound of [`check_learning`] on the fixed
+/// seeds 1-10 (measured: +1.698 ± 0.588, 8 of 10). The control, a learning rate of 0, runs the
+/// same lifetimes, leaves every actor where it started and fails the bound.
 #[test]
-#[ignore = "a measurement, not a bound: at the paper's rate the gain is not distinguishable from 0"]
-fn print_gain_at_the_paper_learning_rate() {
-    let life = life(WORLD_TEST_STEPS);
-    let results = gains_of_ten_seeds(&life, &DdpgConfig::default());
-    for (k, r) in results.iter().enumerate() {
-        println!("seed {k}: {r:?}");
+fn at_the_paper_learning_rate_the_walker_learns_within_a_lifetime_and_at_rate_0_it_does_not() {
+    let learned = calibrated_gains(1e-4);
+    match check_learning(&learned) {
+        Ok(summary) => println!("lr 1e-4: {summary}"),
+        Err(summary) => panic!("no learning at lr 1e-4: {summary}"),
     }
-    let summary = check_learning(&results).unwrap_or_else(|s| s);
-    println!("{summary}");
-    let improved = results.iter().filter(|r| r.best > r.first).count();
-    println!("best episode beats the first on {improved} of 10 seeds");
+    let control = calibrated_gains(0.0);
+    match check_learning(&control) {
+        Ok(summary) => panic!("the lr-0 control passes the bound: {summary}"),
+        Err(summary) => println!("lr 0: {summary}"),
+    }
 }
 
 /// Prints the benchmark figures: `cargo test --release --test ddpg_learning

@@ -387,18 +387,19 @@ fn a_mirrored_body_with_mirrored_actions_walks_the_other_way() {
     // amplify what asymmetry is left: over random clock-only gaits the mirrored distance differs
     // by a median of 0.6 % and a 90th percentile of 18 %
     // (`mirror_images_walk_alike_over_many_bodies`). This pins one steady, non-chaotic gait:
-    // with period 12 control steps, phase shifts of 0.5, 0.55 and 0.6 rad all mirror within
-    // 1 %. (World version 1 pinned period 4 and shift 1 rad, a gait that moved mostly by creep:
-    // in version 2 it travels 0.06 voxels.)
+    // with period 16 control steps, phase shifts of 1.0, 1.05 and 1.1 rad all mirror within
+    // 1 % and travel 1.6-2.1 voxels in world version 4. (World version 1 pinned period 4 and
+    // shift 1 rad, a gait that moved mostly by creep; versions 2-3 period 12 and 0.55 rad, which
+    // travels 0.44 voxels in version 4.)
     let body = Body::parse("00000/00000/31110/41011/40001").unwrap();
     let mirror = body.mirror();
     let n_act = body.actuators().len();
-    // A periodic gait: each actuator a sine shifted by 0.55 rad, period 12 control steps.
-    let table: Vec<Vec<f32>> = (0..12)
+    // A periodic gait: each actuator a sine shifted by 1.05 rad, period 16 control steps.
+    let table: Vec<Vec<f32>> = (0..16)
         .map(|k| {
             (0..n_act)
                 .map(|a| {
-                    1.1 + 0.5 * (k as f32 * std::f32::consts::TAU / 12.0 + 0.55 * a as f32).sin()
+                    1.1 + 0.5 * (k as f32 * std::f32::consts::TAU / 16.0 + 1.05 * a as f32).sin()
                 })
                 .collect()
         })

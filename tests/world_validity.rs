@@ -415,15 +415,9 @@ fn print_bodies() {
 #[test]
 fn an_episode_that_blows_up_is_scored_at_its_last_valid_step() {
     use lamarck::brain::Brain;
-    use lamarck::episode::{self, Goal};
+    use lamarck::episode;
     use lamarck::world::DIVERGED_SPEED;
-    let sc = lamarck::scenario::Scenario::load(std::path::Path::new(
-        "scenarios/replication2-lifetime/bidirectional-sensor.toml",
-    ))
-    .unwrap();
-    let c = &sc.conditions[0];
-    assert_eq!(c.name(), "bo-darwinian-bidirectional-sensor");
-    let spec = sc.episode_spec(c, Goal::Left);
+    let spec = episode::EpisodeSpec::default();
     let body = Body::parse(common::BLOWUP_BODY).unwrap();
     let genome = common::blowup_genome();
     assert_eq!(genome.len(), lamarck::brain::param_count(spec.inputs()));
@@ -434,7 +428,8 @@ fn an_episode_that_blows_up_is_scored_at_its_last_valid_step() {
         vmax = vmax.max(w.max_corner_speed());
     };
     let fitness = episode::run(&body, &Terrain::Flat, &spec, &mut brain, Some(&mut observe));
-    // World version 2 ran all 500 steps and scored the explosion (BLOWUP_WORLD2_FITNESS).
+    // Without the stop the episode would run all 500 steps and score the explosion (world
+    // version 2 did).
     assert!(
         seen < spec.steps + 1,
         "the episode ended early ({seen} states seen)"

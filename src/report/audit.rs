@@ -15,11 +15,12 @@
 //! lifetime re-run up to that episode (as `lamarck replay`), so RL audits cost about what the
 //! audited generations cost to run.
 //!
-//! A world-2 database is audited by this world-3 build: the two worlds are bit-identical until
-//! an episode diverges, so every trial that does not diverge must reproduce its stored fitness
-//! exactly (else [`ReportError::Mismatch`]), and one that diverges is exactly what the audit
-//! looks for (its stored fitness is the explosion's, its replayed one world 3's stop). Other
-//! world versions are refused.
+//! A world-2 database was audited by the world-3 build: those two worlds are bit-identical
+//! until an episode diverges, so every trial that did not diverge had to reproduce its stored
+//! fitness exactly (else [`ReportError::Mismatch`]). World version 4 replaced ground friction
+//! (issue 23), so no earlier world's trial is reproduced any more: databases of versions 2 and
+//! 3 are refused with [`ReportError::OtherWorld`], as every other version is; audit them with
+//! a build of their world (world 3: commit e4738ac).
 
 use super::compare::{ConditionRuns, compare, table};
 use super::replay::{StoredTrial, TrialChoice, resimulate, stored_trial};
@@ -30,8 +31,9 @@ use crate::world::{DIVERGED_SPEED, WORLD_VERSION, World};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-/// The oldest world version whose non-diverging episodes this build reproduces bit for bit.
-const SAME_UNTIL_DIVERGED_SINCE: u32 = 2;
+/// The oldest world version whose non-diverging episodes this build reproduces bit for bit
+/// (world 4 changed friction, so only its own).
+const SAME_UNTIL_DIVERGED_SINCE: u32 = 4;
 
 /// Options of `lamarck audit`.
 #[derive(Clone, Debug, PartialEq)]

@@ -25,9 +25,18 @@ pub struct Material {
     pub damping_ratio: f32,
 }
 
-/// Damping ratio of every spring: critical, so an actuator reaches its target without
-/// overshoot and the random action switches of early evolution do not pump energy in.
+/// Damping ratio of rigid and soft voxels' springs: critical, so a block dropped on the ground
+/// comes to rest within a few dozen steps instead of ringing (soft voxels at 0.5 made the
+/// bench's mixed filled body ring for 350 steps instead of about 200).
 pub const DAMPING_RATIO: f32 = 1.0;
+
+/// Damping ratio of actuated voxels' springs. World version 4 halves it from critical: with
+/// smooth friction ([`super::friction`]) a critically damped body could hardly rock, so the
+/// walker's median best of 50 BO trials fell from 4.0 voxels (world 3, where chaotic friction
+/// made fitness a lottery) to 2.8; at 0.5 it is 4.1, and an actuator still settles within a
+/// control period. At 0.3 random bodies under random actions invert voxels
+/// (docs/CALIBRATION.md).
+pub const ACTIVE_DAMPING_RATIO: f32 = 0.5;
 
 /// The stiffness table, and why: rigid voxels must keep their area within 3 % under the weight
 /// of a whole body (10 kN/m: a 5-voxel stack compresses its bottom row by well under 1 %); soft
@@ -43,7 +52,10 @@ pub fn material(v: Voxel) -> Material {
     };
     Material {
         stiffness,
-        damping_ratio: DAMPING_RATIO,
+        damping_ratio: match v {
+            Voxel::Horizontal | Voxel::Vertical => ACTIVE_DAMPING_RATIO,
+            _ => DAMPING_RATIO,
+        },
     }
 }
 

@@ -23,6 +23,9 @@
 //! - Contacts are stiffer than rapier's defaults (120 Hz, damping ratio 5, small allowed error
 //!   and prediction distance): with the defaults balls sank 5-7 mm. CCD stays on: without it
 //!   fast corners went 2-3 cm into the ground before their contact was found.
+//! - Ground friction is not rapier's: contacts are solved frictionless and each corner in
+//!   contact is held by an elasto-plastic bristle ([`friction`]), since rapier's Coulomb
+//!   friction made episodes chaotic (docs/CALIBRATION.md). Before that (world version 3):
 //! - Each substep is one pass of two projected Gauss-Seidel sweeps with friction, and no
 //!   unbiased "relax" pass ([`PGS_ITERATIONS`], [`STABILIZATION_ITERATIONS`]). Rapier's default
 //!   solves friction only in the relax pass, after positions have been integrated with the
@@ -40,12 +43,14 @@
 //! 0.36 does not batch into SIMD lanes), then CCD (~6 %). Resetting user forces every step
 //! cost 17 % by itself, so forces are reset only after the guard has acted.
 
+pub mod friction;
 pub mod ground;
 pub mod lattice;
 pub mod validity;
 
 use crate::body::{Body, GRID, Voxel};
 use crate::terrain::Terrain;
+use friction::Bristles;
 use ground::Ground;
 use lattice::Lattice;
 use rapier2d::prelude::*;
@@ -89,8 +94,10 @@ pub const STABILIZATION_ITERATIONS: usize = 0;
 /// Version 1 was the world before issue 10 (friction only in the relax pass; constant actions
 /// crept). Version 2 solves friction with the springs, has no relax pass and inserts springs
 /// in a mirror-symmetric order. Version 3 ends an episode that diverges ([`DIVERGED_SPEED`]);
-/// every episode that does not diverge is bit-identical to version 2's.
-pub const WORLD_VERSION: u32 = 3;
+/// every episode that does not diverge is bit-identical to version 2's. Version 4 (issue 23)
+/// takes friction out of rapier's solver into elasto-plastic bristles ([`friction`]): rapier's
+/// Coulomb friction made an episode's fitness a chaotic function of the controller.
+pub const WORLD_VERSION: u32 = 4;
 /// A corner faster than this (m/s) means the simulation has diverged: no gait comes near it
 /// (the fastest corners of evolved jumping gaits reach 4-14 m/s; 4 000 random genomes on random
 /// bodies stay under 11 m/s), while a blow-up, started by the inversion guard's stiff explicit
@@ -191,6 +198,8 @@ pub struct World {
     pos: Vec<[f32; 2]>,
     /// Whether the inversion guard applied forces in the last step (so they must be reset).
     guarded: bool,
+    /// Ground friction ([`friction`]).
+    bristles: Bristles,
 }
 
 impl World {
@@ -225,9 +234,12 @@ impl World {
         for (x0, x1, h) in ground.runs() {
             let hx = (x1 - x0) / 2.0;
             let hy = (h - (ground.min_height() - ground::DEPTH)) / 2.0;
+            // Rapier solves the contacts without friction; the bristles apply it
+            // ([`friction`]). `user_data` tells terrain from corner balls.
             let collider = ColliderBuilder::cuboid(hx, hy)
                 .translation(Vector::new(x0 + hx, h - hy))
-                .friction(params.friction)
+                .friction(0.0)
+                .user_data(u128::MAX)
                 .collision_groups(InteractionGroups::new(
                     TERRAIN_GROUP,
                     BALL_GROUP,
@@ -281,7 +293,8 @@ impl World {
             let h = physics.bodies.insert(rb);
             let ball = ColliderBuilder::ball(BALL_RADIUS)
                 .density(0.0)
-                .friction(params.friction)
+                .friction(0.0)
+                .user_data(corners.len() as u128)
                 .collision_groups(InteractionGroups::new(
                     BALL_GROUP,
                     TERRAIN_GROUP,
@@ -332,6 +345,7 @@ impl World {
             driven,
             actions,
             step: 0,
+            bristles: Bristles::new(pos.len(), params.friction),
             pos,
             guarded: false,
         }
@@ -369,7 +383,9 @@ impl World {
 
     /// Advances one step of [`DT`].
     pub fn step(&mut self) {
+        self.bristles.clear(&mut self.physics, &self.corners);
         self.apply_area_guard();
+        self.bristles.apply(&mut self.physics, &self.corners, DT);
         self.physics.step();
         self.step += 1;
         for (p, &h) in self.pos.iter_mut().zip(&self.corners) {

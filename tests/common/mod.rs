@@ -228,13 +228,15 @@ pub fn longer_tiny(dir: &Path, generations: usize) -> std::path::PathBuf {
     p
 }
 
-/// The body of the first blow-up found (issue 12's experiment 2, world version 2: robot
-/// 1610858500, bidirectional with the sensor, goal −x, flat ground).
+/// A body on which random genomes sometimes make the simulation diverge: the body of the first
+/// blow-up found (issue 12's experiment 2, world version 2: robot 1610858500). In world version
+/// 4 about one random genome in 70 diverges on it (tests/fixtures/blowup-genome.hex is one).
 pub const BLOWUP_BODY: &str = "33234/42334/43441/44144/44444";
-/// What world version 2 scored the blow-up's trial: 92.3 voxels of explosion.
-pub const BLOWUP_WORLD2_FITNESS: f64 = 92.3018379745938;
 
-/// The genome of that blow-up (robot 1610858500's trial 2): the BLOB's hex, little-endian f64s.
+/// A genome (321 values: no sensor) that diverges on [`BLOWUP_BODY`] in world version 4 under
+/// `EpisodeSpec::default()` (flat ground, goal +x): found by drawing genomes uniformly from the
+/// genome box; little-endian f64s in hex. Its episode passes [`lamarck::world::DIVERGED_SPEED`]
+/// after 263 steps. (World 2's blow-up, robot 1610858500's trial 2, no longer diverges.)
 pub fn blowup_genome() -> Vec<f64> {
     let hex = include_str!("../fixtures/blowup-genome.hex").trim();
     (0..hex.len() / 16)
