@@ -1,6 +1,6 @@
 //! The world version stored with a database's runs (issue: changing the world changes every
 //! stored result): a new database gets this build's version; a database of another version is
-//! read by every reading command, refused by `resume`, `run` and `merge`, and `replay` says the
+//! read by every reading command, refused by `resume`, `run` and `merge`, `replay` and `audit` say the
 //! trial was made by another world instead of reporting a mismatch.
 
 mod common;
@@ -25,11 +25,16 @@ fn user_version(db: &Path) -> i64 {
 
 /// What a database written before world versions were stored looks like.
 fn make_version_1(db: &Path) {
+    stamp(db, 0);
+}
+
+/// Stamps `db` as written by world version `v` (0: before versions were stored).
+fn stamp(db: &Path, v: u32) {
     rt().block_on(async {
         let pool = sqlx::SqlitePool::connect(&format!("sqlite:{}", db.display()))
             .await
             .unwrap();
-        sqlx::query("PRAGMA user_version = 0")
+        sqlx::query(sqlx::AssertSqlSafe(format!("PRAGMA user_version = {v}")))
             .execute(&pool)
             .await
             .unwrap();
@@ -85,6 +90,16 @@ fn another_world_is_read_but_never_continued_or_replayed() {
         std::fs::read(&old).unwrap(),
         before,
         "refusals write nothing"
+    );
+    // World version 4 changed friction, so the audit no longer re-simulates world 3's (or 2's)
+    // trials as its own: it refuses them, naming the version.
+    let three = dir.path().join("three.db");
+    std::fs::copy(&new, &three).unwrap();
+    stamp(&three, 3);
+    expect(
+        &["audit", "--db", s(&three)],
+        2,
+        &["world version 3", "cannot be reproduced"],
     );
 
     let merged = dir.path().join("merged.db");
