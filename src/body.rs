@@ -4,6 +4,7 @@
 //! representation used in the database, the CLI and error messages, so parsing errors name the
 //! row and column a user has to fix.
 
+use crate::exit::{Exit, ExitClass};
 use rand::{Rng, RngExt};
 use std::fmt;
 use thiserror::Error;
@@ -138,6 +139,13 @@ pub enum BodyError {
         /// The body.
         text: String,
     },
+}
+
+/// A body the user wrote or a scenario names: the user's input.
+impl ExitClass for BodyError {
+    fn exit_class(&self) -> Exit {
+        Exit::Usage
+    }
 }
 
 /// A body genotype. Always valid when built by [`Body::parse`], [`Body::random`] or

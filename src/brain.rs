@@ -6,6 +6,7 @@
 //! the authors' code). The network computes in `f32`: physics is `f32` too, and DDPG's actor is
 //! this same network.
 
+use crate::exit::{Exit, ExitClass};
 use thiserror::Error;
 
 /// Hidden units.
@@ -54,6 +55,13 @@ pub enum GenomeError {
         /// The value.
         value: f64,
     },
+}
+
+/// A genome the user gave or a database holds that does not fit the brain: the user's input.
+impl ExitClass for GenomeError {
+    fn exit_class(&self) -> Exit {
+        Exit::Usage
+    }
 }
 
 /// Checks a genome against the box `[-1, 1]^P`.

@@ -12,8 +12,28 @@ pub const TRIAL_BITS: u32 = 14;
 pub const MAX_INDEX: u32 = (1 << SLOT_BITS) - 1;
 
 /// The id of the robot in `slot` of `generation` of run `run_id`.
-pub fn robot_id(run_id: i64, generation: u32, slot: u32) -> i64 {
+pub const fn robot_id(run_id: i64, generation: u32, slot: u32) -> i64 {
     (((run_id << SLOT_BITS) | generation as i64) << SLOT_BITS) | slot as i64
+}
+
+/// The smallest robot id (run 1, generation 0, slot 0): every id below it is a run's.
+pub const FIRST_ROBOT: i64 = robot_id(1, 0, 0);
+
+/// The smallest trial id (trial 0 of [`FIRST_ROBOT`]): every robot id is below it.
+pub const FIRST_TRIAL: i64 = trial_id(FIRST_ROBOT, 0);
+
+/// The layout of a robot id in words, for messages that say what a valid id is.
+pub fn robot_id_layout() -> String {
+    format!(
+        "(run << {}) | (generation << {SLOT_BITS}) | slot with run ≥ 1, e.g. {FIRST_ROBOT} for \
+         run 1, generation 0, slot 0",
+        2 * SLOT_BITS
+    )
+}
+
+/// The robots of run `run_id`, as a range of ids.
+pub fn run_robots(run_id: i64) -> std::ops::Range<i64> {
+    robot_id(run_id, 0, 0)..robot_id(run_id + 1, 0, 0)
 }
 
 /// The SQL expression of [`robot_id`] over three column names, for queries that check or
@@ -35,8 +55,13 @@ pub fn split_robot_id(id: i64) -> Option<(i64, u32, u32)> {
 }
 
 /// The id of trial `idx` of robot `robot_id`.
-pub fn trial_id(robot_id: i64, idx: u32) -> i64 {
+pub const fn trial_id(robot_id: i64, idx: u32) -> i64 {
     (robot_id << TRIAL_BITS) | idx as i64
+}
+
+/// The robot a trial id belongs to.
+pub fn trial_robot(trial_id: i64) -> i64 {
+    trial_id >> TRIAL_BITS
 }
 
 /// The trial index inside a trial id.
@@ -54,6 +79,12 @@ mod tests {
         assert_eq!(split_robot_id(id), Some((7, 99, 42)));
         assert_eq!(split_robot_id(0), None);
         assert_eq!(split_robot_id(5), None); // run 0 does not exist
+        assert_eq!((FIRST_ROBOT, FIRST_TRIAL), (1 << 28, 1 << 42));
+        assert_eq!(split_robot_id(FIRST_ROBOT), Some((1, 0, 0)));
+        let t = trial_id(id, 9);
+        assert_eq!((trial_robot(t), trial_index(t)), (id, 9));
+        assert!(run_robots(7).contains(&id) && !run_robots(8).contains(&id));
+        assert!(robot_id_layout().contains("(run << 28) | (generation << 14) | slot"));
     }
 
     #[test]

@@ -5,12 +5,13 @@
 use crate::errors;
 use lamarck::evolve::{self, Outcome, Progress, lineage::Lineage};
 use lamarck::scenario::{Scenario, ScenarioError};
+use lamarck::shutdown::Shutdown;
 use pyo3::exceptions::{PyFileNotFoundError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 /// How often the waiting Python thread looks for a signal (Ctrl-C) while the run computes.
@@ -52,12 +53,12 @@ pub fn run<'py>(
             ))
         })?];
     }
-    let cancel = Arc::new(AtomicBool::new(false));
+    let shutdown = Shutdown::new();
     let progress = Arc::new(Progress::default());
     let waiting = std::thread::current();
     let t0 = Instant::now();
     let worker = {
-        let (cancel, progress, db) = (cancel.clone(), progress.clone(), db.clone());
+        let (shutdown, progress, db) = (shutdown.clone(), progress.clone(), db.clone());
         std::thread::spawn(move || {
             let outcome = (|| {
                 let rt = tokio::runtime::Builder::new_multi_thread()
@@ -81,7 +82,7 @@ pub fn run<'py>(
                         tasks,
                         lineage.clone(),
                         threads,
-                        cancel,
+                        shutdown,
                         progress,
                     )
                     .await;
@@ -107,7 +108,7 @@ pub fn run<'py>(
         if interrupt.is_none()
             && let Err(e) = py.check_signals()
         {
-            cancel.store(true, Ordering::Relaxed);
+            shutdown.request();
             interrupt = Some(e);
         }
     }

@@ -5,9 +5,10 @@
 use crate::evolve::lineage::Lineage;
 use crate::evolve::{Progress, run_tasks};
 use crate::scenario::Scenario;
+use crate::shutdown::Shutdown;
 use serde::Serialize;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 /// Figures of one generation on one thread count.
@@ -63,7 +64,7 @@ async fn one(threads: usize, scenario: &Scenario) -> GenerationRun {
         scenario.tasks(),
         lineage.clone(),
         threads,
-        Arc::new(AtomicBool::new(false)),
+        Shutdown::new(),
         progress.clone(),
     )
     .await

@@ -2,17 +2,24 @@
 //!
 //! Command bodies return `anyhow::Result` and use `?` freely; the exit code is decided here,
 //! once, from the *types* in the error's chain (as ripgrep's and fd's mains do), never from
-//! which call site remembered a wrapper:
-//! - 0 when the chain holds a broken pipe: the reader went away (`lamarck export | head`), which
-//!   is how a pipeline says it has seen enough, not a failure;
-//! - 2 when the first library error in the chain says it is the user's input (bad flags, a
-//!   scenario, body or genome, a database that cannot be used as asked), or it is a [`Usage`];
+//! which call site remembered a wrapper. Each error type says its own class
+//! ([`lamarck::exit::ExitClass`], implemented next to its definition); the first error in the
+//! chain whose type is listed in [`classes!`] below decides:
+//! - 0 for a broken pipe: the reader went away (`lamarck export | head`), which is how a
+//!   pipeline says it has seen enough, not a failure;
+//! - 2 for the user's input (bad flags, a scenario, body or genome, a database that cannot be
+//!   used as asked), or a [`Usage`];
+//! - 130 for a run stopped by Ctrl-C or SIGTERM ([`super::run::Interrupted`]): it is resumable;
 //! - 1 for everything else: I/O, a full disk, a failed actor. Retry after fixing the cause.
 
 use lamarck::body::BodyError;
 use lamarck::brain::GenomeError;
 use lamarck::evolve::EvolveError;
+use lamarck::exit::{Exit, ExitClass};
+use lamarck::learn::bo::BoError;
+use lamarck::learn::ddpg::DdpgError;
 use lamarck::learn::driver::LearnError;
+use lamarck::learn::gp::GpError;
 use lamarck::report::ReportError;
 use lamarck::scenario::ScenarioError;
 use lamarck::serve::ServeError;
@@ -34,95 +41,214 @@ impl fmt::Display for Usage {
 
 impl Error for Usage {}
 
+impl ExitClass for Usage {
+    fn exit_class(&self) -> Exit {
+        Exit::Usage
+    }
+}
+
 /// Shorthand: `Err(usage(format!(...)))?`.
 pub fn usage(message: impl Into<String>) -> anyhow::Error {
     Usage(message.into()).into()
 }
 
-/// What an error means for the process.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Exit {
-    /// The reader of standard output went away: success, print nothing.
-    BrokenPipe,
-    /// The user's input: exit code 2.
-    Usage,
-    /// A runtime failure: exit code 1.
-    Runtime,
+/// The class of one error of the chain, when its type is one of these; every type listed must
+/// implement [`ExitClass`], and the test below checks that every error type of the crate is.
+macro_rules! classes {
+    ($($t:ident),* $(,)?) => {
+        fn class_of(cause: &(dyn Error + 'static)) -> Option<Exit> {
+            $(
+                if let Some(e) = cause.downcast_ref::<$t>() {
+                    return Some(e.exit_class());
+                }
+            )*
+            None
+        }
+
+        #[cfg(test)]
+        const CLASSIFIED: &[&str] = &[$(stringify!($t)),*];
+    };
 }
 
-/// Classifies an error by the first error in its chain whose type knows its kind.
+classes!(
+    Usage,
+    Interrupted,
+    IoError,
+    BodyError,
+    BoError,
+    DdpgError,
+    EvolveError,
+    GenomeError,
+    GpError,
+    LearnError,
+    MergeError,
+    ReportError,
+    ScenarioError,
+    ServeError,
+    StoreError,
+);
+
+type IoError = std::io::Error;
+use super::run::Interrupted;
+
+/// Classifies an error by the first error in its chain whose type knows its class.
 pub fn classify(e: &anyhow::Error) -> Exit {
-    for cause in e.chain() {
-        if let Some(io) = cause.downcast_ref::<std::io::Error>()
-            && io.kind() == std::io::ErrorKind::BrokenPipe
-        {
-            return Exit::BrokenPipe;
-        }
-        let usage = if cause.is::<Usage>()
-            || cause.is::<ScenarioError>()
-            || cause.is::<BodyError>()
-            || cause.is::<GenomeError>()
-            || cause.is::<LearnError>()
-        {
-            Some(true)
-        } else if let Some(s) = cause.downcast_ref::<StoreError>() {
-            Some(s.is_usage())
-        } else if let Some(s) = cause.downcast_ref::<EvolveError>() {
-            Some(s.is_usage())
-        } else if let Some(s) = cause.downcast_ref::<ReportError>() {
-            Some(s.is_usage())
-        } else if let Some(s) = cause.downcast_ref::<ServeError>() {
-            Some(s.is_usage())
-        } else {
-            cause.downcast_ref::<MergeError>().map(|m| m.is_refusal())
-        };
-        match usage {
-            Some(true) => return Exit::Usage,
-            Some(false) => return Exit::Runtime,
-            None => {}
-        }
-    }
-    Exit::Runtime
+    e.chain().find_map(class_of).unwrap_or(Exit::Runtime)
 }
 
 /// Prints the error (unless the pipe is gone) and returns its exit code.
 pub fn report(e: anyhow::Error) -> ExitCode {
-    let kind = classify(&e);
-    if kind != Exit::BrokenPipe {
-        eprintln!("error: {e:#}");
+    let class = classify(&e);
+    match class {
+        Exit::BrokenPipe => {}
+        // Not a failure: the message says how to go on.
+        Exit::Interrupted => eprintln!("{e:#}"),
+        Exit::Usage | Exit::Runtime => eprintln!("error: {e:#}"),
     }
-    match kind {
-        Exit::BrokenPipe => ExitCode::SUCCESS,
-        Exit::Usage => ExitCode::from(2),
-        Exit::Runtime => ExitCode::from(1),
-    }
+    ExitCode::from(class.code())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use anyhow::Context;
+    use std::collections::BTreeSet;
+    use std::path::{Path, PathBuf};
+
+    fn code(e: impl Into<anyhow::Error>) -> u8 {
+        classify(&e.into()).code()
+    }
 
     #[test]
-    fn kinds_come_from_the_types_in_the_chain() {
+    fn every_error_type_has_its_code() {
+        let io = std::io::Error::from;
+        assert_eq!(code(io(std::io::ErrorKind::BrokenPipe)), 0);
+        assert_eq!(code(io(std::io::ErrorKind::NotFound)), 1);
+        assert_eq!(code(Usage("--threads must be at least 1".into())), 2);
+        assert_eq!(code(Interrupted { db: "x.db".into() }), 130);
+        assert_eq!(
+            code(BodyError::RowCount {
+                text: "1".into(),
+                rows: 1,
+            }),
+            2
+        );
+        let field = "beta";
+        assert_eq!(code(BoError::ZeroDimension), 2);
+        let ddpg = DdpgError::Config {
+            field,
+            message: "must be positive".into(),
+        };
+        assert_eq!(code(ddpg.clone()), 2);
+        assert_eq!(code(EvolveError::Actor("boom".into())), 1);
+        assert_eq!(code(EvolveError::Mismatch("another scenario".into())), 2);
+        let missing = || StoreError::Missing {
+            path: "x.db".into(),
+        };
+        assert_eq!(code(EvolveError::Store(missing())), 2);
+        assert_eq!(
+            code(GenomeError::Length {
+                found: 1,
+                expected: 31,
+                inputs: 1,
+            }),
+            2
+        );
+        assert_eq!(code(GpError::Empty), 1);
+        assert_eq!(code(LearnError::Ddpg(ddpg)), 2);
+        assert_eq!(code(MergeError::Refused("no input".into())), 2);
+        let write = MergeError::Write {
+            out: "out.db".into(),
+            cause: missing(),
+        };
+        assert_eq!(code(write), 1);
+        assert_eq!(code(ReportError::Usage("--last 0".into())), 2);
+        assert_eq!(code(ReportError::Store(missing())), 2);
+        assert_eq!(
+            code(ScenarioError::Parse {
+                path: "s.toml".into(),
+                message: "not TOML".into(),
+            }),
+            2
+        );
+        assert_eq!(code(ServeError::NoDatabase), 2);
+        assert_eq!(code(ServeError::Serve(io(std::io::ErrorKind::Other))), 1);
+        assert_eq!(code(missing()), 2);
+    }
+
+    #[test]
+    fn the_first_classified_error_of_the_chain_decides() {
         let pipe = anyhow::Error::new(std::io::Error::from(std::io::ErrorKind::BrokenPipe))
             .context("writing the CSV");
         assert_eq!(classify(&pipe), Exit::BrokenPipe);
-        let other_io = anyhow::Error::new(std::io::Error::from(std::io::ErrorKind::NotFound));
-        assert_eq!(classify(&other_io), Exit::Runtime);
-        assert_eq!(
-            classify(&usage("--threads must be at least 1")),
-            Exit::Usage
-        );
         let body: anyhow::Result<lamarck::body::Body> =
             lamarck::body::Body::parse("123").context("--body");
         assert_eq!(classify(&body.unwrap_err()), Exit::Usage);
-        let missing = StoreError::Missing {
-            path: "x.db".into(),
-        };
-        assert_eq!(classify(&anyhow::Error::new(missing)), Exit::Usage);
-        let evolve = EvolveError::Actor("boom".into());
-        assert_eq!(classify(&anyhow::Error::new(evolve)), Exit::Runtime);
         assert_eq!(classify(&anyhow::anyhow!("plain")), Exit::Runtime);
+    }
+
+    /// Every type the crate defines as an error (derives `thiserror::Error` or implements
+    /// `std::error::Error`) implements [`ExitClass`] in its own file and is listed in
+    /// [`classes!`], so a new error type cannot silently exit 1.
+    #[test]
+    fn every_error_type_of_the_crate_is_classified() {
+        fn files(dir: &Path, out: &mut Vec<PathBuf>) {
+            for entry in std::fs::read_dir(dir).unwrap() {
+                let path = entry.unwrap().path();
+                if path.is_dir() {
+                    files(&path, out);
+                } else if path.extension().is_some_and(|e| e == "rs") {
+                    out.push(path);
+                }
+            }
+        }
+        let mut sources = Vec::new();
+        files(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("src"),
+            &mut sources,
+        );
+        let name_after = |text: &str, keyword: &str| -> Option<String> {
+            let rest = text.split_once(keyword)?.1.trim_start();
+            let end = rest.find(|c: char| !c.is_alphanumeric() && c != '_')?;
+            Some(rest[..end].to_string())
+        };
+        let mut found = BTreeSet::new();
+        for path in &sources {
+            let text = std::fs::read_to_string(path).unwrap();
+            let lines: Vec<&str> = text.lines().collect();
+            let mut defined = Vec::new();
+            for (i, line) in lines.iter().enumerate() {
+                let derives_error = line.trim_start().starts_with("#[derive(")
+                    && line.contains("Error")
+                    && (line.contains("Error)") || line.contains("Error,"));
+                if derives_error {
+                    let def = lines[i + 1..]
+                        .iter()
+                        .find(|l| !l.trim_start().starts_with("#["))
+                        .unwrap();
+                    let name = name_after(def, "enum ").or_else(|| name_after(def, "struct "));
+                    defined.extend(name);
+                }
+                if let Some(name) = line
+                    .strip_prefix("impl Error for ")
+                    .or_else(|| line.strip_prefix("impl std::error::Error for "))
+                    .and_then(|rest| name_after(rest, ""))
+                {
+                    defined.push(name);
+                }
+            }
+            for name in defined {
+                assert!(
+                    text.contains(&format!("impl ExitClass for {name} ")),
+                    "{name} ({}) does not implement ExitClass next to its definition",
+                    path.display()
+                );
+                found.insert(name);
+            }
+        }
+        assert!(found.len() >= 14, "the scan found only {found:?}");
+        let listed: BTreeSet<String> = CLASSIFIED.iter().map(|s| s.to_string()).collect();
+        let unlisted: Vec<_> = found.difference(&listed).collect();
+        assert!(unlisted.is_empty(), "not in classes!: {unlisted:?}");
     }
 }

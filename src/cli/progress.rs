@@ -12,10 +12,11 @@
 
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lamarck::evolve::{Progress, RunProgress};
+use lamarck::shutdown::Shutdown;
 use std::collections::{BTreeMap, VecDeque};
 use std::io::IsTerminal;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 /// How far back the rate behind the ETA looks.
@@ -25,8 +26,8 @@ const RATE_WINDOW: Duration = Duration::from_secs(300);
 /// runs are in progress, and a taller block would scroll a small terminal.
 const RUN_LINES: usize = 8;
 
-/// Shows progress until `cancel` is set (or the task is aborted).
-pub async fn show(p: Arc<Progress>, cancel: Arc<AtomicBool>) {
+/// Shows progress until a shutdown is requested (or the task is aborted).
+pub async fn show(p: Arc<Progress>, shutdown: Shutdown) {
     let tty = std::io::stderr().is_terminal();
     let every = if tty {
         Duration::from_millis(500)
@@ -55,7 +56,7 @@ pub async fn show(p: Arc<Progress>, cancel: Arc<AtomicBool>) {
     rate.record(t0, 0, 0);
     loop {
         tokio::time::sleep(every).await;
-        if cancel.load(Ordering::Relaxed) {
+        if shutdown.is_requested() {
             for b in run_bars.values() {
                 b.finish_and_clear();
             }

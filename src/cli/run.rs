@@ -5,11 +5,13 @@ use super::common::{print_lines, runtime, threads_or_default};
 use super::exit::usage;
 use super::{progress, tables};
 use lamarck::evolve::{self, Outcome, Progress, lineage::Lineage};
+use lamarck::exit::{Exit, ExitClass};
 use lamarck::scenario::{Scenario, Task};
+use lamarck::shutdown::Shutdown;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 /// `lamarck run`'s arguments.
@@ -90,10 +92,13 @@ async fn drive(
     db: &Path,
     threads: usize,
 ) -> anyhow::Result<ExitCode> {
-    let cancel = Arc::new(AtomicBool::new(false));
+    let shutdown = Shutdown::new();
     let progress = Arc::new(Progress::default());
-    let signals = tokio::spawn(watch_signals(cancel.clone()));
-    let ticker = tokio::spawn(progress::show(progress.clone(), cancel.clone()));
+    // Robots stop between trials; the store is finished below.
+    let signals = shutdown.on_signals(|| {
+        eprintln!("\nstopping: finishing the store, unfinished robots will be re-run on resume ...")
+    })?;
+    let ticker = tokio::spawn(progress::show(progress.clone(), shutdown.clone()));
     let t0 = Instant::now();
     let n_tasks = tasks.len();
     let scenario = Arc::new(scenario);
@@ -102,7 +107,7 @@ async fn drive(
         tasks,
         lineage.clone(),
         threads,
-        cancel.clone(),
+        shutdown,
         progress.clone(),
     )
     .await;
@@ -140,24 +145,24 @@ async fn drive(
             print_lines([format!("database: {}", db.display())])?;
             Ok(ExitCode::SUCCESS)
         }
-        Outcome::Interrupted => {
-            eprintln!(
-                "interrupted: every finished robot is stored. Resume with:\n  lamarck resume --db {}",
-                db.display()
-            );
-            Ok(ExitCode::from(130))
+        Outcome::Interrupted => Err(Interrupted {
+            db: db.to_path_buf(),
         }
+        .into()),
     }
 }
 
-/// Ctrl-C and SIGTERM (SLURM pre-emption) set the cancel flag; robots stop between trials.
-async fn watch_signals(cancel: Arc<AtomicBool>) {
-    let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
-        .expect("installing a SIGTERM handler");
-    tokio::select! {
-        _ = tokio::signal::ctrl_c() => {}
-        _ = term.recv() => {}
+/// A run stopped by Ctrl-C or SIGTERM with every finished robot stored: exit code 130, and
+/// the message says how to resume.
+#[derive(Debug, thiserror::Error)]
+#[error("interrupted: every finished robot is stored. Resume with:\n  lamarck resume --db {}", db.display())]
+pub struct Interrupted {
+    /// The run's database.
+    pub db: PathBuf,
+}
+
+impl ExitClass for Interrupted {
+    fn exit_class(&self) -> Exit {
+        Exit::Interrupted
     }
-    eprintln!("\nstopping: finishing the store, unfinished robots will be re-run on resume ...");
-    cancel.store(true, Ordering::Relaxed);
 }

@@ -1,6 +1,7 @@
 //! `lamarck serve`: the read-only web view of lineage databases (`lamarck::serve`).
 
 use super::common::runtime;
+use lamarck::shutdown::Shutdown;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -21,6 +22,11 @@ pub fn serve(a: ServeArgs) -> anyhow::Result<ExitCode> {
         dbs: a.db,
         bind: a.bind,
     };
-    runtime()?.block_on(lamarck::serve::serve(cfg, |line| eprintln!("{line}")))?;
+    runtime()?.block_on(async {
+        let shutdown = Shutdown::new();
+        let _signals = shutdown.on_signals(|| {})?;
+        lamarck::serve::serve(cfg, shutdown, |line| eprintln!("{line}")).await?;
+        anyhow::Ok(())
+    })?;
     Ok(ExitCode::SUCCESS)
 }

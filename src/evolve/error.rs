@@ -1,5 +1,6 @@
 //! Why a run could not go on.
 
+use crate::exit::{Exit, ExitClass};
 use thiserror::Error;
 
 /// Why a run could not go on.
@@ -32,15 +33,14 @@ pub enum EvolveError {
     Actor(String),
 }
 
-impl EvolveError {
-    /// Whether the error is the user's input (exit code 2): a database that cannot be used, or
-    /// one holding another scenario; anything else (a full disk, a failed actor) is a runtime
-    /// failure after which the run resumes.
-    pub fn is_usage(&self) -> bool {
+/// The user's input: a database that cannot be used, or one holding another scenario; anything
+/// else (a full disk, a failed actor) is a runtime failure after which the run resumes.
+impl ExitClass for EvolveError {
+    fn exit_class(&self) -> Exit {
         match self {
-            EvolveError::Store(e) => e.is_usage(),
-            EvolveError::Mismatch(_) | EvolveError::OtherWorld { .. } => true,
-            EvolveError::Actor(_) => false,
+            EvolveError::Store(e) => e.exit_class(),
+            EvolveError::Mismatch(_) | EvolveError::OtherWorld { .. } => Exit::Usage,
+            EvolveError::Actor(_) => Exit::Runtime,
         }
     }
 }

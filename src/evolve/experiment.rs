@@ -8,8 +8,9 @@ use super::progress::Progress;
 use super::schedule::PrioritySemaphore;
 use super::supervisor::{self, RunContext};
 use crate::scenario::{Scenario, Task};
+use crate::shutdown::Shutdown;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 
 /// How an experiment ended.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -20,13 +21,14 @@ pub enum Outcome {
     Interrupted,
 }
 
-/// Runs (or resumes) the given tasks of a scenario concurrently.
+/// Runs (or resumes) the given tasks of a scenario concurrently, until they finish or `shutdown`
+/// is requested (by a signal, or here when one run fails, to stop the others between trials).
 pub async fn run_tasks(
     scenario: Arc<Scenario>,
     tasks: Vec<Task>,
     lineage: Lineage,
     threads: usize,
-    cancel: Arc<AtomicBool>,
+    shutdown: Shutdown,
     progress: Arc<Progress>,
 ) -> Result<Outcome, EvolveError> {
     let pool = ComputePool::new(threads, progress.compute_ns.clone());
@@ -53,7 +55,7 @@ pub async fn run_tasks(
             pool: pool.clone(),
             lifetimes: lifetimes.clone(),
             runs: runs.clone(),
-            cancel: cancel.clone(),
+            shutdown: shutdown.clone(),
         }));
     }
     let mut set = tokio::task::JoinSet::new();
@@ -87,14 +89,14 @@ pub async fn run_tasks(
             Ok(false) => outcome = Outcome::Interrupted,
             Err(e) => {
                 // Stop the other runs between trials; what they finished stays stored.
-                cancel.store(true, Ordering::Relaxed);
+                shutdown.request();
                 first_error.get_or_insert(e);
             }
         }
         if let Some(id) = run_id
             && let Err(e) = lineage.set_status(id, status).await
         {
-            cancel.store(true, Ordering::Relaxed);
+            shutdown.request();
             first_error.get_or_insert(e);
         }
     }

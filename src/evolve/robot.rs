@@ -8,9 +8,10 @@ use super::pool::ComputePool;
 use crate::body::Body;
 use crate::learn::{Lifetime, Seed, Trial, TrialKind, best_of, driver};
 use crate::scenario::{LearnerKind, Scenario};
+use crate::shutdown::Shutdown;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Everything a robot actor needs: plain owned data, so the boundary could cross machines.
 #[derive(Clone, Debug)]
@@ -60,13 +61,13 @@ pub fn before_learning_trial(trials: &[Trial]) -> Option<&Trial> {
     best_of(trials.iter().filter(|t| t.kind == TrialKind::Inherited)).or_else(|| trials.first())
 }
 
-/// Lives one robot's lifetime. Returns `None` when `cancel` is set before it finishes (its
+/// Lives one robot's lifetime. Returns `None` when a shutdown is requested before it finishes (its
 /// partial work is dropped: resume re-runs it from its seed).
 pub async fn live(
     order: RobotOrder,
     scenario: Arc<Scenario>,
     pool: ComputePool,
-    cancel: Arc<AtomicBool>,
+    shutdown: Shutdown,
     trials_done: Arc<AtomicU64>,
 ) -> Option<RobotReport> {
     // Cannot fail: the scenario was validated, seeds are in-box genomes of the body's brain
@@ -86,7 +87,7 @@ pub async fn live(
     });
     let life = Arc::new(order.life);
     loop {
-        if cancel.load(Ordering::Relaxed) {
+        if shutdown.is_requested() {
             return None;
         }
         let life = life.clone();

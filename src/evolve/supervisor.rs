@@ -21,8 +21,9 @@ use crate::body::Body;
 use crate::learn::Lifetime;
 use crate::scenario::{Inheritance, Scenario, Task};
 use crate::seed::{self, Purpose};
+use crate::shutdown::Shutdown;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use tokio::task::JoinSet;
 
 /// What one run's supervisor works with.
@@ -44,7 +45,7 @@ pub struct RunContext {
     /// [`super::schedule::active_runs`]).
     pub runs: Arc<PrioritySemaphore>,
     /// Set by Ctrl-C / SIGTERM: stop between trials.
-    pub cancel: Arc<AtomicBool>,
+    pub shutdown: Shutdown,
 }
 
 /// The order of one slot of a generation: its body, genome and seeds, from the parents.
@@ -135,7 +136,7 @@ fn order_for(
 pub async fn supervise(ctx: Arc<RunContext>, progress: Arc<Progress>) -> Result<bool, EvolveError> {
     let run_id = ctx.run_id;
     let _active = ctx.runs.acquire(run_id).await;
-    if ctx.cancel.load(Ordering::Relaxed) {
+    if ctx.shutdown.is_requested() {
         return Ok(false);
     }
     // The scenario as this run's condition sees it (its overrides applied).
@@ -194,7 +195,7 @@ pub async fn supervise(ctx: Arc<RunContext>, progress: Arc<Progress>) -> Result<
                 // Bound the robots in flight so robots finish (and are stored) steadily,
                 // which keeps the work lost to an interruption small.
                 let _permit = ctx.lifetimes.acquire(run_id).await;
-                if ctx.cancel.load(Ordering::Relaxed) {
+                if ctx.shutdown.is_requested() {
                     return (slot, None);
                 }
                 let (order, parent) = order_for(&ctx, &sc, generation, slot, &env, &parents);
@@ -205,8 +206,14 @@ pub async fn supervise(ctx: Arc<RunContext>, progress: Arc<Progress>) -> Result<
                     genome: order.genome.clone(),
                     ..order
                 };
-                let report =
-                    live(order, sc, ctx.pool.clone(), ctx.cancel.clone(), trials_done).await;
+                let report = live(
+                    order,
+                    sc,
+                    ctx.pool.clone(),
+                    ctx.shutdown.clone(),
+                    trials_done,
+                )
+                .await;
                 (slot, report.map(|r| (head, parent, r)))
             });
         }
@@ -227,7 +234,7 @@ pub async fn supervise(ctx: Arc<RunContext>, progress: Arc<Progress>) -> Result<
                 None => cancelled = true,
             }
         }
-        if cancelled || ctx.cancel.load(Ordering::Relaxed) {
+        if cancelled || ctx.shutdown.is_requested() {
             return Ok(false);
         }
         let members: Vec<Member> = members

@@ -12,6 +12,7 @@
 use super::acquisition::{self, LbfgsbStarts, Polish, Ucb, Unconverged};
 use super::gp::Gp;
 use super::{Learner, Seed, Trial, TrialKind};
+use crate::exit::{Exit, ExitClass};
 use crate::seed;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -151,6 +152,13 @@ pub enum BoError {
         /// What is wrong.
         why: String,
     },
+}
+
+/// A BO configuration or seed that does not fit: the user's input.
+impl ExitClass for BoError {
+    fn exit_class(&self) -> Exit {
+        Exit::Usage
+    }
 }
 
 /// A Bayesian-optimisation lifetime learner.

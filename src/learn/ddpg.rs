@@ -60,6 +60,7 @@ pub use replay::Replay;
 
 use crate::brain::{GenomeError, check_genome};
 use crate::episode::{self, ControlStep, Controller};
+use crate::exit::{Exit, ExitClass};
 use crate::learn::nn::{Adam, clip_grad_norm};
 use crate::learn::{Learner, Lifetime, Observer, Seed, Trial, TrialKind, best_of};
 use crate::seed;
@@ -275,6 +276,13 @@ pub enum DdpgError {
         /// The re-run fitness.
         rerun: f64,
     },
+}
+
+/// A DDPG configuration, genome or stored lifetime that does not fit: the user's input.
+impl ExitClass for DdpgError {
+    fn exit_class(&self) -> Exit {
+        Exit::Usage
+    }
 }
 
 /// The learning state of one robot: actor, critic and target, their Adam moments, the replay

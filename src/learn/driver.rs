@@ -15,6 +15,7 @@ use super::bo::{BoConfig, BoError, BoLearner};
 use super::ddpg::{DdpgConfig, DdpgError, DdpgLearner};
 use super::{Learner, Lifetime, Observer, Seed, Trial, TrialKind};
 use crate::brain::{GenomeError, param_count};
+use crate::exit::{Exit, ExitClass};
 use thiserror::Error;
 
 /// Which learner a lifetime uses, with its settings.
@@ -82,6 +83,14 @@ pub enum LearnError {
         /// The trial.
         index: usize,
     },
+}
+
+/// A learner refusing its inputs, or a re-run disagreeing with the stored trials: the user's
+/// input (a scenario, genome or database that does not fit).
+impl ExitClass for LearnError {
+    fn exit_class(&self) -> Exit {
+        Exit::Usage
+    }
 }
 
 /// A learner for the robot of `life` that starts from `seeds` (BO evaluates them first; DDPG

@@ -13,6 +13,7 @@
 //! distances with a GEMM as `‖c‖² + ‖x‖² − 2 c·x`, which is what makes scoring 10 000 candidates
 //! cheap, at the price of cancellation error near training points (see their docs).
 
+use crate::exit::{Exit, ExitClass};
 use thiserror::Error;
 
 use crate::learn::matrix::{Mat, gemm};
@@ -71,6 +72,14 @@ pub enum GpError {
     /// The Gram matrix could not be factorised even with the largest jitter.
     #[error("the Gram matrix is not positive definite even with jitter {0}")]
     NotPositiveDefinite(f64),
+}
+
+/// The GP is fitted from what the learner gathered, never from the user's input directly, so a
+/// failure is a runtime one.
+impl ExitClass for GpError {
+    fn exit_class(&self) -> Exit {
+        Exit::Runtime
+    }
 }
 
 /// The Matérn 5/2 correlation as a function of `s = √5 r / l`.

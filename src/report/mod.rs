@@ -36,6 +36,7 @@ pub mod replay;
 pub mod stats;
 pub mod study;
 
+use crate::exit::{Exit, ExitClass};
 use crate::store::StoreError;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -131,16 +132,17 @@ pub enum ReportError {
     },
 }
 
-impl ReportError {
-    /// Whether the error is the user's input (exit code 2) rather than a runtime failure.
-    pub fn is_usage(&self) -> bool {
+impl ExitClass for ReportError {
+    fn exit_class(&self) -> Exit {
         match self {
-            ReportError::Open(e) | ReportError::Store(e) => e.is_usage(),
-            ReportError::Usage(_) | ReportError::OtherWorld { .. } => true,
-            _ => false,
+            ReportError::Open(e) | ReportError::Store(e) => e.exit_class(),
+            ReportError::Usage(_) | ReportError::OtherWorld { .. } => Exit::Usage,
+            _ => Exit::Runtime,
         }
     }
+}
 
+impl ReportError {
     pub(crate) fn io(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
         move |source| ReportError::Io {
             path: path.to_path_buf(),

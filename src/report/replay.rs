@@ -436,6 +436,7 @@ pub async fn replay(cfg: &ReplayConfig) -> Result<ReplaySummary, ReportError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::exit::ExitClass;
 
     #[test]
     fn outputs_are_chosen_by_extension() {

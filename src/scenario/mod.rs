@@ -11,6 +11,7 @@ pub use readings::{LearnConfig, Profile, TerrainConfig, WorldConfig};
 
 use crate::body::BodyMutation;
 use crate::episode::{EpisodeSpec, Sensing};
+use crate::exit::{Exit, ExitClass};
 use crate::learn::LearnerSpec;
 use crate::learn::bo::BoConfig;
 use crate::learn::ddpg::DdpgConfig;
@@ -51,6 +52,13 @@ pub enum ScenarioError {
         /// What is wrong and what would be valid.
         message: String,
     },
+}
+
+/// A scenario file that cannot be read or is invalid: the user's input.
+impl ExitClass for ScenarioError {
+    fn exit_class(&self) -> Exit {
+        Exit::Usage
+    }
 }
 
 /// The lifetime learner.

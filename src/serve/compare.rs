@@ -14,8 +14,9 @@
 //! The study page shows each environment's view with the defaults; this page adds the form
 //! (`c` repeated for the conditions, `lines=raw|smoothed`, `runs=1`, `before=0`, `last=N`).
 
-use super::error::{PageError, Params, Segments, parse};
+use super::error::PageError;
 use super::layout::{self, fit};
+use super::request::{Params, Segments, parse};
 use super::sql::encode;
 use super::state::AppState;
 use super::table::{self, Answer, Ask, DataTable, Value};

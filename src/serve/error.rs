@@ -2,10 +2,9 @@
 //! request's answer, a page that says what was wrong.
 
 use super::layout;
+use crate::exit::{Exit, ExitClass};
 use crate::report::ReportError;
 use crate::store::StoreError;
-use axum::extract::{FromRequestParts, Path, Query};
-use axum::http::request::Parts;
 use axum::http::{StatusCode, Uri};
 use axum::response::{IntoResponse, Response};
 use maud::html;
@@ -48,13 +47,14 @@ pub enum ServeError {
     Serve(std::io::Error),
 }
 
-impl ServeError {
-    /// Whether the error is the user's input (exit code 2) rather than a runtime failure.
-    pub fn is_usage(&self) -> bool {
+impl ExitClass for ServeError {
+    fn exit_class(&self) -> Exit {
         match self {
-            ServeError::NoDatabase | ServeError::Duplicate(_) | ServeError::BadBind { .. } => true,
-            ServeError::Open(e) => e.is_usage(),
-            ServeError::Bind { .. } | ServeError::Serve(_) => false,
+            ServeError::NoDatabase | ServeError::Duplicate(_) | ServeError::BadBind { .. } => {
+                Exit::Usage
+            }
+            ServeError::Open(e) => e.exit_class(),
+            ServeError::Bind { .. } | ServeError::Serve(_) => Exit::Runtime,
         }
     }
 }
@@ -184,69 +184,5 @@ pub async fn method_not_allowed(method: axum::http::Method, uri: Uri) -> PageErr
             "{method} {} is not served: every page here is read with GET (the server only reads)",
             uri.path()
         ),
-    }
-}
-
-/// Parses a path or query value, or says which value was wrong and what is valid.
-pub fn parse<T: std::str::FromStr>(what: &str, value: &str, valid: &str) -> Result<T, PageError> {
-    value.parse().map_err(|_| {
-        PageError::bad_request(format!("{what} {value:?} is not valid: {what} is {valid}"))
-    })
-}
-
-/// The path's `{…}` segments, as [`axum::extract::Path`] reads them, but a segment that is
-/// not valid UTF-8 after percent-decoding gets this server's 400 page, not a bare text.
-pub struct Segments<T>(pub T);
-
-impl<S: Send + Sync, T: serde::de::DeserializeOwned + Send> FromRequestParts<S> for Segments<T> {
-    type Rejection = PageError;
-
-    async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, PageError> {
-        match Path::<T>::from_request_parts(parts, state).await {
-            Ok(Path(t)) => Ok(Segments(t)),
-            Err(e) => Err(PageError::bad_request(format!(
-                "the path {} is not valid: {}",
-                parts.uri.path(),
-                e.body_text()
-            ))),
-        }
-    }
-}
-
-/// The query string as (name, value) pairs in order, with this server's 400 page for one
-/// that cannot be decoded. A name may repeat (the compare view's condition checkboxes).
-pub struct Params(pub Vec<(String, String)>);
-
-impl Params {
-    /// The first value of `name`.
-    pub fn get(&self, name: &str) -> Option<&str> {
-        self.0
-            .iter()
-            .find(|(k, _)| k == name)
-            .map(|(_, v)| v.as_str())
-    }
-
-    /// Every value of `name`, in order.
-    pub fn all(&self, name: &str) -> Vec<&str> {
-        self.0
-            .iter()
-            .filter(|(k, _)| k == name)
-            .map(|(_, v)| v.as_str())
-            .collect()
-    }
-}
-
-impl<S: Send + Sync> FromRequestParts<S> for Params {
-    type Rejection = PageError;
-
-    async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, PageError> {
-        match Query::<Vec<(String, String)>>::from_request_parts(parts, state).await {
-            Ok(Query(q)) => Ok(Params(q)),
-            Err(e) => Err(PageError::bad_request(format!(
-                "the query string {:?} is not valid: {}",
-                parts.uri.query().unwrap_or_default(),
-                e.body_text()
-            ))),
-        }
     }
 }

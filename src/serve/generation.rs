@@ -2,8 +2,9 @@
 //! fitness (with before-learning fitness and parent), and what selection picked from it, or
 //! why nothing was picked (the run's last generation, or a run that stopped).
 
-use super::error::{PageError, Params, Segments, parse};
+use super::error::PageError;
 use super::layout::{self, fit, fit_opt};
+use super::request::{Params, Segments, page_of, parse};
 use super::run::{environment, run_id};
 use super::state::AppState;
 use super::table::{self, Answer, Ask, DataTable, Value};
@@ -70,7 +71,7 @@ pub async fn page(
         .find(|v| v.row.generation == g);
     let total = view.as_ref().map_or(0, |v| v.robots as usize);
     let pages = total.div_ceil(ROBOTS_PER_PAGE).max(1);
-    let p = layout::page_of(q.get("page"), pages)?;
+    let p = page_of(q.get("page"), pages)?;
     let (robots, total) = db
         .store
         .generation_robots(run_id, g, ROBOTS_PER_PAGE, p * ROBOTS_PER_PAGE)

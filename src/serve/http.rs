@@ -61,7 +61,7 @@ pub fn check_head(buf: &[u8]) -> Verdict {
             format!(
                 "the request's address is longer than {MAX_REQUEST_LINE} bytes; an SQL statement \
                  is at most {} bytes, and no page needs a longer address",
-                super::sql::MAX_SQL
+                super::lockdown::MAX_SQL
             ),
         );
     }

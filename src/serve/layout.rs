@@ -131,7 +131,7 @@ pub fn page(title: &str, body: Markup, live: bool) -> Markup {
                     a href="/" { "lamarck · study" }
                     a href="/sql" { "SQL" }
                     form method="get" action="/robot" {
-                        label { "Robot id " input type="text" name="id" inputmode="numeric" placeholder="e.g. 268435456" required; }
+                        label { "Robot id " input type="text" name="id" inputmode="numeric" placeholder=(format!("e.g. {}", crate::ids::FIRST_ROBOT)) required; }
                         " " button type="submit" { "Go" }
                     }
                 }
@@ -163,22 +163,6 @@ pub fn pager(page: usize, pages: usize, href: impl Fn(usize) -> String) -> Marku
             }
         }
     }
-}
-
-/// The `page` query value (0-based), checked against the number of pages.
-pub fn page_of(raw: Option<&str>, pages: usize) -> Result<usize, super::PageError> {
-    let Some(raw) = raw else { return Ok(0) };
-    let p: usize = super::error::parse("page", raw, "a page number from 1")?;
-    if p == 0 || p > pages.max(1) {
-        return Err(super::PageError::not_found(format!(
-            "page {p} does not exist; there {}",
-            match pages.max(1) {
-                1 => "is 1 page".to_string(),
-                n => format!("are {n} pages"),
-            }
-        )));
-    }
-    Ok(p - 1)
 }
 
 /// "1 row", "3 rows": a count with its noun in the right number.

@@ -30,13 +30,16 @@
 //! extractors) over hyper, and maud (HTML templates checked at compile time, escaping by
 //! default, no template files to ship).
 
+pub mod cache;
 pub mod compare;
 pub mod error;
 pub mod generation;
 pub mod guard;
 pub mod http;
 pub mod layout;
+pub mod lockdown;
 pub mod replay;
+pub mod request;
 pub mod robot;
 pub mod run;
 pub mod sql;
@@ -49,6 +52,7 @@ pub use error::{PageError, ServeError};
 pub use guard::is_loopback_host;
 pub use state::AppState;
 
+use crate::shutdown::Shutdown;
 use axum::Router;
 use axum::routing::get;
 use std::net::SocketAddr;
@@ -132,12 +136,16 @@ async fn bind_address(bind: &str) -> Result<SocketAddr, ServeError> {
     }
 }
 
-/// `lamarck serve`: opens the databases, listens on `cfg.bind` and serves until Ctrl-C or
-/// SIGTERM. `say` receives the lines to show the user: the address, and a warning when the
-/// address is reachable from other machines.
-pub async fn serve(cfg: ServeConfig, say: impl Fn(&str)) -> Result<(), ServeError> {
+/// `lamarck serve`: opens the databases, listens on `cfg.bind` and serves until `shutdown` is
+/// requested (the command line requests it on Ctrl-C or SIGTERM). `say` receives the lines to
+/// show the user: the address, and a warning when the address is reachable from other machines.
+pub async fn serve(
+    cfg: ServeConfig,
+    shutdown: Shutdown,
+    say: impl Fn(&str),
+) -> Result<(), ServeError> {
     let addr = bind_address(&cfg.bind).await?;
-    sql::limit_sqlite_heap();
+    lockdown::limit_sqlite_heap();
     let state = Arc::new(AppState::open(&cfg.dbs).await?);
     let listener = tokio::net::TcpListener::bind(addr)
         .await
@@ -156,28 +164,6 @@ pub async fn serve(cfg: ServeConfig, say: impl Fn(&str)) -> Result<(), ServeErro
         cfg.dbs.len()
     ));
     let app = guarded(state, guard::Listening { loopback });
-    http::serve(listener, app, shutdown()).await;
+    http::serve(listener, app, shutdown.requested()).await;
     Ok(())
-}
-
-/// Resolves on Ctrl-C or SIGTERM.
-async fn shutdown() {
-    let ctrl_c = async {
-        let _ = tokio::signal::ctrl_c().await;
-    };
-    #[cfg(unix)]
-    let term = async {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut s) => {
-                s.recv().await;
-            }
-            Err(_) => std::future::pending::<()>().await,
-        }
-    };
-    #[cfg(not(unix))]
-    let term = std::future::pending::<()>();
-    tokio::select! {
-        _ = ctrl_c => {},
-        _ = term => {},
-    }
 }

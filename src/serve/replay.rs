@@ -10,9 +10,9 @@
 //! replay requests queues instead of starving the pages; requests for a replay being
 //! rendered wait for that one rendering rather than starting another.
 
-use super::error::{PageError, Segments, parse};
+use super::error::PageError;
 use super::layout::fit;
-use super::robot::robot_id;
+use super::request::{Segments, parse, robot_id};
 use super::state::AppState;
 use super::table::disposition;
 use crate::report::ReportError;
@@ -23,86 +23,11 @@ use axum::extract::State;
 use axum::http::header;
 use axum::response::{IntoResponse, Response};
 use maud::{PreEscaped, html};
-use std::collections::{HashMap, VecDeque};
 use std::path::PathBuf;
-use std::sync::{Arc, Mutex};
-use tokio::sync::{OnceCell, Semaphore};
-
-/// Replays kept (each is an SVG of some 100-400 kB).
-const CAPACITY: usize = 64;
+use std::sync::Arc;
 
 /// Pixel size of a replay.
 const SIZE: (u32, u32) = (720, 360);
-
-/// (database index, robot id, trial index).
-pub type Key = (usize, i64, u32);
-
-type Cell = Arc<OnceCell<Arc<String>>>;
-
-/// Rendered replay fragments, the oldest dropped beyond [`CAPACITY`].
-#[derive(Debug)]
-pub struct ReplayCache {
-    permits: Semaphore,
-    entries: Mutex<(HashMap<Key, Cell>, VecDeque<Key>)>,
-}
-
-impl ReplayCache {
-    /// A cache whose renderings run at most `permits` at a time.
-    pub fn new(permits: usize) -> ReplayCache {
-        ReplayCache {
-            permits: Semaphore::new(permits.max(1)),
-            entries: Mutex::new((HashMap::new(), VecDeque::new())),
-        }
-    }
-
-    /// The fragment for `key`, rendering it with `make` unless it is cached or being
-    /// rendered.
-    pub async fn get<F>(&self, key: Key, make: F) -> Arc<String>
-    where
-        F: std::future::Future<Output = String>,
-    {
-        let cell = {
-            let mut guard = self.entries.lock().expect("not poisoned");
-            let (map, order) = &mut *guard;
-            match map.get(&key) {
-                Some(c) => c.clone(),
-                None => {
-                    let c: Cell = Arc::new(OnceCell::new());
-                    map.insert(key, c.clone());
-                    order.push_back(key);
-                    while order.len() > CAPACITY {
-                        if let Some(old) = order.pop_front() {
-                            map.remove(&old);
-                        }
-                    }
-                    c
-                }
-            }
-        };
-        cell.get_or_init(|| async {
-            let _permit = self.permits.acquire().await.expect("never closed");
-            Arc::new(make.await)
-        })
-        .await
-        .clone()
-    }
-
-    /// Runs a GIF rendering under the same permits as the replays (not cached: each is a
-    /// download of a megabyte or so).
-    pub async fn gif<F>(&self, make: F) -> Result<Vec<u8>, PageError>
-    where
-        F: std::future::Future<Output = Result<Vec<u8>, PageError>>,
-    {
-        let _permit = self.permits.acquire().await.expect("never closed");
-        make.await
-    }
-
-    /// Whether `key` is rendered and kept.
-    pub fn is_cached(&self, key: &Key) -> bool {
-        let guard = self.entries.lock().expect("not poisoned");
-        guard.0.get(key).is_some_and(|c| c.initialized())
-    }
-}
 
 /// `GET /db/{d}/robot/{id}/replay/{trial}`: `trial` is an index or `best`, with `.gif` for
 /// the GIF.
@@ -230,59 +155,4 @@ async fn render(db: PathBuf, robot: i64, idx: u32) -> String {
         },
     };
     m.into_string()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use std::sync::atomic::{AtomicUsize, Ordering};
-    use std::time::Duration;
-
-    #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
-    async fn renderings_run_at_most_permits_at_once_and_one_key_renders_once() {
-        let cache = Arc::new(ReplayCache::new(2));
-        let (running, most, made) = (
-            Arc::new(AtomicUsize::new(0)),
-            Arc::new(AtomicUsize::new(0)),
-            Arc::new(AtomicUsize::new(0)),
-        );
-        let mut jobs = Vec::new();
-        // 8 requests: keys 0..4, each asked twice.
-        for i in 0..8u32 {
-            let (cache, running, most, made) =
-                (cache.clone(), running.clone(), most.clone(), made.clone());
-            jobs.push(tokio::spawn(async move {
-                cache
-                    .get((0, 1, i % 4), async move {
-                        let now = running.fetch_add(1, Ordering::SeqCst) + 1;
-                        most.fetch_max(now, Ordering::SeqCst);
-                        made.fetch_add(1, Ordering::SeqCst);
-                        tokio::time::sleep(Duration::from_millis(30)).await;
-                        running.fetch_sub(1, Ordering::SeqCst);
-                        format!("replay {}", i % 4)
-                    })
-                    .await
-            }));
-        }
-        for (i, j) in jobs.into_iter().enumerate() {
-            assert_eq!(*j.await.unwrap(), format!("replay {}", i % 4));
-        }
-        assert_eq!(made.load(Ordering::SeqCst), 4, "each key rendered once");
-        let most = most.load(Ordering::SeqCst);
-        assert!(
-            (1..=2).contains(&most),
-            "{most} renderings at once with two permits"
-        );
-        assert!((0..4).all(|k| cache.is_cached(&(0, 1, k))));
-    }
-
-    #[tokio::test]
-    async fn the_oldest_replays_are_dropped_beyond_the_capacity() {
-        let cache = ReplayCache::new(1);
-        for k in 0..(CAPACITY as u32 + 3) {
-            cache.get((0, 1, k), async { String::new() }).await;
-        }
-        assert!(!cache.is_cached(&(0, 1, 0)) && !cache.is_cached(&(0, 1, 2)));
-        assert!(cache.is_cached(&(0, 1, 3)) && cache.is_cached(&(0, 1, CAPACITY as u32 + 2)));
-    }
 }

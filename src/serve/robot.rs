@@ -5,14 +5,15 @@
 //! GIF; and a trial's genome as the JSON `lamarck evaluate --genome` reads
 //! (`/db/{d}/robot/{id}/genome.json?trial=N`). `/robot?id=ID` finds a robot by id.
 
-use super::error::{PageError, Params, Segments, parse};
+use super::error::PageError;
 use super::layout::{self, fit, fit_opt};
 use super::replay::best_index;
+use super::request::{Params, Segments, parse, robot_id};
 use super::state::AppState;
 use super::table::{self, Answer, Ask, DataTable, Value, disposition};
 use super::thumb;
 use crate::episode::EpisodeSpec;
-use crate::ids::{split_robot_id, trial_index};
+use crate::ids::{split_robot_id, trial_index, trial_robot};
 use crate::learn::TrialKind;
 use crate::report::chart::{Chart, ChartLine, Dash, LinePoint, Panel, chart_svg};
 use crate::scenario::LearnerKind;
@@ -24,22 +25,6 @@ use axum::response::{IntoResponse, Redirect, Response};
 use maud::{PreEscaped, html};
 use plotters::style::RGBColor;
 use std::sync::Arc;
-
-/// Parses a robot id path segment (`robots.id`, which packs run, generation and slot).
-pub fn robot_id(raw: &str) -> Result<i64, PageError> {
-    let id: i64 = parse(
-        "robot id",
-        raw.trim(),
-        "a positive integer (robots.id, e.g. 268435456 for run 1, generation 0, slot 0)",
-    )?;
-    if split_robot_id(id).is_none() {
-        return Err(PageError::bad_request(format!(
-            "robot id {id} is not valid: robot ids are (run << 28) | (generation << 14) | slot \
-             with run ≥ 1, e.g. 268435456 for run 1, generation 0, slot 0"
-        )));
-    }
-    Ok(id)
-}
 
 /// The robot, or a 404 naming what its id says it would be.
 async fn stored_robot(db: &super::state::Db, id: i64) -> Result<RobotView, PageError> {
@@ -230,7 +215,7 @@ pub async fn page(
                     td { (fit(t.fitness)) }
                     td.l {
                         @if let Some(s) = t.source_trial_id {
-                            @let parent = s >> crate::ids::TRIAL_BITS;
+                            @let parent = trial_robot(s);
                             a href=(format!("/db/{d}/robot/{parent}#trial-{}", trial_index(s))) {
                                 "robot " (parent) " trial " (trial_index(s))
                             }
@@ -368,7 +353,7 @@ fn trials_table(trials: &[TrialView]) -> DataTable {
             Value::text(x.kind.as_str()),
             Value::Real(x.fitness),
             Value::int(x.source_trial_id),
-            Value::int(x.source_trial_id.map(|s| s >> crate::ids::TRIAL_BITS)),
+            Value::int(x.source_trial_id.map(trial_robot)),
             Value::real(x.source_fitness),
             Value::real(x.source_fitness.map(|s| x.fitness - s)),
         ]);

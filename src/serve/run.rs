@@ -3,8 +3,9 @@
 //! and to its fittest robot; what the run is doing ([`crate::store::Activity`]) and, while it
 //! runs, its pace from its own stored generation timings.
 
-use super::error::{PageError, Params, Segments, parse};
+use super::error::PageError;
 use super::layout::{self, fit, fit_opt};
+use super::request::{Params, Segments, page_of, parse};
 use super::state::AppState;
 use super::table::{self, Answer, Ask, DataTable, Value};
 use super::thumb;
@@ -52,7 +53,7 @@ pub async fn page(
     let gens = db.store.generation_views(run_id).await?;
     let pace = db.store.run_paces().await?.remove(&run_id);
     let pages = gens.len().div_ceil(GENERATIONS_PER_PAGE).max(1);
-    let p = layout::page_of(q.get("page"), pages)?;
+    let p = page_of(q.get("page"), pages)?;
     let shown = gens
         .iter()
         .skip(p * GENERATIONS_PER_PAGE)

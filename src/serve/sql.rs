@@ -5,7 +5,7 @@
 //! - the connection is opened with SQLite's read-only flag, so nothing can be written;
 //! - [`single_select`] accepts exactly one statement that starts with `SELECT` or `WITH`
 //!   (a second statement after a `;` is refused, so nothing rides along);
-//! - an authorizer ([`lock_down`], `sqlite3_set_authorizer`) lets the statement read tables
+//! - an authorizer ([`super::lockdown::lock_down`], `sqlite3_set_authorizer`) lets the statement read tables
 //!   and call functions, and denies everything else SQLite would do for it: `ATTACH`,
 //!   `PRAGMA`, writes, transactions, and the `load_extension` function;
 //! - what one query can make is capped: no value longer than [`VALUE_LIMIT`] bytes (SQLite's
@@ -22,18 +22,20 @@
 //! store's locked-down side pool ([`crate::store::Store::side_pool`]): a cell is read as
 //! what it is (a BLOB by `sqlite3_column_bytes` alone), where sqlx would copy every value.
 
-use super::error::{PageError, Params};
+use super::error::PageError;
 use super::layout;
+use super::lockdown::{AT_ONCE, HEAP_LIMIT, MAX_SQL, SQLITE_OK, VALUE_LIMIT};
+use super::request::Params;
 use super::state::{AppState, Db};
 use super::table::{self, Ask, DataTable, Value, blob_text};
-use crate::ids::{TRIAL_BITS, split_robot_id, trial_index};
+use crate::ids::{FIRST_ROBOT, FIRST_TRIAL, split_robot_id, trial_index, trial_robot};
 use axum::extract::State;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use libsqlite3_sys as ffi;
 use maud::{Markup, html};
-use sqlx::sqlite::SqliteConnection;
-use std::ffi::{CStr, c_char, c_int, c_void};
+
+use std::ffi::{CStr, c_char, c_int};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -49,30 +51,11 @@ pub const DOWNLOAD_BYTES: usize = 32 << 20;
 /// A query running longer is interrupted.
 pub const TIME_LIMIT: Duration = Duration::from_secs(3);
 
-/// The longest string or BLOB a query may make, bytes (`SQLITE_LIMIT_LENGTH`): far above
-/// any stored value (a genome is 2 568 bytes, a scenario a few kB), far below what would
-/// strain the machine.
-pub const VALUE_LIMIT: usize = 4 << 20;
-
-/// All of SQLite's heap in the server process at most, bytes (`sqlite3_hard_heap_limit64`):
-/// one statement can hold many values of [`VALUE_LIMIT`] bytes at once (one per constant
-/// expression), and this is what bounds their sum. The page queries need a few MB.
-pub const HEAP_LIMIT: i64 = 160 << 20;
-
-/// Queries run at once at most, across all databases.
-pub const AT_ONCE: usize = 2;
-
 /// How long a query waits for its turn before it is refused with a 503.
 pub const QUEUE_WAIT: Duration = Duration::from_secs(2);
 
-/// Longest statement accepted, bytes.
-pub const MAX_SQL: usize = 20_000;
-
 /// Characters of a text cell shown on the page.
 const MAX_CELL: usize = 300;
-
-/// Columns a result may have at most (`SQLITE_LIMIT_COLUMN`; the widest table has 11).
-const MAX_COLUMNS: c_int = 100;
 
 /// The README's example queries (docs/schema.md has more), one click away.
 pub const EXAMPLES: &[(&str, &str)] = &[
@@ -204,78 +187,6 @@ pub fn single_select(sql: &str) -> Result<&str, String> {
 
 fn multiple() -> String {
     "only one statement is run here; remove everything after the first ';'".into()
-}
-
-const SQLITE_OK: c_int = 0;
-const SQLITE_DENY: c_int = 1;
-/// Authorizer action codes SQLite documents as those a read needs (sqlite3.h).
-const SQLITE_FUNCTION: c_int = 31;
-const SQLITE_READ: c_int = 20;
-const SQLITE_SELECT: c_int = 21;
-const SQLITE_RECURSIVE: c_int = 33;
-
-/// The authorizer: reads, selects, recursive CTEs and functions other than
-/// `load_extension`; everything else (ATTACH, PRAGMA, writes, transactions, schema changes)
-/// is denied when the statement is prepared.
-unsafe extern "C" fn authorize(
-    _user: *mut c_void,
-    action: c_int,
-    arg1: *const c_char,
-    arg2: *const c_char,
-    _db: *const c_char,
-    _trigger: *const c_char,
-) -> c_int {
-    match action {
-        SQLITE_READ | SQLITE_SELECT | SQLITE_RECURSIVE => SQLITE_OK,
-        SQLITE_FUNCTION => {
-            // For SQLITE_FUNCTION the function's name is the second argument (arg2).
-            let name = if arg2.is_null() { arg1 } else { arg2 };
-            if name.is_null() {
-                return SQLITE_DENY;
-            }
-            // SAFETY: SQLite passes a NUL-terminated string valid for this call.
-            let name = unsafe { CStr::from_ptr(name) }.to_bytes();
-            if name.eq_ignore_ascii_case(b"load_extension") {
-                SQLITE_DENY
-            } else {
-                SQLITE_OK
-            }
-        }
-        _ => SQLITE_DENY,
-    }
-}
-
-/// Locks down a new connection of the SQL page's pool: the authorizer, and the limits on
-/// the length of a value, of the statement and on the columns of a result.
-pub async fn lock_down(conn: &mut SqliteConnection) -> Result<(), sqlx::Error> {
-    let mut handle = conn.lock_handle().await?;
-    let db = handle.as_raw_handle().as_ptr();
-    // SAFETY: `db` is this connection's open handle, held locked for the calls; the
-    // callback is a plain function without user data, valid for the program's life.
-    let rc = unsafe {
-        ffi::sqlite3_limit(db, ffi::SQLITE_LIMIT_LENGTH, VALUE_LIMIT as c_int);
-        ffi::sqlite3_limit(db, ffi::SQLITE_LIMIT_SQL_LENGTH, MAX_SQL as c_int);
-        ffi::sqlite3_limit(db, ffi::SQLITE_LIMIT_COLUMN, MAX_COLUMNS);
-        ffi::sqlite3_set_authorizer(db, Some(authorize), std::ptr::null_mut())
-    };
-    if rc != SQLITE_OK {
-        return Err(sqlx::Error::Protocol(format!(
-            "sqlite3_set_authorizer failed with code {rc}"
-        )));
-    }
-    Ok(())
-}
-
-/// Caps SQLite's heap in this process at [`HEAP_LIMIT`] (with a soft limit at half of it,
-/// where SQLite starts recycling cached pages). Process-wide, so `lamarck serve` sets it for
-/// its own process; an allocation beyond it fails the statement that asked ("out of
-/// memory"), which then frees what it held.
-pub fn limit_sqlite_heap() {
-    // SAFETY: plain setters of SQLite's global memory limits, callable at any time.
-    unsafe {
-        ffi::sqlite3_soft_heap_limit64(HEAP_LIMIT / 2);
-        ffi::sqlite3_hard_heap_limit64(HEAP_LIMIT);
-    }
 }
 
 /// What a query may return: rows, characters per text cell, bytes of text in all.
@@ -563,12 +474,12 @@ fn shorten(text: &[u8], chars: usize) -> String {
 /// Where an integer in a result links to, by its column's name: robots (`robot`,
 /// `robot_id`, `parent_id`, …), runs (`run`, `run_id`), trials (`source_trial_id`,
 /// `trial_id`), a generation (`generation` when the row also has a run), and `id` by its
-/// value (a run below 2^28, a robot below 2^42, else a trial; see [`crate::ids`]).
+/// value (a run below [`FIRST_ROBOT`], a robot below [`FIRST_TRIAL`], else a trial).
 fn id_link(d: usize, columns: &[String], row: &[Value], i: usize) -> Option<String> {
     let Value::Int(v) = row[i] else { return None };
     let robot = |id: i64| split_robot_id(id).map(|_| format!("/db/{d}/robot/{id}"));
     let trial = |id: i64| {
-        let r = id >> TRIAL_BITS;
+        let r = trial_robot(id);
         split_robot_id(r).map(|_| format!("/db/{d}/robot/{r}#trial-{}", trial_index(id)))
     };
     let run = |id: i64| (id > 0).then(|| format!("/db/{d}/run/{id}"));
@@ -587,8 +498,8 @@ fn id_link(d: usize, columns: &[String], row: &[Value], i: usize) -> Option<Stri
             })?;
             (r > 0).then(|| format!("/db/{d}/run/{r}/gen/{v}"))
         }
-        "id" if v > 0 && v < 1 << 28 => run(v),
-        "id" if v < 1 << 42 => robot(v),
+        "id" if v > 0 && v < FIRST_ROBOT => run(v),
+        "id" if v < FIRST_TRIAL => robot(v),
         "id" => trial(v),
         _ => None,
     }
@@ -609,7 +520,7 @@ fn shown(v: &Value) -> String {
 /// not); `&format=csv|json` downloads the result.
 pub async fn page(State(state): State<Arc<AppState>>, q: Params) -> Response {
     let db_index: usize = match q.get("db").map(|raw| {
-        super::error::parse::<usize>(
+        super::request::parse::<usize>(
             "db",
             raw,
             &format!("a database index from 0 to {}", state.dbs.len() - 1),

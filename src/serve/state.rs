@@ -2,9 +2,10 @@
 //! store's read-only open), what never changes about a run (its scenario and condition,
 //! decoded by the store once), the SQL page's turns and the replay cache.
 
-use super::error::{PageError, ServeError, parse};
-use super::replay::ReplayCache;
-use super::sql;
+use super::cache::ReplayCache;
+use super::error::{PageError, ServeError};
+use super::lockdown;
+use super::request::parse;
 use crate::scenario::{Condition, Scenario};
 use crate::store::{RunRow, Store};
 use sqlx::sqlite::SqlitePool;
@@ -23,7 +24,7 @@ pub struct Db {
     /// The store's read model, opened read-only (with its immutable fallback for a file in a
     /// directory this process cannot write).
     pub store: Store,
-    /// The store's side pool for the SQL page, locked down by [`sql::lock_down`].
+    /// The store's side pool for the SQL page, locked down by [`lockdown::lock_down`].
     pub sql: SqlitePool,
 }
 
@@ -53,7 +54,7 @@ pub struct AppState {
     pub dbs: Vec<Db>,
     /// Rendered replays.
     pub replays: ReplayCache,
-    /// Turns of the SQL page: [`sql::AT_ONCE`] queries at a time, across all databases.
+    /// Turns of the SQL page: [`lockdown::AT_ONCE`] queries at a time, across all databases.
     pub sql_turns: Arc<Semaphore>,
     infos: Mutex<HashMap<(usize, i64), RunInfo>>,
 }
@@ -75,8 +76,8 @@ impl AppState {
             }
             let store = Store::open_read_only(path).await?;
             let sql = store
-                .side_pool(sql::AT_ONCE as u32, |conn, _| {
-                    Box::pin(sql::lock_down(conn))
+                .side_pool(lockdown::AT_ONCE as u32, |conn, _| {
+                    Box::pin(lockdown::lock_down(conn))
                 })
                 .await?;
             dbs.push(Db {
@@ -89,7 +90,7 @@ impl AppState {
         Ok(AppState {
             dbs,
             replays: ReplayCache::new(replay_permits()),
-            sql_turns: Arc::new(Semaphore::new(sql::AT_ONCE)),
+            sql_turns: Arc::new(Semaphore::new(lockdown::AT_ONCE)),
             infos: Mutex::new(HashMap::new()),
         })
     }

@@ -5,8 +5,9 @@
 //! page refreshes itself while a run is running, and stops once none is.
 
 use super::compare::{self, View};
-use super::error::{PageError, Params};
+use super::error::PageError;
 use super::layout::{self, fit};
+use super::request::Params;
 use super::run::pace_text;
 use super::sql::encode;
 use super::state::AppState;

@@ -5,7 +5,8 @@
 //! (default: the page's first table), and `?figure=NAME` for a figure. So a download always
 //! holds what the page shows for the same query, and needs no route of its own.
 
-use super::error::{PageError, Params};
+use super::error::PageError;
+use super::request::Params;
 use crate::report::csv_num;
 use crate::store::csv_field;
 use axum::http::{HeaderValue, header};

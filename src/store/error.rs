@@ -1,5 +1,6 @@
 //! What can go wrong with a lineage database, each variant naming the file and the problem.
 
+use crate::exit::{Exit, ExitClass};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -207,12 +208,13 @@ pub enum StoreError {
     },
 }
 
-impl StoreError {
-    /// Whether the error is about the file the user named (not a database, a newer schema,
-    /// read-only, corrupted, a row it asked for that does not exist, ...: exit code 2) rather than a failure while using a good one
-    /// (a full disk, an I/O error, the writer stopping: exit code 1, and the run resumes).
-    pub fn is_usage(&self) -> bool {
-        matches!(
+/// The user's input when the error is about the file the user named (not a database, a newer
+/// schema, read-only, corrupted, a row it asked for that does not exist, ...: exit code 2); a
+/// runtime failure while using a good one (a full disk, an I/O error, the writer stopping: exit
+/// code 1, and the run resumes).
+impl ExitClass for StoreError {
+    fn exit_class(&self) -> Exit {
+        let usage = matches!(
             self,
             StoreError::NotSqlite { .. }
                 | StoreError::NotLamarck { .. }
@@ -227,7 +229,8 @@ impl StoreError {
                 | StoreError::NotFound { .. }
                 | StoreError::BadValue { .. }
                 | StoreError::Locked { .. }
-        )
+        );
+        if usage { Exit::Usage } else { Exit::Runtime }
     }
 }
 

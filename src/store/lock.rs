@@ -154,6 +154,7 @@ fn hostname() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::exit::ExitClass;
 
     /// While other threads spawn processes (which share this process's open files between
     /// their fork and their exec), a dropped lock is free at once: reacquiring it right away

@@ -30,7 +30,8 @@ use super::read::{
 };
 use super::rows::{RunRow, RunState, RunStatus};
 use super::{Store, StoreError};
-use crate::ids::robot_id;
+use crate::exit::{Exit, ExitClass};
+use crate::ids::{run_robots, trial_id};
 use sqlx::sqlite::SqliteConnection;
 use sqlx::{Connection, Row};
 use std::collections::BTreeMap;
@@ -45,7 +46,7 @@ pub const CHUNK: usize = 8;
 const RUN_COMPARED: &str = "id, scenario_name, scenario_hash, scenario_text, condition, \
     condition_json, repetition, seed, status, generations";
 
-/// Why a merge did not happen. [`MergeError::is_refusal`] tells configuration problems
+/// Why a merge did not happen. [`MergeError::exit_class`] tells configuration problems
 /// (exit code 2) from failures while writing (exit code 1).
 #[derive(Debug, Error)]
 pub enum MergeError {
@@ -83,11 +84,14 @@ fn write_cause(e: &StoreError) -> String {
     }
 }
 
-impl MergeError {
-    /// Whether this is a refusal of the request (exit code 2) rather than a failure while
-    /// carrying it out (exit code 1).
-    pub fn is_refusal(&self) -> bool {
-        !matches!(self, MergeError::Write { .. })
+/// A refusal of the request is the user's input (exit code 2); a failure while carrying it out
+/// is a runtime failure (exit code 1).
+impl ExitClass for MergeError {
+    fn exit_class(&self) -> Exit {
+        match self {
+            MergeError::Write { .. } => Exit::Runtime,
+            _ => Exit::Usage,
+        }
     }
 }
 
@@ -506,9 +510,12 @@ fn same_file(a: &Path, b: &Path) -> bool {
 
 /// The id range of a run's robots, and of its trials.
 fn ranges(run: i64) -> ((i64, i64), (i64, i64)) {
-    let (lo, hi) = (robot_id(run, 0, 0), robot_id(run + 1, 0, 0));
-    let t = |r: i64| r << crate::ids::TRIAL_BITS;
-    ((lo, hi), (t(lo), t(hi)))
+    let robots = run_robots(run);
+    let trials = |r: i64| trial_id(r, 0);
+    (
+        (robots.start, robots.end),
+        (trials(robots.start), trials(robots.end)),
+    )
 }
 
 /// A `file:` URI opening `path` read-only: inputs are never written, not even by a WAL
@@ -843,6 +850,7 @@ impl Drop for TempDb {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ids::robot_id;
 
     #[test]
     fn read_only_uris_escape_what_uris_reserve() {
@@ -857,7 +865,7 @@ mod tests {
         let ((lo, hi), (tlo, thi)) = ranges(3);
         assert_eq!(hi, ranges(4).0.0);
         assert!(lo <= robot_id(3, 5, 7) && robot_id(3, 5, 7) < hi);
-        let t = crate::ids::trial_id(robot_id(3, 16383, 16383), 16383);
+        let t = trial_id(robot_id(3, 16383, 16383), 16383);
         assert!(tlo <= t && t < thi);
     }
 }
