@@ -53,7 +53,7 @@ fn a_tiny_scenario_stores_what_it_ran() {
         let mut darwinian_checked = std::collections::BTreeMap::new();
         for (run, task) in runs.iter().zip(scenario.tasks()) {
             assert_eq!(run.run.condition, task.condition.name());
-            let budget = scenario.trials(&task.condition);
+            let budget = scenario.learner_for(&task.condition).trials();
             let mut previous: Vec<lamarck::store::StoredRobot> = Vec::new();
             for g in 0..gens {
                 let robots = store.robots(run.id, g as u32).await.unwrap();

@@ -433,7 +433,7 @@ impl Scorer32 {
     /// A scorer of `gp`'s UCB with exploration weight `kappa`.
     pub fn new(gp: &Gp, kappa: f64) -> Scorer32 {
         let x: Vec<f32> = gp.x.iter().map(|&v| v as f32).collect();
-        let x_sq = x.chunks_exact(gp.dim).map(|r| dot32(r, r)).collect();
+        let x_sq = x.chunks_exact(gp.dim).map(|r| dot(r, r)).collect();
         Scorer32 {
             n: gp.n,
             dim: gp.dim,
@@ -580,13 +580,13 @@ multiversion! {
         let n = x_sq.len();
         let d = points.len() / mean.len();
         for (row, (c, o)) in g.chunks_exact_mut(n).zip(points.chunks_exact(d).zip(mean.iter_mut())) {
-            let c_sq = dot32(c, c);
+            let c_sq = dot(c, c);
             for (v, &xs) in row.iter_mut().zip(x_sq) {
                 let d2 = c_sq + xs - 2.0 * *v;
                 let s = scale * (if d2 > 0.0 { d2 } else { 0.0 }).sqrt();
                 *v = (1.0 + s + s * s * (1.0 / 3.0)) * exp_neg_f32(s);
             }
-            *o = dot32(row, weights);
+            *o = dot(row, weights);
         }
     }
 }
@@ -595,7 +595,7 @@ multiversion! {
     /// `out_i += κ √max(0, 1 − ‖v_i‖²)` for the rows `v_i` of `v` (`n` columns).
     fn add_std_f32(v: &[f32], n: usize, kappa: f32, out: &mut [f32]) {
         for (o, row) in out.iter_mut().zip(v.chunks_exact(n)) {
-            let var = 1.0 - dot32(row, row);
+            let var = 1.0 - dot(row, row);
             *o += kappa * (if var > 0.0 { var } else { 0.0 }).sqrt();
         }
     }
@@ -605,19 +605,35 @@ multiversion! {
 /// it may not reassociate.
 const LANES: usize = 8;
 
+/// The two precisions the reductions run in: the GP's `f64` and the acquisition's `f32`.
+trait Real:
+    Copy
+    + Default
+    + std::ops::Add<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::AddAssign
+    + std::iter::Sum
+{
+}
+
+impl Real for f32 {}
+impl Real for f64 {}
+
+/// `a · b` in [`LANES`] lanes (lane `l` sums the products `l`, `l + LANES`, … in order), then the
+/// lanes in order, then the tail: the one summation order of every dot product here.
 #[inline(always)]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
+fn dot<T: Real>(a: &[T], b: &[T]) -> T {
     debug_assert_eq!(a.len(), b.len());
     let (ca, ra) = a.as_chunks::<LANES>();
     let (cb, rb) = b.as_chunks::<LANES>();
-    let mut acc = [0.0; LANES];
+    let mut acc = [T::default(); LANES];
     for (x, y) in ca.iter().zip(cb) {
         for l in 0..LANES {
             acc[l] += x[l] * y[l];
         }
     }
-    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
-    acc.iter().sum::<f64>() + tail
+    let tail: T = ra.iter().zip(rb).map(|(&x, &y)| x * y).sum();
+    acc.into_iter().sum::<T>() + tail
 }
 
 #[inline(always)]
@@ -634,21 +650,6 @@ fn sq_dist(a: &[f64], b: &[f64]) -> f64 {
     }
     let tail: f64 = ra.iter().zip(rb).map(|(x, y)| (x - y) * (x - y)).sum();
     acc.iter().sum::<f64>() + tail
-}
-
-#[inline(always)]
-fn dot32(a: &[f32], b: &[f32]) -> f32 {
-    debug_assert_eq!(a.len(), b.len());
-    let (ca, ra) = a.as_chunks::<LANES>();
-    let (cb, rb) = b.as_chunks::<LANES>();
-    let mut acc = [0.0f32; LANES];
-    for (x, y) in ca.iter().zip(cb) {
-        for l in 0..LANES {
-            acc[l] += x[l] * y[l];
-        }
-    }
-    let tail: f32 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
-    acc.iter().sum::<f32>() + tail
 }
 
 /// `e^{-s}` for `s ≥ 0` in f32, branch-free so that loops over it vectorise (libm's `expf`

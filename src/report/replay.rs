@@ -291,10 +291,7 @@ pub fn resimulate(
 ) -> Result<(f64, String), ReportError> {
     let trial = t.trial();
     let idx = trial.trial.idx;
-    let spec = t
-        .scenario
-        .for_condition(&t.condition)
-        .learner(t.condition.learner);
+    let spec = t.scenario.learner_for(&t.condition);
     let rerun = driver::rerun(
         &spec,
         &t.life,

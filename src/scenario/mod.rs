@@ -563,7 +563,9 @@ impl Scenario {
         }
     }
 
-    /// The learner of a condition, with this scenario's settings for it.
+    /// The learner of `kind` with this scenario's own settings, overrides not applied: for a
+    /// scenario already resolved with [`Scenario::for_condition`]; otherwise use
+    /// [`Scenario::learner_for`].
     pub fn learner(&self, kind: LearnerKind) -> LearnerSpec {
         match kind {
             LearnerKind::Bo => LearnerSpec::Bo(self.bo.clone()),
@@ -571,12 +573,10 @@ impl Scenario {
         }
     }
 
-    /// The lifetime budget of a condition's learner.
-    pub fn trials(&self, c: &Condition) -> usize {
-        match c.learner {
-            LearnerKind::Bo => self.bo.trials,
-            LearnerKind::Rl => self.ddpg.episodes,
-        }
+    /// The learner of a condition, with its overrides applied (its budget is
+    /// [`LearnerSpec::trials`]), resolved as [`Scenario::episode_spec`] resolves the episode.
+    pub fn learner_for(&self, c: &Condition) -> LearnerSpec {
+        self.for_condition(c).learner(c.learner)
     }
 }
 
@@ -652,6 +652,21 @@ environment = "bidirectional-sensor"
         assert_eq!(t.len(), 4);
         assert_eq!((t[3].condition_index, t[3].repetition), (1, 1));
         assert_ne!(t[0].seed, t[1].seed);
+    }
+
+    #[test]
+    fn a_condition_s_learner_and_episode_carry_its_overrides() {
+        let text = GOOD.replace(
+            "change = 0.1\n",
+            "change = 0.1\n\n[condition.bo]\ntrials = 7\n\n[condition.episode]\nsteps = 300\n",
+        );
+        let s = Scenario::parse(&text, "over.toml").unwrap();
+        let (bo, rl) = (&s.conditions[0], &s.conditions[1]);
+        assert_eq!(s.learner_for(bo).trials(), 7);
+        assert_eq!(s.episode_spec(bo, crate::episode::Goal::Right).steps, 300);
+        assert_eq!(s.learner_for(rl).trials(), s.ddpg.episodes);
+        assert_eq!(s.learner(bo.learner).trials(), s.bo.trials);
+        assert_ne!(s.bo.trials, 7);
     }
 
     #[test]
