@@ -1,7 +1,7 @@
 //! End-to-end tests of the evolution engine through the `lamarck` binary: what a run stores,
 //! determinism across thread counts, resume after SIGKILL, and bad inputs.
 
-use lamarck::evolve::inheritance::mutate_genome;
+use lamarck::evolve::mutate_genome;
 use lamarck::learn::TrialKind;
 use lamarck::scenario::Scenario;
 use lamarck::seed::{self, Purpose};

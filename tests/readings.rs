@@ -5,7 +5,7 @@
 use lamarck::body::{Body, BodyMutation, MIN_VOXELS};
 use lamarck::brain::{HIDDEN, INPUTS, param_count};
 use lamarck::episode::{AreaMode, DirectionEncoding, EpisodeSpec, Goal, SenseOptions, Sensing};
-use lamarck::evolve::lineage::{canonical_text, scenario_hash};
+use lamarck::evolve::{canonical_text, scenario_hash};
 use lamarck::learn::acquisition::{LbfgsbStarts, Unconverged};
 use lamarck::learn::bo::BoConfig;
 use lamarck::learn::ddpg::{BatchDraw, DdpgConfig, Optimise};

@@ -5,7 +5,6 @@
 
 use lamarck::ids::{robot_id, split_robot_id};
 use lamarck::learn::TrialKind;
-use lamarck::report::render::Recorder;
 use lamarck::report::{FixedConfig, ReplayConfig, ReplayOutput, TrialChoice, fixed_robots, replay};
 use lamarck::store::Store;
 use std::path::{Path, PathBuf};
@@ -132,7 +131,6 @@ fn a_stored_bo_trial_replays_to_its_fitness_and_renders_a_gif_of_every_fifth_ste
         frames.to_str().unwrap(),
     ]);
     let pngs = std::fs::read_dir(&frames).unwrap().count();
-    assert_eq!(pngs, Recorder::frame_count(3, STEPS));
     assert_eq!(pngs, 15, "steps 0, 3, ..., 39 and 40");
 }
 

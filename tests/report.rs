@@ -7,7 +7,7 @@
 //! leaves its interior unchanged. Before-learning means are `mean − 1`.
 
 use lamarck::episode::Goal;
-use lamarck::report::study::{CSV_HEADER, SeriesKind};
+use lamarck::report::{CSV_HEADER, SeriesKind};
 use lamarck::report::{ReportConfig, report};
 use lamarck::scenario::{Condition, EnvironmentKind, Inheritance, LearnerKind};
 use lamarck::store::{GenerationRow, GenerationStats, NewRun, Store};

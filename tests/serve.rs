@@ -492,7 +492,7 @@ async fn the_sql_page_runs_one_select_with_limits_and_refuses_everything_else() 
     let page = ok(&app, "/sql").await;
     assert!(page.contains("Examples"));
     // Every example query runs.
-    for (_, q) in lamarck::serve::sql::EXAMPLES {
+    for (_, q) in lamarck::serve::SQL_EXAMPLES {
         let p = ok(&app, &format!("/sql?db=0&q={}", enc(q))).await;
         assert!(
             p.contains(" rows in ") || p.contains(" row in "),
@@ -774,7 +774,7 @@ async fn pages_read_while_a_run_writes_without_an_error_on_either_side() {
 
 /// Percent-encodes a query value.
 fn enc(q: &str) -> String {
-    lamarck::serve::sql::encode(q)
+    lamarck::serve::percent_encode(q)
 }
 
 /// One request over a fresh connection, written as given; returns the status code and the
@@ -1295,7 +1295,7 @@ async fn the_compare_view_draws_raw_or_smoothed_lines_from_the_reports_numbers_w
     let smoothed = series("smoothed").await;
     assert_eq!(
         smoothed.lines().next().unwrap(),
-        lamarck::report::study::CSV_HEADER
+        lamarck::report::CSV_HEADER
     );
     assert_eq!(
         smoothed.lines().skip(1).collect::<Vec<_>>(),

@@ -3,7 +3,7 @@
 //! trials, every finished robot is stored, the runs are marked interrupted and resume).
 
 use crate::errors;
-use lamarck::evolve::{self, Outcome, Progress, lineage::Lineage};
+use lamarck::evolve::{self, Lineage, Outcome, Progress};
 use lamarck::scenario::{Scenario, ScenarioError};
 use lamarck::shutdown::Shutdown;
 use pyo3::exceptions::{PyFileNotFoundError, PyValueError};

@@ -4,8 +4,8 @@
 
 pub mod bo;
 pub mod ddpg;
-pub mod generation;
-pub mod lifetime;
+mod generation;
+mod lifetime;
 pub mod world;
 
 /// The benchmark groups `lamarck bench --only` accepts.

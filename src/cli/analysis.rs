@@ -2,7 +2,7 @@
 //! `replay`.
 
 use super::common::{print, runtime, threads_or_default};
-use lamarck::report::stats::Smoothing;
+use lamarck::report::Smoothing;
 use lamarck::report::{
     AuditConfig, FixedConfig, ReplayConfig, ReplayOutput, ReportConfig, ReportError, TrialChoice,
 };

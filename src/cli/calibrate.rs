@@ -7,10 +7,10 @@
 
 use super::common::{print_lines, runtime, threads_or_default};
 use super::robot::{BudgetArgs, WorldArgs, random_genome};
-use lamarck::evolve::pool::ComputePool;
+use lamarck::evolve::ComputePool;
 use lamarck::learn::calibrate::{self, CHECKPOINTS, MeanSe, Measured, RlGain};
 use lamarck::learn::{Seed, TrialKind};
-use lamarck::report::stats::percentile;
+use lamarck::report::percentile;
 use lamarck::scenario::LearnerKind;
 use lamarck::seed;
 use std::path::PathBuf;

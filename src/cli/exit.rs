@@ -12,19 +12,14 @@
 //! - 130 for a run stopped by Ctrl-C or SIGTERM ([`super::run::Interrupted`]): it is resumable;
 //! - 1 for everything else: I/O, a full disk, a failed actor. Retry after fixing the cause.
 
-use lamarck::body::BodyError;
-use lamarck::brain::GenomeError;
-use lamarck::evolve::EvolveError;
-use lamarck::exit::{Exit, ExitClass};
 use lamarck::learn::bo::BoError;
 use lamarck::learn::ddpg::DdpgError;
-use lamarck::learn::driver::LearnError;
 use lamarck::learn::gp::GpError;
-use lamarck::report::ReportError;
-use lamarck::scenario::ScenarioError;
-use lamarck::serve::ServeError;
-use lamarck::store::StoreError;
 use lamarck::store::merge::MergeError;
+use lamarck::{
+    BodyError, EvolveError, Exit, ExitClass, GenomeError, LearnError, ReportError, ScenarioError,
+    ServeError, StoreError,
+};
 use std::error::Error;
 use std::fmt;
 use std::process::ExitCode;

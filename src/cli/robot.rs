@@ -256,7 +256,7 @@ impl WorldArgs {
 /// The uniform random genome `--seed seed_value` draws (`evaluate --random-genome`, and the
 /// start genome of `learn` and `calibrate`).
 pub fn random_genome(seed_value: u64, p: usize) -> Vec<f64> {
-    evolve::inheritance::random_genome(
+    evolve::random_genome(
         p,
         &mut seed::rng(seed::derive(seed_value, 0, 0, seed::Purpose::Genome)),
     )

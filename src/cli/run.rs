@@ -4,7 +4,7 @@
 use super::common::{print_lines, runtime, threads_or_default};
 use super::exit::usage;
 use super::{progress, tables};
-use lamarck::evolve::{self, Outcome, Progress, lineage::Lineage};
+use lamarck::evolve::{self, Lineage, Outcome, Progress};
 use lamarck::exit::{Exit, ExitClass};
 use lamarck::scenario::{Scenario, Task};
 use lamarck::shutdown::Shutdown;

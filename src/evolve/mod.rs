@@ -2,20 +2,23 @@
 //! experiment concurrent in one process; one [`robot`] actor per robot; CPU work on the
 //! bounded [`pool`]; every result written through the single-writer lineage store.
 
-pub mod environment;
+mod environment;
 mod error;
 mod experiment;
-pub mod inheritance;
-pub mod lineage;
+pub(crate) mod inheritance;
+pub(crate) mod lineage;
 mod member;
-pub mod pool;
+pub(crate) mod pool;
 mod progress;
-pub mod robot;
-pub mod schedule;
-pub mod selection;
-pub mod supervisor;
+pub(crate) mod robot;
+mod schedule;
+mod selection;
+mod supervisor;
 
 pub use error::EvolveError;
 pub use experiment::{Outcome, run_tasks};
+pub use inheritance::{mutate_genome, random_genome};
+pub use lineage::{Lineage, canonical_text, scenario_hash};
 pub use member::Member;
+pub use pool::ComputePool;
 pub use progress::{Progress, RunProgress};

@@ -109,16 +109,6 @@ impl<'a, T: Scalar> Mat<'a, T> {
             cs: self.rs,
         }
     }
-
-    /// Rows.
-    pub fn rows(&self) -> usize {
-        self.rows
-    }
-
-    /// Columns.
-    pub fn cols(&self) -> usize {
-        self.cols
-    }
 }
 
 /// `C ← α·A·B + β·C` with `C` row-major `a.rows × b.cols` at the start of `c`. With `β = 0`,

@@ -18,8 +18,8 @@ pub mod calibrate;
 pub mod ddpg;
 pub mod driver;
 pub mod gp;
-pub mod matrix;
-pub mod nn;
+mod matrix;
+mod nn;
 
 pub use driver::{LearnError, LearnerSpec, live};
 

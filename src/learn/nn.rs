@@ -99,11 +99,6 @@ impl Adam {
         }
     }
 
-    /// Steps taken.
-    pub fn steps(&self) -> i32 {
-        self.t
-    }
-
     /// One descent step: `θ ← θ − lr·m̂/(√v̂ + ε)`.
     pub fn step(&mut self, params: &mut [f32], grad: &[f32]) {
         assert_eq!(params.len(), self.m.len(), "Adam built for another size");
@@ -205,7 +200,7 @@ mod tests {
         assert!((p[0] - 0.49).abs() < 1e-6, "{p:?}");
         assert!((p[1] + 0.49).abs() < 1e-5, "{p:?}");
         assert!((p[2] + 0.01).abs() < 1e-6, "{p:?}");
-        assert_eq!(adam.steps(), 1);
+        assert_eq!(adam.t, 1);
     }
 
     #[test]

@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 
 /// A line's dash pattern.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[allow(clippy::enum_variant_names, reason = "dash-dot is the pattern's name")]
 pub enum Dash {
     /// Continuous (Lamarckian).
     Solid,

@@ -27,14 +27,14 @@
 //! libraries. The statistics are in [`stats`], the chart drawing in [`chart`].
 
 pub mod audit;
-pub mod chart;
+pub(crate) mod chart;
 pub mod compare;
-pub mod fixed;
+pub(crate) mod fixed;
 pub mod recompute;
 pub mod render;
 pub mod replay;
-pub mod stats;
-pub mod study;
+pub(crate) mod stats;
+pub(crate) mod study;
 
 use crate::exit::{Exit, ExitClass};
 use crate::store::StoreError;
@@ -45,7 +45,8 @@ use thiserror::Error;
 pub use audit::{AuditConfig, AuditReport, audit};
 pub use fixed::{FixedConfig, FixedSummary, fixed_robots};
 pub use replay::{ReplayConfig, ReplayOutput, ReplaySummary, TrialChoice, replay};
-pub use study::{ReportConfig, ReportSummary, report};
+pub use stats::{Smoothing, percentile};
+pub use study::{CSV_HEADER, ReportConfig, ReportSummary, SeriesKind, report};
 
 /// DejaVu Sans (Bitstream Vera licence, see `assets/fonts/DejaVuSans-LICENSE.txt`), compiled
 /// in so text renders the same on every machine without fontconfig or freetype.

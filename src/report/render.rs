@@ -72,12 +72,6 @@ impl Recorder {
         }
     }
 
-    /// How many frames an episode of `steps` steps gives with one every `every` steps.
-    pub fn frame_count(every: usize, steps: usize) -> usize {
-        let every = every.max(1);
-        steps / every + 1 + usize::from(!steps.is_multiple_of(every))
-    }
-
     /// Looks at the world after building or after a step.
     pub fn observe(&mut self, world: &World) {
         let s = world.step_index();
@@ -612,13 +606,6 @@ pub fn svg_text(scene: &Scene) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn frame_counts_include_the_first_and_last_step() {
-        assert_eq!(Recorder::frame_count(5, 500), 101);
-        assert_eq!(Recorder::frame_count(5, 42), 10); // 0, 5, …, 40 and 42
-        assert_eq!(Recorder::frame_count(1, 3), 4);
-    }
 
     #[test]
     fn the_palette_fits_a_gif_and_holds_the_voxel_colours_exactly() {

@@ -8,7 +8,7 @@
 //! of an even count is the mean of the two middle values, and one value is its own band.
 //!
 //! # Centred moving window
-//! [`smooth`] replaces each generation's value by a weighted mean over a window of `w`
+//! [`smooth_with`] replaces each generation's value by a weighted mean over a window of `w`
 //! generations centred *on that generation*. An odd `w = 2m + 1` is the plain mean of
 //! generations `g − m … g + m`. An even `w = 2m` cannot be centred on a generation with `w`
 //! equal weights (it would sit half a generation off), so it is the classical centred
@@ -95,11 +95,6 @@ impl Smoothing {
     }
 }
 
-/// The weights of a centred window of `w` generations, from offset `−m` to `+m`.
-pub fn window_weights(w: usize) -> Vec<f64> {
-    window_weights_with(w, Smoothing::Centred2xw)
-}
-
 /// The weights of `mode`'s centred window of `w` generations, from offset `−m` to `+m`.
 pub fn window_weights_with(w: usize, mode: Smoothing) -> Vec<f64> {
     if w <= 1 || mode == Smoothing::None {
@@ -112,11 +107,6 @@ pub fn window_weights_with(w: usize, mode: Smoothing) -> Vec<f64> {
         out[2 * m] = 0.5;
     }
     out
-}
-
-/// `series` smoothed with a centred moving window of `w` generations (see the module doc).
-pub fn smooth(series: &[f64], w: usize) -> Vec<f64> {
-    smooth_with(series, w, Smoothing::Centred2xw)
 }
 
 /// `series` smoothed with `mode`'s centred moving window of `w` generations.
@@ -192,17 +182,26 @@ mod tests {
 
     #[test]
     fn even_windows_are_centred_with_half_weights_at_the_edges() {
-        assert_eq!(window_weights(4), vec![0.5, 1.0, 1.0, 1.0, 0.5]);
-        assert_eq!(window_weights(2), vec![0.5, 1.0, 0.5]);
-        assert_eq!(window_weights(3), vec![1.0, 1.0, 1.0]);
-        assert_eq!(window_weights(1), vec![1.0]);
-        assert_eq!(window_weights(0), vec![1.0]);
+        assert_eq!(
+            window_weights_with(4, Smoothing::Centred2xw),
+            vec![0.5, 1.0, 1.0, 1.0, 0.5]
+        );
+        assert_eq!(
+            window_weights_with(2, Smoothing::Centred2xw),
+            vec![0.5, 1.0, 0.5]
+        );
+        assert_eq!(
+            window_weights_with(3, Smoothing::Centred2xw),
+            vec![1.0, 1.0, 1.0]
+        );
+        assert_eq!(window_weights_with(1, Smoothing::Centred2xw), vec![1.0]);
+        assert_eq!(window_weights_with(0, Smoothing::Centred2xw), vec![1.0]);
     }
 
     #[test]
     fn smoothing_keeps_a_line_in_the_interior_and_renormalises_at_the_ends() {
         let line: Vec<f64> = (0..8).map(|g| g as f64).collect();
-        let s = smooth(&line, 4);
+        let s = smooth_with(&line, 4, Smoothing::Centred2xw);
         for (g, v) in s.iter().enumerate().take(6).skip(2) {
             assert_eq!(*v, g as f64, "interior point {g}");
         }
@@ -212,11 +211,11 @@ mod tests {
         assert_eq!(s[7], 6.2);
         // An alternating series (bidirectional goal flips) averages out with w = 2.
         let alt = [1.0, -1.0, 1.0, -1.0, 1.0];
-        let s = smooth(&alt, 2);
+        let s = smooth_with(&alt, 2, Smoothing::Centred2xw);
         assert_eq!(&s[1..4], &[0.0, 0.0, 0.0]);
         assert_eq!(s[0], (1.0 - 0.5) / 1.5);
-        assert_eq!(smooth(&alt, 1), alt.to_vec());
-        assert!(smooth(&[], 4).is_empty());
+        assert_eq!(smooth_with(&alt, 1, Smoothing::Centred2xw), alt.to_vec());
+        assert!(smooth_with(&[], 4, Smoothing::Centred2xw).is_empty());
     }
 
     #[test]
@@ -236,7 +235,7 @@ mod tests {
         }
         // Lamarck's 2×w window weighs the same interior point differently: at g = 2,
         // (½·0 + 10 + 0 + 0 + ½·20) / 4 = 5, not 6.
-        assert_eq!(smooth(&x, 4)[2], 5.0);
+        assert_eq!(smooth_with(&x, 4, Smoothing::Centred2xw)[2], 5.0);
         // w = 2: the mean of three neighbours, so an alternating series does not cancel.
         let alt = [1.0, -1.0, 1.0, -1.0, 1.0];
         let s = smooth_with(&alt, 2, Authors);
@@ -251,6 +250,6 @@ mod tests {
         assert_eq!(window_weights_with(4, Smoothing::None), vec![1.0]);
         assert_eq!(smooth_with(&x, 4, Smoothing::None), x.to_vec());
         // The edge a centred window moves: generation 0 of a rising curve.
-        assert!(smooth(&x, 4)[0] > x[0]);
+        assert!(smooth_with(&x, 4, Smoothing::Centred2xw)[0] > x[0]);
     }
 }

@@ -14,7 +14,7 @@
 //! - Per condition and generation, across the runs that reached that generation: the median
 //!   and the 25th and 75th percentiles ([`super::stats`], linear interpolation between order
 //!   statistics), then each of the three series smoothed over generations with a centred
-//!   moving window ([`super::stats::smooth`]): 4 generations on rugged terrain, 2 on
+//!   moving window ([`super::stats::smooth_with`]): 4 generations on rugged terrain, 2 on
 //!   bidirectional (the paper's captions; configurable).
 //!
 //! # What is written (to `--out`)

@@ -30,26 +30,27 @@
 //! extractors) over hyper, and maud (HTML templates checked at compile time, escaping by
 //! default, no template files to ship).
 
-pub mod cache;
-pub mod compare;
-pub mod error;
-pub mod generation;
-pub mod guard;
-pub mod http;
-pub mod layout;
-pub mod lockdown;
-pub mod replay;
-pub mod request;
-pub mod robot;
-pub mod run;
-pub mod sql;
-pub mod state;
-pub mod study;
-pub mod table;
-pub mod thumb;
+mod cache;
+mod compare;
+mod error;
+mod generation;
+mod guard;
+mod http;
+mod layout;
+mod lockdown;
+mod replay;
+mod request;
+mod robot;
+mod run;
+mod sql;
+mod state;
+mod study;
+mod table;
+mod thumb;
 
+pub use cache::ReplayCache;
 pub use error::{PageError, ServeError};
-pub use guard::is_loopback_host;
+pub use sql::{EXAMPLES as SQL_EXAMPLES, encode as percent_encode};
 pub use state::AppState;
 
 use crate::shutdown::Shutdown;
@@ -84,7 +85,7 @@ pub fn router(state: Arc<AppState>) -> Router {
 }
 
 /// The routes over an opened state, with the guard for where the server listens.
-pub fn guarded(state: Arc<AppState>, at: guard::Listening) -> Router {
+fn guarded(state: Arc<AppState>, at: guard::Listening) -> Router {
     // What costs seconds of CPU answers only this server's own pages and direct requests.
     let costly = Router::new()
         .route("/sql", get(sql::page))

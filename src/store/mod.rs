@@ -30,7 +30,7 @@ pub mod merge;
 mod model;
 mod query;
 mod read;
-pub mod rows;
+mod rows;
 mod view;
 mod write;
 mod writer;
