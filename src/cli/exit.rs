@@ -9,7 +9,7 @@
 //!   pipeline says it has seen enough, not a failure;
 //! - 2 for the user's input (bad flags, a scenario, body or genome, a database that cannot be
 //!   used as asked), or a [`Usage`];
-//! - 130 for a run stopped by Ctrl-C or SIGTERM ([`super::run::Interrupted`]): it is resumable;
+//! - 130 for a run stopped by Ctrl-C or SIGTERM ([`Interrupted`]): it is resumable;
 //! - 1 for everything else: I/O, a full disk, a failed actor. Retry after fixing the cause.
 
 use lamarck::learn::bo::BoError;
@@ -22,6 +22,7 @@ use lamarck::{
 };
 use std::error::Error;
 use std::fmt;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// A usage error the CLI itself detects (a flag out of range, a missing file argument).
@@ -39,6 +40,21 @@ impl Error for Usage {}
 impl ExitClass for Usage {
     fn exit_class(&self) -> Exit {
         Exit::Usage
+    }
+}
+
+/// A run stopped by Ctrl-C or SIGTERM with every finished robot stored: exit code 130, and
+/// the message says how to resume.
+#[derive(Debug, thiserror::Error)]
+#[error("interrupted: every finished robot is stored. Resume with:\n  lamarck resume --db {}", db.display())]
+pub struct Interrupted {
+    /// The run's database.
+    pub db: PathBuf,
+}
+
+impl ExitClass for Interrupted {
+    fn exit_class(&self) -> Exit {
+        Exit::Interrupted
     }
 }
 
@@ -84,7 +100,6 @@ classes!(
 );
 
 type IoError = std::io::Error;
-use super::run::Interrupted;
 
 /// Classifies an error by the first error in its chain whose type knows its class.
 pub fn classify(e: &anyhow::Error) -> Exit {
@@ -108,7 +123,7 @@ mod tests {
     use super::*;
     use anyhow::Context;
     use std::collections::BTreeSet;
-    use std::path::{Path, PathBuf};
+    use std::path::Path;
 
     fn code(e: impl Into<anyhow::Error>) -> u8 {
         classify(&e.into()).code()

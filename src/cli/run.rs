@@ -2,10 +2,9 @@
 //! and signal handling, and print the summary.
 
 use super::common::{print_lines, runtime, threads_or_default};
-use super::exit::usage;
+use super::exit::{Interrupted, usage};
 use super::{progress, tables};
 use lamarck::evolve::{self, Lineage, Outcome, Progress};
-use lamarck::exit::{Exit, ExitClass};
 use lamarck::scenario::{Scenario, Task};
 use lamarck::shutdown::Shutdown;
 use std::path::{Path, PathBuf};
@@ -149,20 +148,5 @@ async fn drive(
             db: db.to_path_buf(),
         }
         .into()),
-    }
-}
-
-/// A run stopped by Ctrl-C or SIGTERM with every finished robot stored: exit code 130, and
-/// the message says how to resume.
-#[derive(Debug, thiserror::Error)]
-#[error("interrupted: every finished robot is stored. Resume with:\n  lamarck resume --db {}", db.display())]
-pub struct Interrupted {
-    /// The run's database.
-    pub db: PathBuf,
-}
-
-impl ExitClass for Interrupted {
-    fn exit_class(&self) -> Exit {
-        Exit::Interrupted
     }
 }
