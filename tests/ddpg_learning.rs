@@ -5,7 +5,7 @@ use lamarck::bench;
 use lamarck::body::Body;
 use lamarck::brain::{INPUTS, param_count};
 use lamarck::episode::EpisodeSpec;
-use lamarck::evolve::inheritance::random_genome;
+use lamarck::evolve::random_genome;
 use lamarck::learn::calibrate::{self, MeanSe, RlGain};
 use lamarck::learn::ddpg::{Agent, DdpgConfig, DdpgError, DdpgLearner};
 use lamarck::learn::{Learner, LearnerSpec, Lifetime, Seed, Trial, TrialKind, best_of, live};
