@@ -8,6 +8,7 @@
 use crate::body::Body;
 use crate::brain::Brain;
 use crate::terrain::Terrain;
+use crate::world::sense::{AreaMode, SenseOptions, TOUCH_TOLERANCE};
 use crate::world::{VOXEL, World, WorldParams};
 use serde::{Deserialize, Serialize};
 
@@ -28,14 +29,6 @@ impl Goal {
         match self {
             Goal::Right => 1.0,
             Goal::Left => -1.0,
-        }
-    }
-
-    /// The other direction.
-    pub fn flipped(self) -> Goal {
-        match self {
-            Goal::Right => Goal::Left,
-            Goal::Left => Goal::Right,
         }
     }
 }
@@ -69,19 +62,6 @@ pub enum DirectionEncoding {
     OneZero,
 }
 
-/// How the area inputs (0-8) measure a voxel. The paper does not say; SPEC's "area" is the
-/// polygon's, the authors' code multiplies two edge lengths.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum AreaMode {
-    /// The quad's shoelace area / L² (lamarck's default).
-    #[default]
-    Shoelace,
-    /// |TL−TR|·|TL−BL| / L², top edge times left edge (authors' `robot/sensors.py:
-    /// rectangle_size`): the same for rectangles, larger under shear.
-    Edges,
-}
-
 /// Sensor-encoding choices (scenario section `[sensing]`); `Default` is lamarck's reading.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -93,7 +73,7 @@ pub struct Sensing {
     /// is 0.3 m/s in lamarck's units (EvoGym's 500 steps last 1.5 s, lamarck's 5 s).
     pub velocity_scale: f64,
     /// A corner touches the terrain (input 27) when its ball's surface is at most this many
-    /// metres from the terrain surface. Lamarck's default is [`crate::world::TOUCH_TOLERANCE`]
+    /// metres from the terrain surface. Lamarck's default is [`TOUCH_TOLERANCE`]
     /// (2 mm); the authors' `robot/touch_sensor_util.py: detect_ground_contact` counts a corner
     /// at most 0.005 voxel (0.5 mm) above the ground. Left out of the canonical text at its
     /// default, so scenarios that set other `[sensing]` fields keep their identity.
@@ -108,11 +88,8 @@ fn is_default_area_mode(v: &AreaMode) -> bool {
     *v == AreaMode::default()
 }
 
-/// The default touch tolerance as the scenario field's type (f64 metres).
-pub const DEFAULT_TOUCH_TOLERANCE: f64 = 0.002;
-
 fn is_default_touch_tolerance(v: &f64) -> bool {
-    *v == DEFAULT_TOUCH_TOLERANCE
+    *v == TOUCH_TOLERANCE
 }
 
 impl Default for Sensing {
@@ -120,33 +97,7 @@ impl Default for Sensing {
         Sensing {
             direction_encoding: DirectionEncoding::PlusMinusOne,
             velocity_scale: 1.0,
-            touch_tolerance: DEFAULT_TOUCH_TOLERANCE,
-            area_mode: AreaMode::Shoelace,
-        }
-    }
-}
-
-/// What [`World::sense`] needs besides the world: the direction-sensor value (none without
-/// the sensor), the velocity scale and the touch tolerance.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SenseOptions {
-    /// The direction-sensor input, if the robot has the sensor.
-    pub direction: Option<f32>,
-    /// Velocity inputs are `tanh(v̄ / velocity_scale)`, v̄ in m/s.
-    pub velocity_scale: f32,
-    /// Touch (input 27): a corner's ball is at most this many metres from the terrain.
-    pub touch_tolerance: f32,
-    /// How the area inputs (0-8) measure a voxel.
-    pub area_mode: AreaMode,
-}
-
-impl From<Option<f32>> for SenseOptions {
-    /// A direction value with the default velocity scale and touch tolerance.
-    fn from(direction: Option<f32>) -> Self {
-        SenseOptions {
-            direction,
-            velocity_scale: 1.0,
-            touch_tolerance: crate::world::TOUCH_TOLERANCE,
+            touch_tolerance: TOUCH_TOLERANCE,
             area_mode: AreaMode::Shoelace,
         }
     }
@@ -191,7 +142,7 @@ impl EpisodeSpec {
         SenseOptions {
             direction: self.direction(),
             velocity_scale: self.sensing.velocity_scale as f32,
-            // 0.002 as f32 is exactly `TOUCH_TOLERANCE`, so the default stays bit-identical.
+            // The default, `TOUCH_TOLERANCE as f32`, is exactly the 0.002f32 the world used before.
             touch_tolerance: self.sensing.touch_tolerance as f32,
             area_mode: self.sensing.area_mode,
         }

@@ -4,7 +4,7 @@
 
 use lamarck::body::{Body, BodyMutation, MIN_VOXELS};
 use lamarck::brain::{HIDDEN, INPUTS, param_count};
-use lamarck::episode::{AreaMode, DirectionEncoding, EpisodeSpec, Goal, SenseOptions, Sensing};
+use lamarck::episode::{DirectionEncoding, EpisodeSpec, Goal, Sensing};
 use lamarck::evolve::{canonical_text, scenario_hash};
 use lamarck::learn::acquisition::{LbfgsbStarts, Unconverged};
 use lamarck::learn::bo::BoConfig;
@@ -15,6 +15,7 @@ use lamarck::scenario::EpisodeConfig;
 use lamarck::scenario::Scenario;
 use lamarck::seed;
 use lamarck::terrain::{RuggedProfile, Terrain};
+use lamarck::world::sense::{AreaMode, SenseOptions};
 use lamarck::world::{Placement, World, WorldParams};
 use rand::RngExt;
 
@@ -53,11 +54,11 @@ fn velocity_scale_changes_only_the_velocity_inputs_by_the_tanh_law() {
     }
     let mut a = vec![0.0f32; n * INPUTS];
     let mut b = vec![0.0f32; n * INPUTS];
-    w.sense(None, &mut a);
+    w.sense(EpisodeSpec::default().sense_options(), &mut a);
     w.sense(
         SenseOptions {
             velocity_scale: 0.3,
-            ..SenseOptions::from(None)
+            ..EpisodeSpec::default().sense_options()
         },
         &mut b,
     );
@@ -93,11 +94,11 @@ fn area_mode_edges_changes_only_the_area_inputs_to_top_times_left_edge() {
     }
     let mut a = vec![0.0f32; n * INPUTS];
     let mut b = vec![0.0f32; n * INPUTS];
-    w.sense(None, &mut a);
+    w.sense(EpisodeSpec::default().sense_options(), &mut a);
     w.sense(
         SenseOptions {
             area_mode: AreaMode::Edges,
-            ..SenseOptions::from(None)
+            ..EpisodeSpec::default().sense_options()
         },
         &mut b,
     );
@@ -135,7 +136,7 @@ fn area_mode_edges_changes_only_the_area_inputs_to_top_times_left_edge() {
             );
             assert_eq!(
                 got_b,
-                lamarck::world::edge_area(&q) / l2,
+                lamarck::world::sense::edge_area(&q) / l2,
                 "edges, input {k}"
             );
             if (got_a - got_b).abs() > 1e-4 {
@@ -645,7 +646,7 @@ fn touch_tolerance_and_area_mode_reach_the_sensor_are_checked_and_stay_out_of_ol
             .episode_spec(c, Goal::Right)
             .sense_options()
             .touch_tolerance,
-        lamarck::world::TOUCH_TOLERANCE
+        lamarck::world::sense::TOUCH_TOLERANCE as f32
     );
     assert!(
         s.differences_from_paper()

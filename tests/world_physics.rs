@@ -215,7 +215,7 @@ fn touch_is_one_on_the_ground_and_zero_in_the_air() {
         "top row is off the ground"
     );
     let mut obs = vec![0.0; INPUTS];
-    grounded.sense(None, &mut obs);
+    grounded.sense(EpisodeSpec::default().sense_options(), &mut obs);
     // The actuator sits in row 3, one voxel above the ground row.
     assert_eq!(obs[27], 0.0);
     let mut low = world(
@@ -224,7 +224,7 @@ fn touch_is_one_on_the_ground_and_zero_in_the_air() {
         Setup::default(),
     );
     low.step();
-    low.sense(None, &mut obs);
+    low.sense(EpisodeSpec::default().sense_options(), &mut obs);
     assert_eq!(obs[27], 1.0);
     let mut air = world(
         "00000/00000/00000/00000/11311",
@@ -235,7 +235,7 @@ fn touch_is_one_on_the_ground_and_zero_in_the_air() {
         },
     );
     air.step();
-    air.sense(None, &mut obs);
+    air.sense(EpisodeSpec::default().sense_options(), &mut obs);
     assert_eq!(obs[27], 0.0);
 }
 
@@ -250,7 +250,7 @@ fn inputs_match_a_hand_computation_at_rest() {
         Setup::default(),
     );
     let mut obs = vec![0.0; 2 * INPUTS];
-    w0.sense(None, &mut obs);
+    w0.sense(EpisodeSpec::default().sense_options(), &mut obs);
     let expect_areas_0 = [0., 1., 0., 1., 1., 1., 0., 1., 0.];
     let expect_areas_1 = [0., 1., 0., 0., 1., 0., 0., 0., 0.];
     for (a, expect) in [(0, expect_areas_0), (1, expect_areas_1)] {
@@ -273,7 +273,13 @@ fn inputs_match_a_hand_computation_at_rest() {
     }
     // With the sensor the direction comes first, then the clock.
     let mut obs31 = vec![0.0; 2 * 31];
-    w0.sense(Some(-1.0), &mut obs31);
+    // The sensor's value for a goal at -x is -1 (lamarck's encoding).
+    let left = EpisodeSpec {
+        sensor: true,
+        goal: Goal::Left,
+        ..EpisodeSpec::default()
+    };
+    w0.sense(left.sense_options(), &mut obs31);
     assert_eq!(obs31[28], -1.0);
     assert_eq!(obs31[29], 0.0);
     assert_eq!(obs31[30], 1.0);
@@ -288,7 +294,7 @@ fn inputs_match_a_hand_computation_at_rest() {
     for _ in 0..5 {
         w.step();
     }
-    w.sense(None, &mut obs);
+    w.sense(EpisodeSpec::default().sense_options(), &mut obs);
     let theta = 2.0 * std::f32::consts::PI * 5.0 / 25.0;
     for a in 0..2 {
         let o = &obs[a * INPUTS..(a + 1) * INPUTS];
@@ -446,8 +452,8 @@ fn mirror_images_walk_alike_over_many_bodies() {
     // difference is 0.6 % and the 90th percentile 18 %). Here: median 0.04 % and p90 15 % over
     // 23 moving episodes; with springs inserted row-major (left side first) they were 17 % and
     // 87 %, which these bounds reject.
-    let bodies = lamarck::world::validity::random_bodies(60, 2719);
-    let f = lamarck::world::validity::mirror(&bodies, 2720);
+    let bodies = lamarck::bench::validity::random_bodies(60, 2719);
+    let f = lamarck::bench::validity::mirror(&bodies, 2720);
     assert!(f.episodes >= 15, "too few moving episodes: {f:?}");
     assert!(f.median_rel < 0.05, "{f:?}");
     assert!(f.p90_rel < 0.5, "{f:?}");

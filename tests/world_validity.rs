@@ -5,9 +5,9 @@
 //! The ignored tests at the end are the measurement tools behind docs/WORLD.md (see
 //! scripts/world/); they print figures and assert nothing.
 
+use lamarck::bench::validity;
 use lamarck::body::Body;
 use lamarck::terrain::Terrain;
-use lamarck::world::validity;
 use lamarck::world::{Setup, World, WorldParams};
 
 mod common;

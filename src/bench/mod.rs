@@ -6,6 +6,7 @@ pub mod bo;
 pub mod ddpg;
 mod generation;
 mod lifetime;
+pub mod validity;
 pub mod world;
 
 /// The benchmark groups `lamarck bench --only` accepts.

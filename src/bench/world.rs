@@ -8,13 +8,13 @@
 //! It also reports the world's validity figures (docs/WORLD.md): creep of constant actions,
 //! mirror handedness and landscape roughness, over random bodies drawn from seeds no test uses.
 
+use super::validity::{self, CreepFigures, LandscapeFigures, MirrorFigures};
 use crate::body::Body;
 use crate::brain::{Brain, param_count};
 use crate::episode::{self, EpisodeSpec};
 use crate::seed;
 use crate::terrain::{RuggedProfile, Terrain};
 use crate::world::World;
-use crate::world::validity::{self, CreepFigures, LandscapeFigures, MirrorFigures};
 use rand::RngExt;
 use serde::Serialize;
 use std::time::Instant;

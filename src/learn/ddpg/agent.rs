@@ -643,11 +643,12 @@ mod tests {
         let mut x0 = None;
         let mut progress = Vec::new();
         let mut obs = Vec::new();
+        let opts = spec.sense_options();
         let mut watch = |w: &crate::world::World| {
             let x0 = *x0.get_or_insert(w.mean_x());
             progress.push((w.mean_x() - x0) / VOXEL as f64);
             let mut o = vec![0.0; d];
-            w.sense(None, &mut o);
+            w.sense(opts, &mut o);
             obs.push(o);
         };
         let mut brain = Brain::decode(&g, INPUTS).unwrap();
