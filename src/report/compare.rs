@@ -473,12 +473,33 @@ pub fn compare(runs: &[ConditionRuns]) -> Vec<Comparison> {
     out
 }
 
-/// One field of a comparison: its CSV column, its full-precision CSV text, and how the table
-/// shows it (`None`: shown with the field before it).
-struct Field {
-    name: &'static str,
-    csv: String,
+/// One field of a comparison: its CSV column, its value, and how the table shows it (`None`:
+/// shown with the field before it). The CSV and the web page's download both take the value
+/// from here.
+pub(crate) struct Field {
+    pub(crate) name: &'static str,
+    pub(crate) value: Cell,
     shown: Option<Shown>,
+}
+
+/// A field's value, typed, so a table that keeps types (the web page's JSON) keeps them.
+pub(crate) enum Cell {
+    Text(String),
+    Real(f64),
+    Count(usize),
+    Flag(bool),
+}
+
+impl Cell {
+    /// The CSV text: floats at full precision ([`csv_num`]).
+    fn csv(&self) -> String {
+        match self {
+            Cell::Text(t) => t.clone(),
+            Cell::Real(x) => csv_num(*x),
+            Cell::Count(n) => n.to_string(),
+            Cell::Flag(b) => b.to_string(),
+        }
+    }
 }
 
 /// A table column: heading, width, alignment, text, and what follows the padded text.
@@ -510,16 +531,16 @@ impl Shown {
 }
 
 impl Comparison {
-    /// The comparison's fields, in [`CSV_HEADER`]'s order: the one place both outputs take
-    /// them from.
-    fn fields(&self) -> [Field; 11] {
-        let field = |name, csv: String, shown| Field { name, csv, shown };
+    /// The comparison's fields, in [`CSV_HEADER`]'s order: the one place the text table, the
+    /// CSV and the web page take them from.
+    pub(crate) fn fields(&self) -> [Field; 11] {
+        let field = |name, value, shown| Field { name, value, shown };
         let name = |head, text: &str| Some(Shown::new(head, 36, true, text.to_string()));
         let median = |head, x: f64| Some(Shown::new(head, 9, false, format!("{x:.3}")));
         [
             field(
                 "environment",
-                self.environment.clone(),
+                Cell::Text(self.environment.clone()),
                 Some(Shown::new(
                     "environment",
                     22,
@@ -527,13 +548,29 @@ impl Comparison {
                     self.environment.clone(),
                 )),
             ),
-            field("condition_a", self.a.0.clone(), name("a", &self.a.0)),
-            field("median_a", csv_num(self.a.1), median("median a", self.a.1)),
-            field("condition_b", self.b.0.clone(), name("b", &self.b.0)),
-            field("median_b", csv_num(self.b.1), median("median b", self.b.1)),
+            field(
+                "condition_a",
+                Cell::Text(self.a.0.clone()),
+                name("a", &self.a.0),
+            ),
+            field(
+                "median_a",
+                Cell::Real(self.a.1),
+                median("median a", self.a.1),
+            ),
+            field(
+                "condition_b",
+                Cell::Text(self.b.0.clone()),
+                name("b", &self.b.0),
+            ),
+            field(
+                "median_b",
+                Cell::Real(self.b.1),
+                median("median b", self.b.1),
+            ),
             field(
                 "runs_a",
-                self.n.0.to_string(),
+                Cell::Count(self.n.0),
                 Some(Shown::new(
                     "n",
                     5,
@@ -541,15 +578,15 @@ impl Comparison {
                     format!("{:>2}/{:<2}", self.n.0, self.n.1),
                 )),
             ),
-            field("runs_b", self.n.1.to_string(), None),
+            field("runs_b", Cell::Count(self.n.1), None),
             field(
                 "u",
-                csv_num(self.test.u),
+                Cell::Real(self.test.u),
                 Some(Shown::new("U", 6, false, format!("{:.1}", self.test.u))),
             ),
             field(
                 "p_a_beats_b",
-                csv_num(self.superiority()),
+                Cell::Real(self.superiority()),
                 Some(Shown::new(
                     "P(a>b)",
                     7,
@@ -559,13 +596,13 @@ impl Comparison {
             ),
             field(
                 "p",
-                csv_num(self.test.p),
+                Cell::Real(self.test.p),
                 Some(Shown {
                     suffix: if self.test.exact { "" } else { " (approx.)" },
                     ..Shown::new("p", 8, false, p_text(self.test.p))
                 }),
             ),
-            field("exact", self.test.exact.to_string(), None),
+            field("exact", Cell::Flag(self.test.exact), None),
         ]
     }
 }
@@ -605,7 +642,7 @@ pub fn csv(comparisons: &[Comparison]) -> String {
     for c in comparisons {
         let fields = c.fields();
         debug_assert!(fields.iter().map(|f| f.name).eq(CSV_HEADER.split(',')));
-        let row: Vec<String> = fields.into_iter().map(|f| f.csv).collect();
+        let row: Vec<String> = fields.iter().map(|f| f.value.csv()).collect();
         s.push_str(&row.join(","));
         s.push('\n');
     }

@@ -22,7 +22,7 @@ use super::state::AppState;
 use super::table::{self, Answer, Ask, DataTable, Value};
 use crate::report::ReportConfig;
 use crate::report::chart::{Chart, ChartLine, Dash, LinePoint, chart_svg};
-use crate::report::compare::{self as cmp, Comparison};
+use crate::report::compare::{self as cmp, Cell, Comparison};
 use crate::report::stats::Smoothing;
 use crate::report::study::{
     RunCurve, Series, SeriesKind, build_series, condition_label, environment_chart,
@@ -393,24 +393,23 @@ fn series_table<'a>(series: impl Iterator<Item = &'a Series>) -> DataTable {
     t
 }
 
-/// The comparisons as `compare --csv` has them ([`cmp::CSV_HEADER`]).
+/// The comparisons as `compare --csv` has them: [`Comparison::fields`], typed.
 fn comparisons_table(comparisons: &[Comparison]) -> DataTable {
     let header: Vec<&str> = cmp::CSV_HEADER.split(',').collect();
     let mut t = DataTable::new("comparisons", &header);
     for c in comparisons {
-        t.push(vec![
-            Value::text(&c.environment),
-            Value::text(&c.a.0),
-            Value::Real(c.a.1),
-            Value::text(&c.b.0),
-            Value::Real(c.b.1),
-            Value::Int(c.n.0 as i64),
-            Value::Int(c.n.1 as i64),
-            Value::Real(c.test.u),
-            Value::Real(c.superiority()),
-            Value::Real(c.test.p),
-            Value::text(if c.test.exact { "true" } else { "false" }),
-        ]);
+        t.push(
+            c.fields()
+                .into_iter()
+                .map(|f| match f.value {
+                    Cell::Text(s) => Value::Text(s),
+                    Cell::Real(x) => Value::Real(x),
+                    Cell::Count(n) => Value::Int(n as i64),
+                    // As the CSV writes it.
+                    Cell::Flag(b) => Value::text(b.to_string()),
+                })
+                .collect(),
+        );
     }
     t
 }
