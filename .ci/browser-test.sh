@@ -27,5 +27,5 @@ if ! command -v chromium >/dev/null; then
     apt-get install -y -q chromium >/dev/null
 fi
 say "$(chromium --version 2>/dev/null | head -n 1)"
-cargo test --release --test browser -- --ignored
+cargo test --release --test integration browser:: -- --ignored
 say "passed"

@@ -12,7 +12,7 @@ use lamarck::report::{AuditConfig, ReportError, TrialChoice, audit};
 use lamarck::terrain::Terrain;
 use std::path::Path;
 
-mod common;
+use crate::common;
 use common::{TINY, expect, rt, stdout_ok};
 
 #[test]

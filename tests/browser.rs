@@ -7,10 +7,10 @@
 //! JSON downloads, which a browser saves rather than shows, are fetched over HTTP and parsed.
 //!
 //! Ignored by a plain `cargo test` (it needs Chromium): `.ci/browser-test.sh` installs
-//! Chromium if missing and runs `cargo test --release --test browser -- --ignored`.
+//! Chromium if missing and runs `cargo test --release --test integration browser:: -- --ignored`.
 //! `LAMARCK_CHROMIUM` names another browser binary.
 
-mod common;
+use crate::common;
 
 use common::{TINY, lamarck, s};
 use lamarck::ids::robot_id;

@@ -11,7 +11,7 @@ use rand::RngExt;
 use sqlx::Row;
 use std::path::{Path, PathBuf};
 
-mod common;
+use crate::common;
 use common::*;
 
 const BODY: &str = "00300/01330/11111/01010/01010";

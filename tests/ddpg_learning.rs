@@ -335,8 +335,8 @@ fn at_the_paper_learning_rate_the_walker_learns_within_a_lifetime_and_at_rate_0_
     }
 }
 
-/// Prints the benchmark figures: `cargo test --release --test ddpg_learning
-/// print_update_figures -- --ignored --nocapture`. Ignored by default: timing belongs in a
+/// Prints the benchmark figures: `cargo test --release --test integration
+/// ddpg_learning::print_update_figures -- --ignored --nocapture`. Ignored by default: timing belongs in a
 /// report, not in an assertion, and it would compete with the other tests for the cores.
 #[test]
 #[ignore = "benchmark: run explicitly to print the figures"]

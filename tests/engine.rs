@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Output, Stdio};
 use std::time::Duration;
 
-mod common;
+use crate::common;
 use common::{TINY, dump, is_root, lamarck, rt};
 
 fn run_ok(args: &[&str]) -> Output {

@@ -1,6 +1,6 @@
 //! Long runs: one writer per database.
 
-mod common;
+use crate::common;
 use common::*;
 use std::path::Path;
 use std::process::{Child, Stdio};

@@ -814,7 +814,7 @@ fn parse_error(text: &str, origin: &str) -> String {
     Scenario::parse(text, origin).unwrap_err().to_string()
 }
 
-mod common;
+use crate::common;
 
 /// Runs a scenario text into a fresh database and returns its per-generation export.
 fn run_export(dir: &std::path::Path, name: &str, text: &str) -> String {
@@ -1026,7 +1026,7 @@ fn median_best_after(lifetimes: &[Vec<Trial>], n: usize) -> f64 {
 
 /// Median over 20 seeds of one body's DDPG lifetime (best fitness so far after episodes 1, 10,
 /// 25, 49 and the final re-run) for each reading of the optimiser: the figures in
-/// docs/FIDELITY.md. `cargo test --release --test readings ddpg_curves -- --ignored
+/// docs/FIDELITY.md. `cargo test --release --test integration readings::ddpg_curves -- --ignored
 /// --nocapture` (about 2 min of CPU on 2 threads).
 #[test]
 #[ignore = "measurement: run explicitly to print the figures"]
@@ -1074,7 +1074,7 @@ fn ddpg_curves_by_reading() {
 
 /// Median over 20 seeds of one body's BO lifetime (best fitness after 10 and 50 trials) with
 /// the paper's and the authors' length scale and acquisition maximiser: the figures in
-/// docs/FIDELITY.md. `cargo test --release --test readings bo_curves -- --ignored --nocapture`.
+/// docs/FIDELITY.md. `cargo test --release --test integration readings::bo_curves -- --ignored --nocapture`.
 #[test]
 #[ignore = "measurement: run explicitly to print the figures"]
 fn bo_curves_by_reading() {

@@ -9,7 +9,7 @@ use lamarck::report::{FixedConfig, ReplayConfig, ReplayOutput, TrialChoice, fixe
 use lamarck::store::Store;
 use std::path::{Path, PathBuf};
 
-mod common;
+use crate::common;
 use common::{TINY, rt, run, stdout_ok};
 
 /// Tiny's episodes: 40 steps, control every 5.

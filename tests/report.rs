@@ -13,7 +13,7 @@ use lamarck::scenario::{Condition, EnvironmentKind, Inheritance, LearnerKind};
 use lamarck::store::{GenerationRow, GenerationStats, NewRun, Store};
 use std::path::Path;
 
-mod common;
+use crate::common;
 use common::{rt, run, s, stdout_ok};
 
 fn cond(learner: LearnerKind, inheritance: Inheritance, environment: EnvironmentKind) -> Condition {

@@ -9,7 +9,7 @@ use sqlx::Row;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-mod common;
+use crate::common;
 use common::*;
 
 fn scenarios_dir() -> PathBuf {

@@ -3,7 +3,7 @@
 //! inputs, the SQL page's locks, and reads while a run writes. Most requests go through the
 //! router in-process; the CLI tests start the binary and speak HTTP to it on loopback.
 
-mod common;
+use crate::common;
 
 use axum::Router;
 use axum::body::Body;

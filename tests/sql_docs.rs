@@ -7,7 +7,7 @@
 use sqlx::{Column, Row};
 use std::path::Path;
 
-mod common;
+use crate::common;
 use common::*;
 
 /// One query found in a document.

@@ -9,7 +9,7 @@ use lamarck::store::{
 };
 use std::path::{Path, PathBuf};
 
-mod common;
+use crate::common;
 
 const BODY: &str = "00300/01330/11111/01010/01010";
 

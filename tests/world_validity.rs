@@ -10,7 +10,7 @@ use lamarck::body::Body;
 use lamarck::terrain::Terrain;
 use lamarck::world::{Setup, World, WorldParams};
 
-mod common;
+use crate::common;
 
 /// The body of issue 10: at u = 1.33 it crept -7.82 voxels in 500 steps in world version 1.
 const ISSUE_BODY: &str = "11042/24301/23002/40413/23130";

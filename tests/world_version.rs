@@ -3,7 +3,7 @@
 //! read by every reading command, refused by `resume`, `run` and `merge`, `replay` and `audit` say the
 //! trial was made by another world instead of reporting a mismatch.
 
-mod common;
+use crate::common;
 use common::*;
 use std::path::Path;
 

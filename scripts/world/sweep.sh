@@ -3,7 +3,7 @@
 # from the ignored print_worst_creep test: how many episodes travel, still move, creep late.
 # The LMK_* knobs existed only in the uncommitted measurement build (docs/WORLD.md lists them);
 # on the committed code every setting prints the same figures.
-T=${T:?set T to the world_validity test binary}
+T=${T:?set T to the integration test binary, target/release/deps/integration-*}
 N=${N:-100}
 for kv in "$@"; do
   printf '%-36s ' "$kv"
