@@ -1,0 +1,74 @@
+#!/usr/bin/env bash
+# Runs a replication set one task (one run) per database, as a job array would, and commits
+# nothing itself but leaves, for every finished task, the values its analysis needs under
+# ${DOCS:-docs/$SET}/tasks/ (small CSVs, committed by the caller as tasks finish).
+#
+# Why: a set that takes more than one session of background time must not depend on the
+# machine keeping its databases. Session 10 found /work/exp gone with the first 164
+# generations of experiment 7; with one database per task a lost machine loses at most the
+# running task, and the committed per-task values (the runs CSVs of every declared measure and
+# the run's own report.csv curve) are what `lamarck recompute` and the figures need. While the
+# databases exist, the end of this script merges them (`lamarck merge`, the same rows a single
+# `lamarck run` writes: ids are derived from natural keys) and hands over to
+# scripts/replicate.sh for the set's figures and tables.
+#
+#   SET=replication4-crossover BIN=/work/exp/bin/lamarck-980df22 OUT=/work/exp/replication4-crossover \
+#     NICE=10 THREADS=1 LAST=4 scripts/replicate-tasks.sh
+#
+# Tasks run repetition by repetition (every condition of every file of repetition 0, then 1,
+# ...), so a partial set is balanced. A task whose values are already under tasks/ is skipped,
+# an unfinished task database is resumed. STOP_AFTER=n stops after n tasks.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+set_name=${SET:?SET names a folder of scenarios/}
+out=${OUT:-$set_name}
+docs=${DOCS:-docs/$set_name}
+bin=${BIN:?BIN is the one binary every database of the set comes from}
+last=${LAST:-3}
+mkdir -p "$out/tasks" "$docs/tasks"
+
+# Every (repetition, file, task index) of the set, repetition-major.
+plan=$(for f in scenarios/"$set_name"/*.toml; do
+    "$bin" tasks "$f" | awk -v f="$f" '!/^#/ { print $4, f, $1 }'
+done | sort -k1,1n -k2,2 -k3,3n)
+
+done_now=0
+while read -r rep f task; do
+    name=$(basename "$f" .toml)
+    id=$(printf '%s-task%02d' "$name" "$task")
+    dir="$docs/tasks/$id"
+    [ -f "$dir/report.csv" ] && continue
+    db="$out/tasks/$id.db"
+    echo "== $id (repetition $rep) $(date -u +%T)"
+    nice -n "${NICE:-0}" "$bin" run "$f" --db "$db" --task "$task" ${THREADS:+--threads "$THREADS"}
+    tmp=$(mktemp -d)
+    "$bin" compare --db "$db" --last "$last" --runs "$tmp/runs-fitness.csv" > /dev/null
+    "$bin" compare --db "$db" --last "$last" --by-goal --runs "$tmp/runs-fitness-by-goal.csv" > /dev/null
+    "$bin" compare --db "$db" --last "$last" --measure before --runs "$tmp/runs-before-best-inherited.csv" > /dev/null
+    "$bin" compare --db "$db" --last "$last" --measure before-trial0 --runs "$tmp/runs-before-trial0.csv" > /dev/null
+    "$bin" report --db "$db" --out "$tmp/report" > /dev/null
+    mkdir -p "$dir"
+    cp "$tmp"/runs-*.csv "$dir/"
+    cp "$tmp/report/report.csv" "$dir/report.csv"
+    rm -rf "$tmp"
+    done_now=$((done_now + 1))
+    if [ -n "${STOP_AFTER:-}" ] && [ "$done_now" -ge "$STOP_AFTER" ]; then
+        echo "== stopped after $done_now tasks"
+        exit 0
+    fi
+done <<< "$plan"
+
+# Every task has its values; merge the databases that are here into one per file and draw
+# the set's report. A task database lost with an earlier machine has to be run again for the
+# figures (its values stand in tasks/).
+for f in scenarios/"$set_name"/*.toml; do
+    name=$(basename "$f" .toml)
+    n=$("$bin" tasks "$f" | grep -vc '^#')
+    have=$(ls "$out/tasks/$name"-task*.db 2> /dev/null | wc -l)
+    if [ "$have" -lt "$n" ]; then
+        echo "== $name: $have of $n task databases here; run the missing ones again (delete their tasks/ folder) for the figures"
+        exit 1
+    fi
+    [ -f "$out/$name.db" ] || "$bin" merge "$out/$name.db" "$out/tasks/$name"-task*.db
+done
+SET=$set_name BIN=$bin OUT=$out DOCS=$docs LAST=$last scripts/replicate.sh
