@@ -40,7 +40,7 @@ while read -r rep f task; do
     [ -f "$dir/report.csv" ] && continue
     db="$out/tasks/$id.db"
     echo "== $id (repetition $rep) $(date -u +%T)"
-    nice -n "${NICE:-0}" "$bin" run "$f" --db "$db" --task "$task" ${THREADS:+--threads "$THREADS"}
+    nice -n "${NICE:-0}" "$bin" run "$f" --db "$db" --task-index "$task" ${THREADS:+--threads "$THREADS"}
     tmp=$(mktemp -d)
     "$bin" compare --db "$db" --last "$last" --runs "$tmp/runs-fitness.csv" > /dev/null
     "$bin" compare --db "$db" --last "$last" --by-goal --runs "$tmp/runs-fitness-by-goal.csv" > /dev/null
