@@ -235,7 +235,7 @@ pub async fn run_values(
         &[Goals::All]
     };
     let mut out = Vec::new();
-    let mut notes = Vec::new();
+    let mut notes = pooled_scenarios(&curves);
     for run in &curves {
         let per = extra.get(&(run.db.clone(), run.run_id));
         let series: Vec<Option<f64>> = match options.measure {
@@ -287,6 +287,39 @@ pub async fn run_values(
         }
     }
     Ok((out, notes))
+}
+
+/// Notes for the conditions whose runs come from more than one scenario. Runs are compared by
+/// condition name, so the databases of two scenarios with a condition of the same name (two
+/// readings of one experiment, say) are pooled into one sample; that is right for the task
+/// databases of one scenario and wrong for two experiments, so it is said, not refused.
+fn pooled_scenarios(curves: &[RunCurve]) -> Vec<String> {
+    let mut by: BTreeMap<String, BTreeMap<&str, Vec<String>>> = BTreeMap::new();
+    for run in curves {
+        let dbs = by
+            .entry(run.condition.name())
+            .or_default()
+            .entry(&run.scenario_hash)
+            .or_default();
+        // The path as given: task databases of two sets often share a file name.
+        let db = run.db.display().to_string();
+        if !dbs.contains(&db) {
+            dbs.push(db);
+        }
+    }
+    by.into_iter()
+        .filter(|(_, scenarios)| scenarios.len() > 1)
+        .map(|(condition, scenarios)| {
+            let sets: Vec<String> = scenarios.into_values().map(|d| d.join(" ")).collect();
+            format!(
+                "{condition}: its runs come from {} different scenarios ({}), pooled into one \
+                 sample because runs are grouped by condition name; pass one scenario's \
+                 databases at a time, or give the conditions a `label`",
+                sets.len(),
+                sets.join("; ")
+            )
+        })
+        .collect()
 }
 
 /// The generations a finished run's value averages: its last `last` finished generations
@@ -662,6 +695,43 @@ pub fn p_text(p: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scenario::{Condition, EnvironmentKind, Inheritance, LearnerKind};
+
+    #[test]
+    fn runs_of_one_condition_name_from_two_scenarios_are_noted_once_per_condition() {
+        let run = |db: &str, hash: &str, inheritance| RunCurve {
+            db: PathBuf::from(db),
+            run_id: 1,
+            scenario_hash: hash.into(),
+            condition: Condition::new(
+                LearnerKind::Rl,
+                inheritance,
+                EnvironmentKind::Bidirectional,
+                0.0,
+            ),
+            repetition: 0,
+            generations: 1,
+            mean: vec![0.0],
+            before: vec![None],
+        };
+        // Task databases of one scenario: pooled as they should be, nothing to say.
+        let one = [
+            run("t0.db", "h1", Inheritance::Darwinian),
+            run("t1.db", "h1", Inheritance::Darwinian),
+        ];
+        assert!(pooled_scenarios(&one).is_empty());
+        // Two readings whose conditions share a name: one note naming both scenarios' files.
+        let two = [
+            run("paper.db", "h1", Inheritance::Darwinian),
+            run("authors.db", "h2", Inheritance::Darwinian),
+            run("authors-2.db", "h2", Inheritance::Darwinian),
+            run("paper.db", "h1", Inheritance::Lamarckian),
+        ];
+        let notes = pooled_scenarios(&two);
+        assert_eq!(notes.len(), 1, "{notes:?}");
+        assert!(notes[0].starts_with("rl-darwinian-bidirectional: its runs come from 2"));
+        assert!(notes[0].contains("paper.db") && notes[0].contains("authors.db authors-2.db"));
+    }
 
     #[test]
     fn pairs_are_formed_within_environments_only() {
