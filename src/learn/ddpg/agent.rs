@@ -742,3 +742,303 @@ mod tests {
         assert!(b.iter().all(|x| (0.0..=1.0).contains(x)));
     }
 }
+
+/// lamarck's DDPG under the authors'-code profile against the authors' own `DDPG` class
+/// (egedebruin/evogym-bayesian-optimization, branch alife2026,
+/// `reinforcement_learning/ddpg.py`): the same update, 40 transitions of 5 critic steps and
+/// one actor step each, to float rounding. The agent takes its DDPG fields from the profile
+/// itself (`optimise = "weights"`, `batch_draw = "per-transition"`; `transition_steps = 4`
+/// acts in the controller, not in `observe`, and rests on
+/// `transition_steps_sets_the_reward_window_and_the_next_state`).
+///
+/// Initial genome, critic and transitions are formulas both sides compute (exactly: integer
+/// hashing and IEEE basic operations, no `sin`); `tests/data/ddpg_authors_update.json` holds
+/// what their class ends at, written by `scripts/calibration/ddpg-audit/reference.py`, whose
+/// docstring gives the formulas and how their tensors map to lamarck's flat vectors.
+///
+/// Sampling: with at most 64 transitions in the buffer every batch is the whole buffer
+/// (`batch_size = min(64, len)`, and a full-size `Replay::sample` is a permutation of every
+/// slot), as in their `random.sample(buffer, min(64, len(buffer)))`. Only the order within a
+/// batch is random on either side, and it enters through float summation order alone (the
+/// batch sums of the gradients and the loss): the fixture's `order_spread` measures that on
+/// their side, and the test runs lamarck with two sampling seeds.
+#[cfg(test)]
+mod authors_update {
+    use super::*;
+    use crate::brain::{HIDDEN, INPUTS};
+    use crate::learn::ddpg::{HIDDEN1, HIDDEN2};
+    use crate::scenario::Profile;
+    use serde::Deserialize;
+
+    const FIXTURE: &str = include_str!("../../../tests/data/ddpg_authors_update.json");
+
+    /// Relative difference allowed. Their own result moves by 2-7e-7 of the update with the
+    /// batch order alone (`order_spread`), the audit of session 10 measured ~1e-6 between the
+    /// two implementations, and a changed field (τ, γ, critic steps, clip, optimise) moves it
+    /// by 1e-2 or more (`a_changed_field_shows`).
+    const REL: f64 = 1e-4;
+
+    #[derive(Deserialize)]
+    struct Fixture {
+        n_act: usize,
+        inputs: usize,
+        transitions: usize,
+        lr: f64,
+        gamma: f64,
+        tau: f64,
+        critic_updates: usize,
+        critic_stride: usize,
+        order_spread: Spread,
+        actor: Vec<f64>,
+        critic: Net,
+        target: Net,
+    }
+
+    #[derive(Deserialize)]
+    struct Spread {
+        critic: f64,
+        target: f64,
+        actor: f64,
+    }
+
+    /// A critic's final parameters: every `critic_stride`-th flat value and the last one
+    /// (b3), and each tensor's L2 norm and L2 distance from its initial value.
+    #[derive(Deserialize)]
+    struct Net {
+        values: Vec<f64>,
+        norms: Vec<f64>,
+        moved: Vec<f64>,
+    }
+
+    fn splitmix64(x: u64) -> u64 {
+        let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// `u(stream, k) ∈ [0, 1)`, exact in f64 (reference.py's `u`).
+    fn u(stream: u64, k: usize) -> f64 {
+        (splitmix64((stream << 32) + k as u64) >> 11) as f64 * 2f64.powi(-53)
+    }
+
+    /// reference.py's `U`: `float32(lo + (hi − lo)·u)`.
+    fn uni(stream: u64, k: usize, lo: f64, hi: f64) -> f32 {
+        (lo + (hi - lo) * u(stream, k)) as f32
+    }
+
+    /// The critic's tensors as flat ranges: W1, b1, W2, b2, w3, b3.
+    fn tensors(d_in: usize) -> Vec<std::ops::Range<usize>> {
+        let sizes = [
+            d_in * HIDDEN1,
+            HIDDEN1,
+            HIDDEN1 * HIDDEN2,
+            HIDDEN2,
+            HIDDEN2,
+            1,
+        ];
+        let mut start = 0;
+        sizes
+            .iter()
+            .map(|&n| {
+                start += n;
+                start - n..start
+            })
+            .collect()
+    }
+
+    /// The formula critic: weights U(±0.1), biases U(±0.01), stream 2, in flat order.
+    fn critic_init(d_in: usize) -> Vec<f32> {
+        let mut q = Vec::new();
+        for (j, t) in tensors(d_in).into_iter().enumerate() {
+            let r = if j % 2 == 1 { 0.01 } else { 0.1 };
+            q.extend(t.map(|k| uni(2, k, -r, r)));
+        }
+        q
+    }
+
+    /// The authors'-code profile's DDPG fields over the defaults, read from the profile itself.
+    fn profile_config() -> DdpgConfig {
+        let mut t = toml::Table::new();
+        for (section, key, value) in Profile::AuthorsCode.values() {
+            if section == "ddpg" {
+                t.insert(key.into(), value);
+            }
+        }
+        let c: DdpgConfig = toml::Value::Table(t).try_into().unwrap();
+        assert_eq!(
+            (c.optimise, c.batch_draw, c.transition_steps),
+            (Optimise::Weights, BatchDraw::PerTransition, Some(4)),
+            "the profile's DDPG fields changed: regenerate or rethink the reference"
+        );
+        c
+    }
+
+    /// Relative differences of one run from the fixture: actor, critic subset, target subset,
+    /// and the worst of the critic's and target's tensor norms and distances moved.
+    struct Diff {
+        actor: f64,
+        critic: f64,
+        target: f64,
+        norms: f64,
+    }
+
+    fn run(f: &Fixture, config: &DdpgConfig, rng_seed: u64) -> Diff {
+        let (m, i) = (f.n_act, f.inputs);
+        let d = m * i;
+        let genome: Vec<f64> = (0..crate::brain::param_count(i))
+            .map(|k| uni(1, k, -1.0, 1.0) as f64)
+            .collect();
+        let mut a = Agent::new(config, m, i, &genome, rng_seed);
+        let q0 = critic_init(a.critic.d_in());
+        assert_eq!(q0.len(), a.critic.param_count());
+        a.q.copy_from_slice(&q0);
+        a.q_target.copy_from_slice(&q0);
+        let scales = a.actor.scales();
+        let decoded = |a: &Agent| -> Vec<f64> {
+            a.g.iter()
+                .zip(&scales)
+                .map(|(&x, &s)| (x * s) as f64)
+                .collect()
+        };
+        let actor0 = decoded(&a);
+        for t in 0..f.transitions {
+            let s: Vec<f32> = (0..d).map(|k| uni(3, d * t + k, -1.0, 1.0)).collect();
+            let s2: Vec<f32> = (0..d).map(|k| uni(4, d * t + k, -1.0, 1.0)).collect();
+            let act: Vec<f32> = (0..m).map(|k| uni(5, m * t + k, 0.0, 1.0)).collect();
+            let amp = if t < 20 { 0.3 } else { 4.0 };
+            let r = (amp * (2.0 * u(6, t) - 1.0)) as f32;
+            a.observe(&s, &act, r, &s2);
+        }
+        if config.batch_draw == BatchDraw::PerTransition {
+            assert_eq!(a.batches_drawn(), f.transitions as u64);
+        }
+        // ‖got − want‖ / ‖want − init‖: the difference relative to how far their update moved.
+        let rel = |got: &[f64], want: &[f64], init: &[f64]| {
+            let d2 = |x: &[f64], y: &[f64]| {
+                x.iter()
+                    .zip(y)
+                    .map(|(p, q)| (p - q).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            };
+            d2(got, want) / d2(want, init)
+        };
+        let subset = |q: &[f32]| -> Vec<f64> {
+            let mut v: Vec<f64> = q
+                .iter()
+                .step_by(f.critic_stride)
+                .map(|&x| x as f64)
+                .collect();
+            v.push(*q.last().unwrap() as f64);
+            v
+        };
+        let init = subset(&q0);
+        let mut norms = 0.0f64;
+        for (q, net) in [(&a.q, &f.critic), (&a.q_target, &f.target)] {
+            for (j, t) in tensors(a.critic.d_in()).into_iter().enumerate() {
+                let norm = q[t.clone()]
+                    .iter()
+                    .map(|&x| (x as f64).powi(2))
+                    .sum::<f64>();
+                let moved = q[t.clone()]
+                    .iter()
+                    .zip(&q0[t])
+                    .map(|(&x, &x0)| (x as f64 - x0 as f64).powi(2))
+                    .sum::<f64>();
+                norms = norms
+                    .max((norm.sqrt() - net.norms[j]).abs() / net.norms[j])
+                    .max((moved.sqrt() - net.moved[j]).abs() / net.moved[j]);
+            }
+        }
+        assert_eq!(init.len(), f.critic.values.len());
+        Diff {
+            actor: rel(&decoded(&a), &f.actor, &actor0),
+            critic: rel(&subset(&a.q), &f.critic.values, &init),
+            target: rel(&subset(&a.q_target), &f.target.values, &init),
+            norms,
+        }
+    }
+
+    fn fixture() -> Fixture {
+        let f: Fixture = serde_json::from_str(FIXTURE).unwrap();
+        assert_eq!((f.n_act, f.inputs), (2, INPUTS));
+        assert_eq!(f.actor.len(), crate::brain::param_count(INPUTS));
+        assert_eq!(f.actor.len(), HIDDEN * INPUTS + 2 * HIDDEN + 1);
+        assert!(f.transitions <= 64, "every batch must be the whole buffer");
+        f
+    }
+
+    #[test]
+    fn authors_ddpg_update() {
+        let f = fixture();
+        let config = profile_config();
+        assert_eq!(
+            (config.lr, config.gamma, config.tau, config.critic_updates),
+            (f.lr, f.gamma, f.tau, f.critic_updates)
+        );
+        assert_eq!(
+            (config.batch, config.actor_updates, config.clip),
+            (64, 1, 1.0)
+        );
+        let spread = &f.order_spread;
+        eprintln!(
+            "authors' own order spread: critic {:.1e} target {:.1e} actor {:.1e}",
+            spread.critic, spread.target, spread.actor
+        );
+        // Two sampling seeds, and a fresh batch for every step: with the whole buffer in every
+        // batch these differ in batch order only, so all stay within rounding.
+        let per_update = DdpgConfig {
+            batch_draw: BatchDraw::PerUpdate,
+            ..config.clone()
+        };
+        for (what, config, rng_seed) in [
+            ("seed 1", &config, 1),
+            ("seed 2", &config, 2),
+            ("seed 1, per-update batches", &per_update, 1),
+        ] {
+            let d = run(&f, config, rng_seed);
+            eprintln!(
+                "{what}: critic {:.1e} target {:.1e} actor {:.1e} norms {:.1e}",
+                d.critic, d.target, d.actor, d.norms
+            );
+            for (part, x) in [
+                ("critic", d.critic),
+                ("target", d.target),
+                ("actor", d.actor),
+                ("norms", d.norms),
+            ] {
+                assert!(x < REL, "{what}: {part} differs by {x:e} (bound {REL:e})");
+            }
+        }
+    }
+
+    /// A named change of the profile's DDPG fields.
+    type Change = (&'static str, fn(&mut DdpgConfig));
+
+    /// The reference tells a changed update apart: each field the profile or SPEC sets,
+    /// changed on its own, moves critic, target or actor by far more than [`REL`].
+    #[test]
+    fn a_changed_field_shows() {
+        let f = fixture();
+        let base = profile_config();
+        let changes: [Change; 5] = [
+            ("tau 0.005", |c| c.tau = 0.005),
+            ("gamma 0.99", |c| c.gamma = 0.99),
+            ("4 critic steps", |c| c.critic_updates = 4),
+            ("no clip", |c| c.clip = 1e9),
+            ("optimise genome", |c| c.optimise = Optimise::Genome),
+        ];
+        for (what, change) in changes {
+            let mut c = base.clone();
+            change(&mut c);
+            let d = run(&f, &c, 1);
+            eprintln!(
+                "{what}: critic {:.1e} target {:.1e} actor {:.1e} norms {:.1e}",
+                d.critic, d.target, d.actor, d.norms
+            );
+            let worst = d.critic.max(d.target).max(d.actor).max(d.norms);
+            assert!(worst > 100.0 * REL, "{what}: only {worst:e}");
+        }
+    }
+}
