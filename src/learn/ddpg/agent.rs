@@ -810,16 +810,9 @@ mod authors_update {
         moved: Vec<f64>,
     }
 
-    fn splitmix64(x: u64) -> u64 {
-        let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// `u(stream, k) ∈ [0, 1)`, exact in f64 (reference.py's `u`).
+    /// `u(stream, k) ∈ [0, 1)`, exact in f64 (reference.py's `u`; `seed::mix` is its splitmix64).
     fn u(stream: u64, k: usize) -> f64 {
-        (splitmix64((stream << 32) + k as u64) >> 11) as f64 * 2f64.powi(-53)
+        (crate::seed::mix((stream << 32) + k as u64) >> 11) as f64 * 2f64.powi(-53)
     }
 
     /// reference.py's `U`: `float32(lo + (hi − lo)·u)`.
