@@ -395,6 +395,47 @@ async fn another_programs_sqlite_database_is_refused_and_unchanged() {
     );
 }
 
+/// A reader that polls a run which is just starting can open the file between its creation
+/// and its first migration: that is "not yet", not "someone else's file" nor "an old schema
+/// to upgrade" (python/tests/test_run.py's Ctrl-C test met it on a loaded machine).
+#[tokio::test]
+async fn a_database_with_no_migration_yet_reads_as_not_yet_created_and_is_left_unchanged() {
+    use sqlx::Connection;
+    let dir = tempfile::tempdir().unwrap();
+    // An empty SQLite file, and one whose migrations table is there with nothing recorded.
+    let empty = db(&dir, "empty.db");
+    std::fs::write(&empty, b"").unwrap();
+    let starting = db(&dir, "starting.db");
+    {
+        let opts = sqlx::sqlite::SqliteConnectOptions::new()
+            .filename(&starting)
+            .create_if_missing(true);
+        let mut c = sqlx::SqliteConnection::connect_with(&opts).await.unwrap();
+        sqlx::query(
+            "CREATE TABLE _sqlx_migrations (version BIGINT PRIMARY KEY, description TEXT NOT NULL, \
+             installed_on TIMESTAMP NOT NULL DEFAULT CURRENT_TIMESTAMP, success BOOLEAN NOT NULL, \
+             checksum BLOB NOT NULL, execution_time BIGINT NOT NULL)",
+        )
+        .execute(&mut c)
+        .await
+        .unwrap();
+        c.close().await.unwrap();
+    }
+    for path in [&empty, &starting] {
+        let before = std::fs::read(path).unwrap();
+        let err = Store::open_read_only(path).await.unwrap_err();
+        assert!(matches!(err, StoreError::NotYetCreated { .. }), "{err}");
+        assert!(err.to_string().contains("try again"), "{err}");
+        assert_eq!(std::fs::read(path).unwrap(), before, "{}", path.display());
+    }
+    // Opened for writing, both simply become lamarck stores.
+    for path in [&empty, &starting] {
+        let store = Store::open(path).await.unwrap();
+        store.close().await;
+        Store::open_read_only(path).await.unwrap().close().await;
+    }
+}
+
 #[tokio::test]
 async fn a_read_only_directory_and_a_write_protected_database_get_clear_errors() {
     use std::os::unix::fs::PermissionsExt;

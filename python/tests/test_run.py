@@ -83,7 +83,7 @@ def test_ctrl_c_stops_cleanly_and_the_same_call_continues(tmp_path):
                     statuses.update(d.runs().status)
             except lamarck.DatabaseError as e:
                 # Only before the schema is in place can a read find no lamarck tables yet.
-                assert "not a lamarck" in str(e) or "no such table" in str(e), e
+                assert "no lamarck tables yet" in str(e) or "no such table" in str(e), e
                 n = 0
             assert n >= seen
             seen = n

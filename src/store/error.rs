@@ -26,6 +26,19 @@ pub enum StoreError {
         /// The database path.
         path: PathBuf,
     },
+    /// Opened read-only, a database with no lamarck tables yet: an empty file, or one a run
+    /// is creating this very moment (its migrations table is there, no migration recorded
+    /// yet). Said apart from [`StoreError::OlderSchema`], whose advice (open it for writing to
+    /// upgrade) would be wrong here, and from [`StoreError::NotLamarck`], which is someone
+    /// else's file: a reader polling a run that is starting should simply try again.
+    #[error(
+        "{path}: no lamarck tables yet (an empty database, or one a run is creating this \
+         moment; try again shortly)"
+    )]
+    NotYetCreated {
+        /// The database path.
+        path: PathBuf,
+    },
     /// The path names a directory.
     #[error("{path}: is a directory; give the path of a database file")]
     IsDirectory {
@@ -218,6 +231,7 @@ impl ExitClass for StoreError {
             self,
             StoreError::NotSqlite { .. }
                 | StoreError::NotLamarck { .. }
+                | StoreError::NotYetCreated { .. }
                 | StoreError::IsDirectory { .. }
                 | StoreError::Missing { .. }
                 | StoreError::NoDirectory { .. }

@@ -295,12 +295,15 @@ impl Store {
         let tables: i64 = row.get(0);
         let has_migrations: i64 = row.get(1);
         if has_migrations == 0 {
-            if tables == 0 && usage == SchemaUse::Upgrade {
-                return Ok(());
-            }
-            return Err(StoreError::NotLamarck {
-                path: self.path.to_path_buf(),
-            });
+            return match (tables, usage) {
+                (0, SchemaUse::Upgrade) => Ok(()),
+                (0, _) => Err(StoreError::NotYetCreated {
+                    path: self.path.to_path_buf(),
+                }),
+                _ => Err(StoreError::NotLamarck {
+                    path: self.path.to_path_buf(),
+                }),
+            };
         }
         let applied =
             sqlx::query("SELECT version, checksum FROM _sqlx_migrations ORDER BY version")
@@ -327,6 +330,11 @@ impl Store {
                 }
                 Some(_) => {}
             }
+        }
+        if usage == SchemaUse::ReadAsIs && applied.is_empty() {
+            return Err(StoreError::NotYetCreated {
+                path: self.path.to_path_buf(),
+            });
         }
         if usage == SchemaUse::ReadAsIs
             && let Some(m) = MIGRATOR.iter().find(|m| {
