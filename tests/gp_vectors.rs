@@ -59,6 +59,8 @@ fn cases() -> Vec<(String, Case)> {
     let dir = std::env::var_os("LAMARCK_GP_VECTORS")
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data"));
+    // Every *.json at the folder's top level is a GP vector file; other tools' fixtures
+    // (tests/data/ddpg/) live in subfolders.
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap_or_else(|e| panic!("cannot read GP vector folder {}: {e}", dir.display()))
         .map(|e| e.unwrap().path())

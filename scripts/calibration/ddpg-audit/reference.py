@@ -1,4 +1,4 @@
-"""Writes tests/data/ddpg_authors_update.json: what the authors' DDPG class makes of a fixed
+"""Writes tests/data/ddpg/authors_update.json: what the authors' DDPG class makes of a fixed
 sequence of transitions, for the unit test `authors_ddpg_update` in src/learn/ddpg/agent.rs.
 
 Measurement only, like equiv.py: it imports their `DDPG` class unchanged from a checkout of
@@ -36,7 +36,7 @@ the result depends on the sampling seed through float summation order alone. The
 "order_spread" is that dependence measured on their side (a second run, another Python seed).
 
 Usage: /work/authors-venv/bin/python scripts/calibration/ddpg-audit/reference.py \
-           [--authors /work/authors] [--out tests/data/ddpg_authors_update.json]
+           [--authors /work/authors] [--out tests/data/ddpg/authors_update.json]
 """
 import argparse
 import json
@@ -156,7 +156,7 @@ def rel(got, want, init):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument('--authors', default='/work/authors')
-    ap.add_argument('--out', default=os.path.join(os.getcwd(), 'tests/data/ddpg_authors_update.json'))
+    ap.add_argument('--out', default=os.path.join(os.getcwd(), 'tests/data/ddpg/authors_update.json'))
     args = ap.parse_args()
     out = os.path.abspath(args.out)
     torch.set_num_threads(1)

@@ -752,7 +752,7 @@ mod tests {
 /// `transition_steps_sets_the_reward_window_and_the_next_state`).
 ///
 /// Initial genome, critic and transitions are formulas both sides compute (exactly: integer
-/// hashing and IEEE basic operations, no `sin`); `tests/data/ddpg_authors_update.json` holds
+/// hashing and IEEE basic operations, no `sin`); `tests/data/ddpg/authors_update.json` holds
 /// what their class ends at, written by `scripts/calibration/ddpg-audit/reference.py`, whose
 /// docstring gives the formulas and how their tensors map to lamarck's flat vectors.
 ///
@@ -770,7 +770,7 @@ mod authors_update {
     use crate::scenario::Profile;
     use serde::Deserialize;
 
-    const FIXTURE: &str = include_str!("../../../tests/data/ddpg_authors_update.json");
+    const FIXTURE: &str = include_str!("../../../tests/data/ddpg/authors_update.json");
 
     /// Relative difference allowed. Their own result moves by 2-7e-7 of the update with the
     /// batch order alone (`order_spread`), the audit of session 10 measured ~1e-6 between the
