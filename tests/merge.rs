@@ -114,6 +114,20 @@ fn task_databases_merge_into_the_single_process_database() {
     // status and export work on the result, and export what the single database exports.
     let status = run_ok(&["status", "--db", s(&out)]);
     assert_eq!(status.matches("finished").count(), 4, "{status}");
+    // Before a merge, status reads the task databases together, each under its path.
+    let mut status_args = vec!["status", "--db"];
+    status_args.extend(tasks.iter().map(|p| s(p)));
+    let each = run_ok(&status_args);
+    assert_eq!(each.matches("finished").count(), 4, "{each}");
+    assert!(
+        tasks
+            .iter()
+            .all(|t| each.contains(&format!("# {}", t.display()))),
+        "{each}"
+    );
+    status_args.push("--json");
+    let json: serde_json::Value = serde_json::from_str(&run_ok(&status_args)).unwrap();
+    assert_eq!(json.as_array().map(Vec::len), Some(4), "{json:#}");
     let csv = |db: &Path| run_ok(&["export", "--db", s(db)]);
     assert_eq!(csv(&out), csv(&whole));
 

@@ -29,14 +29,16 @@ pub struct TasksArgs {
 /// `lamarck status`'s arguments.
 #[derive(clap::Args)]
 pub struct StatusArgs {
-    /// SQLite database file.
-    #[arg(long)]
-    db: PathBuf,
+    /// SQLite database files: one, or several (the task databases of a job array, before
+    /// `merge`), each shown under its path.
+    #[arg(long, required = true, num_args = 1..)]
+    db: Vec<PathBuf>,
     /// Also scan the whole file for damage (PRAGMA quick_check; slow on big files), e.g.
     /// before copying a database off a node or archiving it.
     #[arg(long)]
     check: bool,
-    /// Print JSON (one object per run, full precision) instead of the table.
+    /// Print JSON (one object per run, full precision) instead of the table; with several
+    /// databases, an array of one such object per database.
     #[arg(long)]
     json: bool,
 }
@@ -143,26 +145,47 @@ pub fn tasks(a: TasksArgs) -> anyhow::Result<ExitCode> {
 }
 
 pub fn status(a: StatusArgs) -> anyhow::Result<ExitCode> {
+    let several = a.db.len() > 1;
     runtime()?.block_on(async {
-        let store = Store::open_read_only(&a.db).await?;
-        if a.json {
-            print(format!("{:#}\n", tables::status_json(&store).await?))?;
-        } else {
-            let (table, advice) = tables::status_table(&store).await?;
-            print_lines(table)?;
-            for line in advice {
-                eprintln!("note: {line}");
+        let mut json = Vec::new();
+        for path in &a.db {
+            let store = Store::open_read_only(path).await?;
+            if a.json {
+                json.push(tables::status_json(&store).await?);
+            } else {
+                let (table, advice) = tables::status_table(&store).await?;
+                if several {
+                    print_lines([format!("# {}", path.display())])?;
+                }
+                print_lines(table)?;
+                for line in advice {
+                    eprintln!("note: {line}");
+                }
+            }
+            if a.check {
+                store.quick_check().await?;
+                let ok = format!(
+                    "integrity: ok (PRAGMA quick_check scanned the whole file{})",
+                    if several {
+                        format!(" {}", path.display())
+                    } else {
+                        String::new()
+                    }
+                );
+                if a.json {
+                    // Standard output holds the JSON alone.
+                    eprintln!("{ok}");
+                } else {
+                    print_lines([ok])?;
+                }
             }
         }
-        if a.check {
-            store.quick_check().await?;
-            let ok = "integrity: ok (PRAGMA quick_check scanned the whole file)";
-            if a.json {
-                // Standard output holds the JSON alone.
-                eprintln!("{ok}");
-            } else {
-                print_lines([ok])?;
-            }
+        if a.json {
+            let value = match json.len() {
+                1 => json.remove(0),
+                _ => serde_json::Value::Array(json),
+            };
+            print(format!("{value:#}\n"))?;
         }
         Ok(ExitCode::SUCCESS)
     })
