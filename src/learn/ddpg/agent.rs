@@ -371,6 +371,15 @@ mod tests {
     use crate::learn::ddpg::{actor, critic};
     use rand::{RngExt, SeedableRng};
 
+    /// The actor's decoded parameters (genome × each tensor's scale), what a step is
+    /// compared in.
+    pub(super) fn decoded(a: &Agent) -> Vec<f64> {
+        a.g.iter()
+            .zip(&a.actor.scales())
+            .map(|(&x, &s)| (x * s) as f64)
+            .collect()
+    }
+
     fn agent(n_act: usize, config: &DdpgConfig, seed: u64) -> Agent {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let g: Vec<f64> = (0..param_count(INPUTS))
@@ -481,13 +490,6 @@ mod tests {
                 .collect();
             let mut a = Agent::new(&config, 3, INPUTS, &g, 61);
             fill(&mut a, 100, 62);
-            let scales = a.actor.scales();
-            let decoded = |a: &Agent| -> Vec<f64> {
-                a.g.iter()
-                    .zip(&scales)
-                    .map(|(&x, &s)| (x * s) as f64)
-                    .collect()
-            };
             let before = decoded(&a);
             a.actor_step();
             let after = decoded(&a);
@@ -517,7 +519,7 @@ mod tests {
             assert!(checked.iter().all(|&n| n > 0), "{optimise:?}: {checked:?}");
             if optimise == Optimise::Weights {
                 // The genome is the re-encoded weights, inside its box.
-                for ((&w, &x), &s) in a.w.iter().zip(&a.g).zip(&scales) {
+                for ((&w, &x), &s) in a.w.iter().zip(&a.g).zip(&a.actor.scales()) {
                     assert!((w / s - x).abs() <= 1e-6 && (-1.0..=1.0).contains(&x));
                 }
             }
@@ -764,10 +766,11 @@ mod tests {
 /// their side, and the test runs lamarck with two sampling seeds.
 #[cfg(test)]
 mod authors_update {
+    use super::tests::decoded;
     use super::*;
     use crate::brain::{HIDDEN, INPUTS};
-    use crate::learn::ddpg::{HIDDEN1, HIDDEN2};
-    use crate::scenario::Profile;
+    use crate::learn::LearnerSpec;
+    use crate::scenario::Scenario;
     use serde::Deserialize;
 
     const FIXTURE: &str = include_str!("../../../tests/data/ddpg/authors_update.json");
@@ -820,45 +823,35 @@ mod authors_update {
         (lo + (hi - lo) * u(stream, k)) as f32
     }
 
-    /// The critic's tensors as flat ranges: W1, b1, W2, b2, w3, b3.
-    fn tensors(d_in: usize) -> Vec<std::ops::Range<usize>> {
-        let sizes = [
-            d_in * HIDDEN1,
-            HIDDEN1,
-            HIDDEN1 * HIDDEN2,
-            HIDDEN2,
-            HIDDEN2,
-            1,
-        ];
-        let mut start = 0;
-        sizes
-            .iter()
-            .map(|&n| {
-                start += n;
-                start - n..start
-            })
+    /// The critic's tensors as flat ranges: W1, b1, W2, b2, w3, b3 (from the critic's own
+    /// layout).
+    fn tensors(c: &Critic) -> Vec<std::ops::Range<usize>> {
+        let o = c.offsets();
+        (0..o.len())
+            .map(|j| o[j]..o.get(j + 1).copied().unwrap_or(c.param_count()))
             .collect()
     }
 
     /// The formula critic: weights U(±0.1), biases U(±0.01), stream 2, in flat order.
-    fn critic_init(d_in: usize) -> Vec<f32> {
+    fn critic_init(c: &Critic) -> Vec<f32> {
         let mut q = Vec::new();
-        for (j, t) in tensors(d_in).into_iter().enumerate() {
+        for (j, t) in tensors(c).into_iter().enumerate() {
             let r = if j % 2 == 1 { 0.01 } else { 0.1 };
             q.extend(t.map(|k| uni(2, k, -r, r)));
         }
         q
     }
 
-    /// The authors'-code profile's DDPG fields over the defaults, read from the profile itself.
+    /// The DDPG configuration an `authors-code` scenario resolves for an RL condition, through
+    /// the scenario's own resolver (profile over defaults).
     fn profile_config() -> DdpgConfig {
-        let mut t = toml::Table::new();
-        for (section, key, value) in Profile::AuthorsCode.values() {
-            if section == "ddpg" {
-                t.insert(key.into(), value);
-            }
-        }
-        let c: DdpgConfig = toml::Value::Table(t).try_into().unwrap();
+        let text = "profile = \"authors-code\"\nname = \"authors-update\"\nseed = 1\n\n\
+                    [[condition]]\nlearner = \"rl\"\ninheritance = \"darwinian\"\n\
+                    environment = \"bidirectional\"\n";
+        let scenario = Scenario::parse(text, "authors_update").unwrap();
+        let LearnerSpec::Rl(c) = scenario.learner_for(&scenario.conditions[0]) else {
+            panic!("an rl condition resolves to DDPG");
+        };
         assert_eq!(
             (c.optimise, c.batch_draw, c.transition_steps),
             (Optimise::Weights, BatchDraw::PerTransition, Some(4)),
@@ -883,17 +876,10 @@ mod authors_update {
             .map(|k| uni(1, k, -1.0, 1.0) as f64)
             .collect();
         let mut a = Agent::new(config, m, i, &genome, rng_seed);
-        let q0 = critic_init(a.critic.d_in());
+        let q0 = critic_init(&a.critic);
         assert_eq!(q0.len(), a.critic.param_count());
         a.q.copy_from_slice(&q0);
         a.q_target.copy_from_slice(&q0);
-        let scales = a.actor.scales();
-        let decoded = |a: &Agent| -> Vec<f64> {
-            a.g.iter()
-                .zip(&scales)
-                .map(|(&x, &s)| (x * s) as f64)
-                .collect()
-        };
         let actor0 = decoded(&a);
         for t in 0..f.transitions {
             let s: Vec<f32> = (0..d).map(|k| uni(3, d * t + k, -1.0, 1.0)).collect();
@@ -929,7 +915,7 @@ mod authors_update {
         let init = subset(&q0);
         let mut norms = 0.0f64;
         for (q, net) in [(&a.q, &f.critic), (&a.q_target, &f.target)] {
-            for (j, t) in tensors(a.critic.d_in()).into_iter().enumerate() {
+            for (j, t) in tensors(&a.critic).into_iter().enumerate() {
                 let norm = q[t.clone()]
                     .iter()
                     .map(|&x| (x as f64).powi(2))

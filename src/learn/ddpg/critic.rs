@@ -69,7 +69,8 @@ impl Critic {
         self.d_in() * HIDDEN1 + HIDDEN1 + HIDDEN1 * HIDDEN2 + HIDDEN2 + HIDDEN2 + 1
     }
 
-    fn offsets(&self) -> [usize; 6] {
+    /// Where each tensor starts in the flat parameters: W1, b1, W2, b2, w3, b3.
+    pub(super) fn offsets(&self) -> [usize; 6] {
         let w1 = 0;
         let b1 = self.d_in() * HIDDEN1;
         let w2 = b1 + HIDDEN1;
