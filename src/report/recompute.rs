@@ -19,8 +19,15 @@ use crate::stats::{Alternative, MannWhitney, holm, mann_whitney_with, stouffer, 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// The header of a declared-tests file.
+/// The header of a declared-tests file. `world` (the world version that made the sample) and
+/// `scale` (runs × robots × generations and the lifetime, free text) say what each piece of
+/// evidence is worth; the verdicts are combined per world as well as over all of them.
 pub const TESTS_HEADER: &str = "finding,sample,family,independent,measure,environment,higher,\
+lower,runs,n_higher,n_lower,u_higher,p,holm,summary,world,scale";
+
+/// The header declared-tests files had before `world` and `scale` (2026-12-18): still read,
+/// with both empty.
+pub const TESTS_HEADER_V1: &str = "finding,sample,family,independent,measure,environment,higher,\
 lower,runs,n_higher,n_lower,u_higher,p,holm,summary";
 
 /// Reads runs CSVs back into the values `compare --runs` wrote.
@@ -134,6 +141,10 @@ pub struct Test {
     pub reported: (String, String),
     /// Where the summary table of docs/REPLICATION.md prints it (`ROW@COLUMN`), if it does.
     pub summary: String,
+    /// The world version that made it (empty: not given).
+    pub world: String,
+    /// Its scale, as the file describes it.
+    pub scale: String,
 }
 
 impl Test {
@@ -167,6 +178,33 @@ pub struct Verdict {
     pub unrecorded: Vec<String>,
     /// Stouffer's Z and one-sided p, when at least one sample is known.
     pub combined: Option<crate::stats::Stouffer>,
+    /// The same combination within each world version that has a recorded independent
+    /// sample, in ascending order of world: a later world may have fixed what an earlier
+    /// one got wrong (docs/WORLD.md), so a verdict is read beside its newest world's alone.
+    pub by_world: Vec<WorldVerdict>,
+}
+
+/// A finding's combination over the samples of one world version.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WorldVerdict {
+    /// The world version, as the declared-tests file gives it.
+    pub world: String,
+    /// The samples combined.
+    pub samples: Vec<String>,
+    /// Stouffer's Z and one-sided p over them.
+    pub combined: Option<crate::stats::Stouffer>,
+}
+
+/// The declared reading of a combination (docs/REPLICATION.md, "The fair analysis"):
+/// reproduced if p < 0.05, direction only if Z > 0, not reproduced if Z ≤ 0, untested
+/// without a sample.
+pub fn verdict_label(combined: Option<crate::stats::Stouffer>) -> &'static str {
+    match combined {
+        None => "untested",
+        Some(c) if c.p < 0.05 => "reproduced",
+        Some(c) if c.z > 0.0 => "direction only",
+        Some(_) => "not reproduced",
+    }
 }
 
 /// What `recompute --tests` found.
@@ -189,7 +227,10 @@ impl Recomputed {
 /// relative to its folder.
 pub fn recompute_tests(path: &Path) -> Result<Recomputed, ReportError> {
     let text = read(path)?;
-    let lines = body(path, &text, TESTS_HEADER, "a declared-tests CSV")?;
+    let v1 = text.lines().next() == Some(TESTS_HEADER_V1);
+    let header = if v1 { TESTS_HEADER_V1 } else { TESTS_HEADER };
+    let lines = body(path, &text, header, "a declared-tests CSV")?;
+    let width = header.split(',').count();
     let folder = path.parent().unwrap_or(Path::new("."));
     let mut runs_cache: BTreeMap<String, Vec<RunValue>> = BTreeMap::new();
     let mut tests = Vec::new();
@@ -198,10 +239,14 @@ pub fn recompute_tests(path: &Path) -> Result<Recomputed, ReportError> {
             continue;
         }
         let at = |what: String| ReportError::Usage(format!("{}:{}: {what}", path.display(), i + 1));
-        let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 15 {
-            return Err(at(format!("{} fields where the header has 15", f.len())));
+        let mut f: Vec<&str> = line.split(',').collect();
+        if f.len() != width {
+            return Err(at(format!(
+                "{} fields where the header has {width}",
+                f.len()
+            )));
         }
+        f.resize(17, "");
         let count = |k: usize, name: &str| -> Result<Option<usize>, ReportError> {
             match f[k] {
                 "" => Ok(None),
@@ -278,6 +323,8 @@ pub fn recompute_tests(path: &Path) -> Result<Recomputed, ReportError> {
             holm: None,
             reported: (f[12].to_string(), f[13].to_string()),
             summary: f[14].to_string(),
+            world: f[15].to_string(),
+            scale: f[16].to_string(),
         });
     }
     // Holm within each family whose members' p are all known.
@@ -310,6 +357,7 @@ pub fn recompute_tests(path: &Path) -> Result<Recomputed, ReportError> {
                     samples: Vec::new(),
                     unrecorded: Vec::new(),
                     combined: None,
+                    by_world: Vec::new(),
                 });
                 verdicts.len() - 1
             }
@@ -319,17 +367,38 @@ pub fn recompute_tests(path: &Path) -> Result<Recomputed, ReportError> {
             None => verdicts[at].unrecorded.push(t.sample.clone()),
         }
     }
-    for v in &mut verdicts {
-        let used: Vec<&Test> = tests
-            .iter()
-            .filter(|t| t.independent && t.finding == v.finding && t.mid_p.is_some())
-            .collect();
+    let combine = |used: &[&Test]| {
         let p: Vec<f64> = used.iter().filter_map(|t| t.mid_p).collect();
         let w: Vec<f64> = used
             .iter()
             .filter_map(|t| t.n.map(|(a, b)| ((a + b) as f64).sqrt()))
             .collect();
-        v.combined = stouffer(&p, &w);
+        stouffer(&p, &w)
+    };
+    for v in &mut verdicts {
+        let used: Vec<&Test> = tests
+            .iter()
+            .filter(|t| t.independent && t.finding == v.finding && t.mid_p.is_some())
+            .collect();
+        v.combined = combine(&used);
+        let mut worlds: Vec<&str> = used
+            .iter()
+            .map(|t| t.world.as_str())
+            .filter(|w| !w.is_empty())
+            .collect();
+        worlds.sort_by_key(|w| (w.len(), *w));
+        worlds.dedup();
+        v.by_world = worlds
+            .into_iter()
+            .map(|world| {
+                let here: Vec<&Test> = used.iter().copied().filter(|t| t.world == world).collect();
+                WorldVerdict {
+                    world: world.to_string(),
+                    samples: here.iter().map(|t| t.sample.clone()).collect(),
+                    combined: combine(&here),
+                }
+            })
+            .collect();
     }
     Ok(Recomputed { tests, verdicts })
 }
@@ -350,11 +419,11 @@ pub fn tests_csv(r: &Recomputed) -> String {
     let opt = |x: Option<f64>| x.map_or(String::new(), super::csv_num);
     let mut s = String::from(
         "finding,sample,family,independent,measure,environment,higher,lower,n_higher,n_lower,\
-         u_higher,p,holm,mid_p_higher,reported_p,reported_holm,summary\n",
+         u_higher,p,holm,mid_p_higher,reported_p,reported_holm,summary,world,scale\n",
     );
     for t in &r.tests {
         s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             t.finding,
             t.sample,
             t.family,
@@ -371,24 +440,37 @@ pub fn tests_csv(r: &Recomputed) -> String {
             opt(t.mid_p),
             t.reported.0,
             t.reported.1,
-            t.summary
+            t.summary,
+            t.world,
+            t.scale
         ));
     }
     s
 }
 
-/// The per-finding verdicts as CSV.
+/// The per-finding verdicts as CSV: one row over all independent samples (`world` = `all`),
+/// then one per world version.
 pub fn verdicts_csv(r: &Recomputed) -> String {
-    let mut s = String::from("finding,samples,unrecorded,stouffer_z,stouffer_p\n");
-    for v in &r.verdicts {
+    let mut s = String::from("finding,world,samples,unrecorded,stouffer_z,stouffer_p,verdict\n");
+    let mut row = |finding: &str,
+                   world: &str,
+                   samples: &[String],
+                   unrecorded: &[String],
+                   c: Option<crate::stats::Stouffer>| {
         s.push_str(&format!(
-            "{},{},{},{},{}\n",
-            v.finding,
-            v.samples.join(";"),
-            v.unrecorded.join(";"),
-            v.combined.map_or(String::new(), |c| super::csv_num(c.z)),
-            v.combined.map_or(String::new(), |c| super::csv_num(c.p)),
+            "{finding},{world},{},{},{},{},{}\n",
+            samples.join(";"),
+            unrecorded.join(";"),
+            c.map_or(String::new(), |c| super::csv_num(c.z)),
+            c.map_or(String::new(), |c| super::csv_num(c.p)),
+            verdict_label(c),
         ));
+    };
+    for v in &r.verdicts {
+        row(&v.finding, "all", &v.samples, &v.unrecorded, v.combined);
+        for w in &v.by_world {
+            row(&v.finding, &w.world, &w.samples, &[], w.combined);
+        }
     }
     s
 }
@@ -435,13 +517,15 @@ impl std::fmt::Display for Recomputed {
             f,
             "combined (Stouffer, one-sided mid-p, weights sqrt(runs)):"
         )?;
+        let z = |c: Option<crate::stats::Stouffer>| c.map_or("-".into(), |c| format!("{:.2}", c.z));
         for v in &self.verdicts {
             writeln!(
                 f,
-                "{:<22} Z = {:>6} p = {:>8} over {}{}",
+                "{:<22} Z = {:>6} p = {:>8} {:<15} over {}{}",
                 v.finding,
-                v.combined.map_or("-".into(), |c| format!("{:.2}", c.z)),
+                z(v.combined),
                 p(v.combined.map(|c| c.p)),
+                verdict_label(v.combined),
                 v.samples.join(", "),
                 if v.unrecorded.is_empty() {
                     String::new()
@@ -449,6 +533,17 @@ impl std::fmt::Display for Recomputed {
                     format!(" (U not recorded: {})", v.unrecorded.join(", "))
                 }
             )?;
+            for w in &v.by_world {
+                writeln!(
+                    f,
+                    "{:>22} Z = {:>6} p = {:>8} {:<15} over {}",
+                    format!("world {}", w.world),
+                    z(w.combined),
+                    p(w.combined.map(|c| c.p)),
+                    verdict_label(w.combined),
+                    w.samples.join(", ")
+                )?;
+            }
         }
         Ok(())
     }
@@ -503,10 +598,10 @@ mod tests {
             &path,
             format!(
                 "{TESTS_HEADER}\n\
-                 f,one,fam,yes,fitness,env,h,l,,5,5,25,0.008,0.016,\n\
-                 f,two,fam,yes,fitness,env,h,l,,5,5,21,0.095,0.095,\n\
-                 f,old,,yes,fitness,env,h,l,,5,5,,0.69,,\n\
-                 f,copy,,no,fitness,env,h,l,,5,5,10,0.69,,\n"
+                 f,one,fam,yes,fitness,env,h,l,,5,5,25,0.008,0.016,,3,5 runs\n\
+                 f,two,fam,yes,fitness,env,h,l,,5,5,21,0.095,0.095,,4,5 runs\n\
+                 f,old,,yes,fitness,env,h,l,,5,5,,0.69,,,2,\n\
+                 f,copy,,no,fitness,env,h,l,,5,5,10,0.69,,,4,\n"
             ),
         )
         .unwrap();
@@ -522,10 +617,30 @@ mod tests {
         let want = stouffer(&[mid(25.0), mid(21.0)], &[10f64.sqrt(), 10f64.sqrt()]).unwrap();
         assert_eq!(v.combined, Some(want));
         assert!((mid(25.0) - 1.0 / 504.0).abs() < 1e-15);
-        // A wrong reported value is caught.
+        assert_eq!(verdict_label(v.combined), "reproduced");
+        // Per world: each recorded independent sample alone here (world 2 has only the
+        // unrecorded one, world 4's "copy" is not independent).
+        let worlds: Vec<(&str, &[String])> = v
+            .by_world
+            .iter()
+            .map(|w| (w.world.as_str(), w.samples.as_slice()))
+            .collect();
+        assert_eq!(
+            worlds,
+            [
+                ("3", &["one".to_string()][..]),
+                ("4", &["two".to_string()][..])
+            ]
+        );
+        let alone = stouffer(&[mid(21.0)], &[10f64.sqrt()]).unwrap();
+        assert_eq!(v.by_world[1].combined, Some(alone));
+        assert_eq!(r.tests[1].scale, "5 runs");
+        assert!(verdicts_csv(&r).contains("\nf,4,two,,"));
+        // A wrong reported value is caught (here in a file of the header of before `world`
+        // and `scale`, which is still read).
         std::fs::write(
             &path,
-            format!("{TESTS_HEADER}\nf,one,,yes,fitness,env,h,l,,5,5,25,0.0079,,\nf,two,,yes,fitness,env,h,l,,5,5,24,0.0079,,\n"),
+            format!("{TESTS_HEADER_V1}\nf,one,,yes,fitness,env,h,l,,5,5,25,0.0079,,\nf,two,,yes,fitness,env,h,l,,5,5,24,0.0079,,\n"),
         )
         .unwrap();
         let r = recompute_tests(&path).unwrap();
@@ -533,10 +648,17 @@ mod tests {
         // Bad input names the file and line.
         std::fs::write(
             &path,
-            format!("{TESTS_HEADER}\nf,one,,maybe,fitness,env,h,l,,5,5,25,,,\n"),
+            format!("{TESTS_HEADER}\nf,one,,maybe,fitness,env,h,l,,5,5,25,,,,4,\n"),
         )
         .unwrap();
         let e = recompute_tests(&path).unwrap_err().to_string();
         assert!(e.contains("tests.csv:2") && e.contains("maybe"), "{e}");
+        std::fs::write(
+            &path,
+            format!("{TESTS_HEADER}\nf,one,,yes,fitness,env,h,l,,5,5,25,,,\n"),
+        )
+        .unwrap();
+        let e = recompute_tests(&path).unwrap_err().to_string();
+        assert!(e.contains("15 fields where the header has 17"), "{e}");
     }
 }
