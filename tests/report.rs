@@ -510,6 +510,102 @@ fn the_replication_summary_table_recomputes_from_its_reported_u_and_n() {
     );
 }
 
+/// The combined verdicts of docs/REPLICATION.md's "Summary of all rounds" (issue 26, item 6)
+/// are `lamarck recompute`'s: every row names its finding's key in backticks, and its verdict
+/// cells (over all independent samples, and over world 4's alone) must carry the declared
+/// label and the Z and p recomputed from docs/replication/tests.csv; every finding with an
+/// independent sample has a row.
+#[test]
+fn the_summary_of_all_rounds_is_the_recomputed_verdicts() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let tests = root.join("docs/replication/tests.csv");
+    let out = stdout_ok(&["recompute", "--csv", "--tests", s(&tests)]);
+    let verdicts: Vec<Vec<&str>> = out
+        .lines()
+        .skip_while(|l| !l.starts_with("finding,world,"))
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert!(!verdicts.is_empty(), "recompute printed no verdicts");
+    let doc = std::fs::read_to_string(root.join("docs/REPLICATION.md")).unwrap();
+    let start = doc
+        .find("### Summary of all rounds")
+        .expect("the summary of all rounds");
+    let rows: Vec<Vec<String>> = doc[start..]
+        .lines()
+        .skip_while(|l| !l.starts_with("| finding"))
+        .take_while(|l| l.starts_with('|'))
+        .skip(2)
+        .map(|l| {
+            l.split(" | ")
+                .map(|c| c.trim_matches(['|', ' ']).to_string())
+                .collect()
+        })
+        .collect();
+    let token = |cell: &str, after: &str| -> Option<String> {
+        let i = cell.find(after)? + after.len();
+        let t: String = cell[i..]
+            .chars()
+            .take_while(|c| c.is_ascii_digit() || matches!(c, '.' | 'e' | '-'))
+            .collect();
+        Some(t.trim_end_matches('.').to_string())
+    };
+    let check = |key: &str, cell: &str, world: &str| {
+        // The prose writes a negative Z with the minus sign, U+2212.
+        let cell = &cell.replace('\u{2212}', "-");
+        let row = verdicts.iter().find(|v| v[0] == key && v[1] == world);
+        let Some(v) = row else {
+            assert!(
+                cell.starts_with("untested"),
+                "{key}, world {world}: no sample, yet the cell reads {cell:?}"
+            );
+            return;
+        };
+        let label = cell.trim_start_matches('*');
+        if v[6] == "untested" {
+            assert!(
+                label.starts_with("untested"),
+                "{key}: {cell:?} is not untested"
+            );
+            return;
+        }
+        assert!(
+            label.starts_with(v[6]),
+            "{key}, world {world}: the cell {cell:?} is not {:?}",
+            v[6]
+        );
+        let z: f64 = v[4].parse().unwrap();
+        assert_eq!(
+            token(cell, "Z = ").as_deref(),
+            Some(format!("{z:.2}").as_str()),
+            "{key}, world {world}: Z in {cell:?}"
+        );
+        let p: f64 = v[5].parse().unwrap();
+        let printed = token(cell, "p = ").unwrap_or_default();
+        assert!(
+            lamarck::report::recompute::rounds_to(p, &printed),
+            "{key}, world {world}: the cell {cell:?} says p = {printed}, recomputed {p}"
+        );
+    };
+    let mut seen = Vec::new();
+    for r in &rows {
+        let key = r[0]
+            .split('`')
+            .nth(1)
+            .unwrap_or_else(|| panic!("row {:?} names no finding key in backticks", r[0]));
+        check(key, &r[1], "all");
+        check(key, &r[2], "4");
+        seen.push(key.to_string());
+    }
+    for v in verdicts.iter().filter(|v| v[1] == "all") {
+        assert!(
+            seen.iter().any(|k| k == v[0]),
+            "finding {} has a verdict but no row in the summary of all rounds",
+            v[0]
+        );
+    }
+}
+
 /// The p-values a summary cell prints after "p = ": one number or a range `a-b` (a minus
 /// after an `e` is an exponent's).
 fn p_values(cell: &str) -> Vec<String> {
