@@ -413,20 +413,7 @@ fn the_replication_summary_table_recomputes_from_its_reported_u_and_n() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let tests = root.join("docs/replication/tests.csv");
     let out = stdout_ok(&["recompute", "--csv", "--tests", s(&tests)]);
-    let doc = std::fs::read_to_string(root.join("docs/REPLICATION.md")).unwrap();
-    let start = doc
-        .find("### Summary of both rounds")
-        .expect("the summary section");
-    let rows: Vec<Vec<String>> = doc[start..]
-        .lines()
-        .skip_while(|l| !l.starts_with("| finding"))
-        .take_while(|l| l.starts_with('|'))
-        .map(|l| {
-            l.split(" | ")
-                .map(|c| c.trim_matches(['|', ' ']).to_string())
-                .collect()
-        })
-        .collect();
+    let rows = replication_table("### Summary of both rounds");
     assert!(rows.len() > 8, "the summary table");
     let cell = |row: &str, col: usize| -> &str {
         let r = rows
@@ -527,21 +514,8 @@ fn the_summary_of_all_rounds_is_the_recomputed_verdicts() {
         .map(|l| l.split(',').collect())
         .collect();
     assert!(!verdicts.is_empty(), "recompute printed no verdicts");
-    let doc = std::fs::read_to_string(root.join("docs/REPLICATION.md")).unwrap();
-    let start = doc
-        .find("### Summary of all rounds")
-        .expect("the summary of all rounds");
-    let rows: Vec<Vec<String>> = doc[start..]
-        .lines()
-        .skip_while(|l| !l.starts_with("| finding"))
-        .take_while(|l| l.starts_with('|'))
-        .skip(2)
-        .map(|l| {
-            l.split(" | ")
-                .map(|c| c.trim_matches(['|', ' ']).to_string())
-                .collect()
-        })
-        .collect();
+    let rows = replication_table("### Summary of all rounds");
+    let rows = &rows[2..];
     let token = |cell: &str, after: &str| -> Option<String> {
         let i = cell.find(after)? + after.len();
         let t: String = cell[i..]
@@ -588,7 +562,7 @@ fn the_summary_of_all_rounds_is_the_recomputed_verdicts() {
         );
     };
     let mut seen = Vec::new();
-    for r in &rows {
+    for r in rows {
         let key = r[0]
             .split('`')
             .nth(1)
@@ -604,6 +578,26 @@ fn the_summary_of_all_rounds_is_the_recomputed_verdicts() {
             v[0]
         );
     }
+}
+
+/// The cells of the first table (its header and separator rows included) after `heading` in
+/// docs/REPLICATION.md.
+fn replication_table(heading: &str) -> Vec<Vec<String>> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let doc = std::fs::read_to_string(root.join("docs/REPLICATION.md")).unwrap();
+    let start = doc
+        .find(heading)
+        .unwrap_or_else(|| panic!("no {heading:?} in docs/REPLICATION.md"));
+    doc[start..]
+        .lines()
+        .skip_while(|l| !l.starts_with("| finding"))
+        .take_while(|l| l.starts_with('|'))
+        .map(|l| {
+            l.split(" | ")
+                .map(|c| c.trim_matches(['|', ' ']).to_string())
+                .collect()
+        })
+        .collect()
 }
 
 /// The p-values a summary cell prints after "p = ": one number or a range `a-b` (a minus
