@@ -514,6 +514,14 @@ fn the_summary_of_all_rounds_is_the_recomputed_verdicts() {
         .map(|l| l.split(',').collect())
         .collect();
     assert!(!verdicts.is_empty(), "recompute printed no verdicts");
+    let theader: Vec<&str> = out.lines().next().unwrap().split(',').collect();
+    let tcol = |name: &str| theader.iter().position(|h| *h == name).unwrap();
+    let declared: Vec<Vec<&str>> = out
+        .lines()
+        .skip(1)
+        .take_while(|l| !l.is_empty())
+        .map(|l| l.split(',').collect())
+        .collect();
     let rows = replication_table("### Summary of all rounds");
     let rows = &rows[2..];
     let token = |cell: &str, after: &str| -> Option<String> {
@@ -570,6 +578,22 @@ fn the_summary_of_all_rounds_is_the_recomputed_verdicts() {
         check(key, &r[1], "all");
         check(key, &r[2], "4");
         seen.push(key.to_string());
+        // Every p of the evidence is the two-sided p of a declared test of the row's findings
+        // (its reported text, or its recomputation rounded to the digits printed).
+        let keys: Vec<&str> = r[0].split('`').skip(1).step_by(2).collect();
+        for number in p_values(&r[3]) {
+            let known = declared.iter().any(|t| {
+                keys.contains(&t[tcol("finding")])
+                    && (t[tcol("reported_p")] == number
+                        || t[tcol("p")]
+                            .parse::<f64>()
+                            .is_ok_and(|p| lamarck::report::recompute::rounds_to(p, &number)))
+            });
+            assert!(
+                known,
+                "{key}: the evidence's p = {number} is no declared test's of {keys:?}"
+            );
+        }
     }
     for v in verdicts.iter().filter(|v| v[1] == "all") {
         assert!(
