@@ -4,36 +4,49 @@
 # commit first if this machine does not have it. One command resumes them all on a fresh
 # machine, where /work/exp (databases and binaries, out of git) may be gone: a set's finished
 # tasks are skipped (their values are committed under docs/<set>/tasks/), an unfinished task
-# database is resumed, a set is done when docs/<set>/report.csv exists.
+# database is resumed, a lost one is run again and checked against its committed values
+# (scripts/replicate-tasks.sh), and a set is done when docs/<set>/finished.txt exists.
 #
 #   EXP=/work/exp scripts/background.sh        # then commit docs/<set>/tasks/ as tasks finish
 #
-# The list below is the declared order: experiment 7, then experiment 9.
+# A binary built again is the same commit, not necessarily the same machine code: the
+# toolchain that built it is written beside it ($bin.rustc), and the check above of every
+# rerun task's values against the committed ones is what shows a rebuilt binary is faithful.
 set -euo pipefail
+# Without it a failing step inside $(binary ...) would not stop the script.
+shopt -s inherit_errexit
 cd "$(dirname "$0")/.."
 exp=${EXP:-/work/exp}
+# The declared order: experiment 7, then experiment 9. Full commit hashes.
 experiments=(
-    # set                      binary commit  nice
-    "replication4-crossover    980df22        10"
-    "replication6-rl-lifetime  4644b37        0"
+    # set                      binary commit                             nice
+    "replication4-crossover    980df2200d1731556cd56f859645eb7180e63884  10"
+    "replication6-rl-lifetime  4644b37021a933139f06e562af752685bbfb84a1  0"
 )
 
+# The path of commit $1's binary, built (and its toolchain recorded) if it is not there.
 binary() {
-    local commit=$1 bin=$exp/bin/lamarck-$1
+    local commit=$1 short=${1:0:7}
+    local bin=$exp/bin/lamarck-$short src=$exp/src-$short
     if [ ! -x "$bin" ]; then
         echo "== building $bin from $commit $(date -u +%T)" >&2
-        local src=$exp/src-$commit
-        [ -d "$src" ] || git worktree add --detach "$src" "$commit" >&2
-        (cd "$src" && cargo build --release >&2)
+        if [ ! -d "$src" ]; then
+            # A worktree whose folder went with an earlier machine is still registered.
+            git worktree prune
+            git worktree add --detach "$src" "$commit" >&2
+        fi
+        (cd "$src" && nice -n 10 cargo build --release --target-dir "$src/target" >&2)
         mkdir -p "$exp/bin"
-        cp "$src/target/release/lamarck" "$bin"
+        cp "$src/target/release/lamarck" "$bin.tmp"
+        rustc -V > "$bin.rustc"
+        mv "$bin.tmp" "$bin"
     fi
     echo "$bin"
 }
 
 for line in "${experiments[@]}"; do
     read -r set commit nice <<< "$line"
-    [ -f "docs/$set/report.csv" ] && continue
+    [ -f "docs/$set/finished.txt" ] && continue
     bin=$(binary "$commit")
     echo "== $set with $bin $(date -u +%T)"
     SET=$set BIN=$bin OUT=$exp/$set NICE=$nice THREADS=${THREADS:-2} LAST=4 scripts/replicate-tasks.sh

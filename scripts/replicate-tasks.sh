@@ -7,17 +7,20 @@
 # machine keeping its databases. Session 10 found /work/exp gone with the first 164
 # generations of experiment 7; with one database per task a lost machine loses at most the
 # running task, and the committed per-task values (the runs CSVs of every declared measure and
-# the run's own report.csv curve) are what `lamarck recompute` and the figures need. While the
-# databases exist, the end of this script merges them (`lamarck merge`, the same rows a single
-# `lamarck run` writes: ids are derived from natural keys) and hands over to
-# scripts/replicate.sh for the set's figures and tables.
+# the run's own report.csv curve) are what `lamarck recompute` and the figures need. When every
+# task has its values, the end of this script merges the task databases (`lamarck merge`, the
+# same rows a single `lamarck run` writes: ids are derived from natural keys) and hands over to
+# scripts/replicate.sh for the set's figures and tables, then writes ${DOCS}/finished.txt, the
+# mark that the set is drawn (scripts/background.sh skips a set that has it).
 #
 #   SET=replication4-crossover BIN=/work/exp/bin/lamarck-980df22 OUT=/work/exp/replication4-crossover \
 #     NICE=10 THREADS=1 LAST=4 scripts/replicate-tasks.sh
 #
 # Tasks run repetition by repetition (every condition of every file of repetition 0, then 1,
 # ...), so a partial set is balanced. A task whose values are already under tasks/ is skipped,
-# an unfinished task database is resumed. STOP_AFTER=n stops after n tasks.
+# an unfinished task database is resumed. STOP_AFTER=n stops after n tasks. A task whose values
+# are committed but whose database was lost with a machine is run again before the merge, and
+# its new values must equal the committed ones byte for byte (else exit 1, nothing merged).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 set_name=${SET:?SET names a folder of scenarios/}
@@ -32,14 +35,9 @@ plan=$(for f in scenarios/"$set_name"/*.toml; do
     "$bin" tasks "$f" | awk -v f="$f" '!/^#/ { print $4, f, $1 }'
 done | sort -k1,1n -k2,2 -k3,3n)
 
-done_now=0
-while read -r rep f task; do
-    name=$(basename "$f" .toml)
-    id=$(printf '%s-task%02d' "$name" "$task")
-    dir="$docs/tasks/$id"
-    [ -f "$dir/report.csv" ] && continue
-    db="$out/tasks/$id.db"
-    echo "== $id (repetition $rep) $(date -u +%T)"
+# Runs task $3 of file $2 into database $1 (resuming it) and writes its values to folder $4.
+task_values() {
+    local db=$1 f=$2 task=$3 dir=$4 tmp
     nice -n "${NICE:-0}" "$bin" run "$f" --db "$db" --task-index "$task" ${THREADS:+--threads "$THREADS"}
     tmp=$(mktemp -d)
     "$bin" compare --db "$db" --last "$last" --runs "$tmp/runs-fitness.csv" > /dev/null
@@ -51,6 +49,15 @@ while read -r rep f task; do
     cp "$tmp"/runs-*.csv "$dir/"
     cp "$tmp/report/report.csv" "$dir/report.csv"
     rm -rf "$tmp"
+}
+
+done_now=0
+while read -r rep f task; do
+    name=$(basename "$f" .toml)
+    id=$(printf '%s-task%02d' "$name" "$task")
+    [ -f "$docs/tasks/$id/report.csv" ] && continue
+    echo "== $id (repetition $rep) $(date -u +%T)"
+    task_values "$out/tasks/$id.db" "$f" "$task" "$docs/tasks/$id"
     done_now=$((done_now + 1))
     if [ -n "${STOP_AFTER:-}" ] && [ "$done_now" -ge "$STOP_AFTER" ]; then
         echo "== stopped after $done_now tasks"
@@ -58,17 +65,27 @@ while read -r rep f task; do
     fi
 done <<< "$plan"
 
-# Every task has its values; merge the databases that are here into one per file and draw
-# the set's report. A task database lost with an earlier machine has to be run again for the
-# figures (its values stand in tasks/).
-for f in scenarios/"$set_name"/*.toml; do
-    name=$(basename "$f" .toml)
-    n=$("$bin" tasks "$f" | grep -vc '^#')
-    have=$(ls "$out/tasks/$name"-task*.db 2> /dev/null | wc -l)
-    if [ "$have" -lt "$n" ]; then
-        echo "== $name: $have of $n task databases here; run the missing ones again (delete their tasks/ folder) for the figures"
+# Every task has its values. A task database lost with an earlier machine is made again for
+# the figures, and must give the values committed for it.
+while read -r rep f task; do
+    id=$(printf '%s-task%02d' "$(basename "$f" .toml)" "$task")
+    db="$out/tasks/$id.db"
+    [ -f "$db" ] && ! [ -f "$db.rerun" ] && continue
+    echo "== $id: its database is not here; running it again (repetition $rep) $(date -u +%T)"
+    touch "$db.rerun"
+    again=$(mktemp -d)
+    task_values "$db" "$f" "$task" "$again"
+    if ! diff -r "$again" "$docs/tasks/$id" > /dev/null; then
+        echo "== $id: the rerun's values differ from the committed ones in $docs/tasks/$id (kept in $again); not merging" >&2
         exit 1
     fi
+    rm -rf "$again" "$db.rerun"
+done <<< "$plan"
+
+# Merge the task databases into one per file and draw the set's report.
+for f in scenarios/"$set_name"/*.toml; do
+    name=$(basename "$f" .toml)
     [ -f "$out/$name.db" ] || "$bin" merge "$out/$name.db" "$out/tasks/$name"-task*.db
 done
 SET=$set_name BIN=$bin OUT=$out DOCS=$docs LAST=$last scripts/replicate.sh
+echo "drawn $(date -u +%F) by $bin from $(ls "$out"/tasks/*.db | wc -l) task databases" > "$docs/finished.txt"
