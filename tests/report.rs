@@ -498,32 +498,35 @@ fn the_replication_summary_table_recomputes_from_its_reported_u_and_n() {
 }
 
 /// The combined verdicts of docs/REPLICATION.md's "Summary of all rounds" (issue 26, item 6)
-/// are `lamarck recompute`'s: every row names its finding's key in backticks, and its verdict
-/// cells (over all independent samples, and over world 4's alone) must carry the declared
-/// label and the Z and p recomputed from docs/replication/tests.csv; every finding with an
-/// independent sample has a row.
+/// are `lamarck recompute`'s: every row names its findings' keys in backticks, and its verdict
+/// cells (over all independent samples, and over the world its header names) must carry the
+/// declared label and the Z and p recomputed from docs/replication/tests.csv; every p of its
+/// evidence must be a declared test's of those findings; every finding with an independent
+/// sample has a row.
 #[test]
 fn the_summary_of_all_rounds_is_the_recomputed_verdicts() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let tests = root.join("docs/replication/tests.csv");
     let out = stdout_ok(&["recompute", "--csv", "--tests", s(&tests)]);
-    let verdicts: Vec<Vec<&str>> = out
-        .lines()
-        .skip_while(|l| !l.starts_with("finding,world,"))
-        .skip(1)
-        .map(|l| l.split(',').collect())
-        .collect();
+    let (tests_csv, verdicts_csv) = out.split_once("\n\n").expect("tests, then verdicts");
+    let table = |csv: &'_ str| -> (Vec<String>, Vec<Vec<String>>) {
+        let mut lines = csv.lines();
+        let header = lines.next().unwrap().split(',').map(String::from).collect();
+        let rows = lines
+            .map(|l| l.split(',').map(String::from).collect())
+            .collect();
+        (header, rows)
+    };
+    let (theader, declared) = table(tests_csv);
+    let (vheader, verdicts) = table(verdicts_csv);
+    let col = |header: &[String], name: &str| header.iter().position(|h| h == name).unwrap();
+    let (tcol, vcol) = (|n: &str| col(&theader, n), |n: &str| col(&vheader, n));
     assert!(!verdicts.is_empty(), "recompute printed no verdicts");
-    let theader: Vec<&str> = out.lines().next().unwrap().split(',').collect();
-    let tcol = |name: &str| theader.iter().position(|h| *h == name).unwrap();
-    let declared: Vec<Vec<&str>> = out
-        .lines()
-        .skip(1)
-        .take_while(|l| !l.is_empty())
-        .map(|l| l.split(',').collect())
-        .collect();
     let rows = replication_table("### Summary of all rounds");
-    let rows = &rows[2..];
+    assert!(rows.len() > 2, "no table under the summary of all rounds");
+    // The world whose verdict the third column gives ("world 4 alone").
+    let world: String = rows[0][2].chars().filter(char::is_ascii_digit).collect();
+    assert!(!world.is_empty(), "{:?} names no world", rows[0][2]);
     let token = |cell: &str, after: &str| -> Option<String> {
         let i = cell.find(after)? + after.len();
         let t: String = cell[i..]
@@ -535,34 +538,25 @@ fn the_summary_of_all_rounds_is_the_recomputed_verdicts() {
     let check = |key: &str, cell: &str, world: &str| {
         // The prose writes a negative Z with the minus sign, U+2212.
         let cell = &cell.replace('\u{2212}', "-");
-        let row = verdicts.iter().find(|v| v[0] == key && v[1] == world);
-        let Some(v) = row else {
-            assert!(
-                cell.starts_with("untested"),
-                "{key}, world {world}: no sample, yet the cell reads {cell:?}"
-            );
+        let label = cell.trim_start_matches('*');
+        let row = verdicts
+            .iter()
+            .find(|v| v[vcol("finding")] == key && v[vcol("world")] == world);
+        let verdict = row.map_or("untested", |v| v[vcol("verdict")].as_str());
+        assert!(
+            label.starts_with(verdict),
+            "{key}, world {world}: the cell {cell:?} is not {verdict:?}"
+        );
+        let Some(v) = row.filter(|_| verdict != "untested") else {
             return;
         };
-        let label = cell.trim_start_matches('*');
-        if v[6] == "untested" {
-            assert!(
-                label.starts_with("untested"),
-                "{key}: {cell:?} is not untested"
-            );
-            return;
-        }
-        assert!(
-            label.starts_with(v[6]),
-            "{key}, world {world}: the cell {cell:?} is not {:?}",
-            v[6]
-        );
-        let z: f64 = v[4].parse().unwrap();
+        let z: f64 = v[vcol("stouffer_z")].parse().unwrap();
         assert_eq!(
             token(cell, "Z = ").as_deref(),
             Some(format!("{z:.2}").as_str()),
             "{key}, world {world}: Z in {cell:?}"
         );
-        let p: f64 = v[5].parse().unwrap();
+        let p: f64 = v[vcol("stouffer_p")].parse().unwrap();
         let printed = token(cell, "p = ").unwrap_or_default();
         assert!(
             lamarck::report::recompute::rounds_to(p, &printed),
@@ -570,20 +564,27 @@ fn the_summary_of_all_rounds_is_the_recomputed_verdicts() {
         );
     };
     let mut seen = Vec::new();
-    for r in rows {
-        let key = r[0]
-            .split('`')
-            .nth(1)
-            .unwrap_or_else(|| panic!("row {:?} names no finding key in backticks", r[0]));
-        check(key, &r[1], "all");
-        check(key, &r[2], "4");
-        seen.push(key.to_string());
+    for r in &rows[2..] {
+        let keys: Vec<&str> = r[0].split('`').skip(1).step_by(2).collect();
+        assert!(
+            !keys.is_empty(),
+            "row {:?} names no finding key in backticks",
+            r[0]
+        );
+        for key in &keys {
+            assert!(
+                declared.iter().any(|t| t[tcol("finding")] == *key),
+                "{key} is no finding of docs/replication/tests.csv"
+            );
+            check(key, &r[1], "all");
+            check(key, &r[2], &world);
+            seen.push(key.to_string());
+        }
         // Every p of the evidence is the two-sided p of a declared test of the row's findings
         // (its reported text, or its recomputation rounded to the digits printed).
-        let keys: Vec<&str> = r[0].split('`').skip(1).step_by(2).collect();
-        for number in p_values(&r[3]) {
+        for number in evidence_p_values(&r[3]) {
             let known = declared.iter().any(|t| {
-                keys.contains(&t[tcol("finding")])
+                keys.contains(&t[tcol("finding")].as_str())
                     && (t[tcol("reported_p")] == number
                         || t[tcol("p")]
                             .parse::<f64>()
@@ -591,17 +592,53 @@ fn the_summary_of_all_rounds_is_the_recomputed_verdicts() {
             });
             assert!(
                 known,
-                "{key}: the evidence's p = {number} is no declared test's of {keys:?}"
+                "{keys:?}: the evidence's p = {number} is no declared test's of these findings"
             );
         }
     }
-    for v in verdicts.iter().filter(|v| v[1] == "all") {
+    for v in verdicts.iter().filter(|v| v[vcol("world")] == "all") {
         assert!(
-            seen.iter().any(|k| k == v[0]),
+            seen.iter().any(|k| *k == v[vcol("finding")]),
             "finding {} has a verdict but no row in the summary of all rounds",
-            v[0]
+            v[vcol("finding")]
         );
     }
+}
+
+/// Every number an evidence cell gives as a p: after each "p = " the number, and the numbers
+/// of a list continuing it ("p = 0.15 (paper text), 1.0 (velocity 0.1), 1.0" gives three).
+fn evidence_p_values(cell: &str) -> Vec<String> {
+    let number = |s: &str| -> String {
+        s.chars()
+            .take_while(|c| c.is_ascii_digit() || matches!(c, '.' | 'e' | '-'))
+            .collect::<String>()
+            .trim_end_matches('.')
+            .to_string()
+    };
+    let mut out = Vec::new();
+    for (i, _) in cell.match_indices("p = ") {
+        let mut rest = &cell[i + 4..];
+        loop {
+            let n = number(rest);
+            if n.is_empty() {
+                break;
+            }
+            rest = &rest[n.len()..];
+            out.push(n);
+            // A parenthesis naming the sample, then ", " and the next number, if any.
+            if let Some(after) = rest.strip_prefix(" (") {
+                match after.find(')') {
+                    Some(k) => rest = &after[k + 1..],
+                    None => break,
+                }
+            }
+            match rest.strip_prefix(", ") {
+                Some(next) if next.starts_with(|c: char| c.is_ascii_digit()) => rest = next,
+                _ => break,
+            }
+        }
+    }
+    out
 }
 
 /// The cells of the first table (its header and separator rows included) after `heading` in
@@ -612,7 +649,12 @@ fn replication_table(heading: &str) -> Vec<Vec<String>> {
     let start = doc
         .find(heading)
         .unwrap_or_else(|| panic!("no {heading:?} in docs/REPLICATION.md"));
-    doc[start..]
+    // Only this section: a table further down belongs to another.
+    let section = &doc[start..];
+    let section = section[heading.len()..]
+        .find("\n### ")
+        .map_or(section, |end| &section[..heading.len() + end]);
+    section
         .lines()
         .skip_while(|l| !l.starts_with("| finding"))
         .take_while(|l| l.starts_with('|'))

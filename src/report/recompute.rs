@@ -141,9 +141,10 @@ pub struct Test {
     pub reported: (String, String),
     /// Where the summary table of docs/REPLICATION.md prints it (`ROW@COLUMN`), if it does.
     pub summary: String,
-    /// The world version that made it (empty: not given).
-    pub world: String,
-    /// Its scale, as the file describes it.
+    /// The world version that made it (`None` in a file of the header of before `world`).
+    pub world: Option<u32>,
+    /// Its scale, as the file describes it: carried to the CSV for the reader (the summary
+    /// of docs/REPLICATION.md prints it beside each sample); it enters no computation.
     pub scale: String,
 }
 
@@ -178,19 +179,22 @@ pub struct Verdict {
     pub unrecorded: Vec<String>,
     /// Stouffer's Z and one-sided p, when at least one sample is known.
     pub combined: Option<crate::stats::Stouffer>,
-    /// The same combination within each world version that has a recorded independent
-    /// sample, in ascending order of world: a later world may have fixed what an earlier
-    /// one got wrong (docs/WORLD.md), so a verdict is read beside its newest world's alone.
+    /// The same combination within each world version that has an independent sample, in
+    /// ascending order of world: a later world may have fixed what an earlier one got wrong
+    /// (docs/WORLD.md), so a verdict is read beside its newest world's alone.
     pub by_world: Vec<WorldVerdict>,
 }
 
 /// A finding's combination over the samples of one world version.
 #[derive(Clone, Debug, PartialEq)]
 pub struct WorldVerdict {
-    /// The world version, as the declared-tests file gives it.
-    pub world: String,
+    /// The world version.
+    pub world: u32,
     /// The samples combined.
     pub samples: Vec<String>,
+    /// Its independent samples left out because their U was not recorded (a world with no
+    /// other sample is untested).
+    pub unrecorded: Vec<String>,
     /// Stouffer's Z and one-sided p over them.
     pub combined: Option<crate::stats::Stouffer>,
 }
@@ -229,8 +233,15 @@ pub fn recompute_tests(path: &Path) -> Result<Recomputed, ReportError> {
     let text = read(path)?;
     let v1 = text.lines().next() == Some(TESTS_HEADER_V1);
     let header = if v1 { TESTS_HEADER_V1 } else { TESTS_HEADER };
-    let lines = body(path, &text, header, "a declared-tests CSV")?;
+    let lines = body(
+        path,
+        &text,
+        header,
+        "a declared-tests CSV (the 15-column header of before `world` and `scale` is read too)",
+    )?;
     let width = header.split(',').count();
+    // Rows of the earlier header lack `world` and `scale`: padded to the current width.
+    let full = TESTS_HEADER.split(',').count();
     let folder = path.parent().unwrap_or(Path::new("."));
     let mut runs_cache: BTreeMap<String, Vec<RunValue>> = BTreeMap::new();
     let mut tests = Vec::new();
@@ -246,7 +257,7 @@ pub fn recompute_tests(path: &Path) -> Result<Recomputed, ReportError> {
                 f.len()
             )));
         }
-        f.resize(17, "");
+        f.resize(full, "");
         let count = |k: usize, name: &str| -> Result<Option<usize>, ReportError> {
             match f[k] {
                 "" => Ok(None),
@@ -323,7 +334,17 @@ pub fn recompute_tests(path: &Path) -> Result<Recomputed, ReportError> {
             holm: None,
             reported: (f[12].to_string(), f[13].to_string()),
             summary: f[14].to_string(),
-            world: f[15].to_string(),
+            world: match (v1, f[15].parse::<u32>()) {
+                (true, _) => None,
+                (false, Ok(w)) if (1..=crate::world::WORLD_VERSION).contains(&w) => Some(w),
+                (false, _) => {
+                    return Err(at(format!(
+                        "world {:?} is not a world version: 1 to {}",
+                        f[15],
+                        crate::world::WORLD_VERSION
+                    )));
+                }
+            },
             scale: f[16].to_string(),
         });
     }
@@ -367,35 +388,43 @@ pub fn recompute_tests(path: &Path) -> Result<Recomputed, ReportError> {
             None => verdicts[at].unrecorded.push(t.sample.clone()),
         }
     }
+    // `mid_p` is only ever set with `n`, so each recorded sample gives its p and its weight.
     let combine = |used: &[&Test]| {
-        let p: Vec<f64> = used.iter().filter_map(|t| t.mid_p).collect();
-        let w: Vec<f64> = used
+        let (p, w): (Vec<f64>, Vec<f64>) = used
             .iter()
-            .filter_map(|t| t.n.map(|(a, b)| ((a + b) as f64).sqrt()))
-            .collect();
+            .filter_map(|t| Some((t.mid_p?, ((t.n?.0 + t.n?.1) as f64).sqrt())))
+            .unzip();
         stouffer(&p, &w)
     };
     for v in &mut verdicts {
-        let used: Vec<&Test> = tests
+        let independent: Vec<&Test> = tests
             .iter()
-            .filter(|t| t.independent && t.finding == v.finding && t.mid_p.is_some())
+            .filter(|t| t.independent && t.finding == v.finding)
             .collect();
-        v.combined = combine(&used);
-        let mut worlds: Vec<&str> = used
+        let recorded: Vec<&Test> = independent
             .iter()
-            .map(|t| t.world.as_str())
-            .filter(|w| !w.is_empty())
+            .copied()
+            .filter(|t| t.mid_p.is_some())
             .collect();
-        worlds.sort_by_key(|w| (w.len(), *w));
+        v.combined = combine(&recorded);
+        let mut worlds: Vec<u32> = independent.iter().filter_map(|t| t.world).collect();
+        worlds.sort_unstable();
         worlds.dedup();
         v.by_world = worlds
             .into_iter()
             .map(|world| {
-                let here: Vec<&Test> = used.iter().copied().filter(|t| t.world == world).collect();
+                let here: Vec<&Test> = independent
+                    .iter()
+                    .copied()
+                    .filter(|t| t.world == Some(world))
+                    .collect();
+                let (known, unknown): (Vec<&Test>, Vec<&Test>) =
+                    here.iter().partition(|t| t.mid_p.is_some());
                 WorldVerdict {
-                    world: world.to_string(),
-                    samples: here.iter().map(|t| t.sample.clone()).collect(),
-                    combined: combine(&here),
+                    world,
+                    samples: known.iter().map(|t| t.sample.clone()).collect(),
+                    unrecorded: unknown.iter().map(|t| t.sample.clone()).collect(),
+                    combined: combine(&known),
                 }
             })
             .collect();
@@ -441,7 +470,7 @@ pub fn tests_csv(r: &Recomputed) -> String {
             t.reported.0,
             t.reported.1,
             t.summary,
-            t.world,
+            t.world.map_or(String::new(), |w| w.to_string()),
             t.scale
         ));
     }
@@ -469,7 +498,13 @@ pub fn verdicts_csv(r: &Recomputed) -> String {
     for v in &r.verdicts {
         row(&v.finding, "all", &v.samples, &v.unrecorded, v.combined);
         for w in &v.by_world {
-            row(&v.finding, &w.world, &w.samples, &[], w.combined);
+            row(
+                &v.finding,
+                &w.world.to_string(),
+                &w.samples,
+                &w.unrecorded,
+                w.combined,
+            );
         }
     }
     s
@@ -518,30 +553,51 @@ impl std::fmt::Display for Recomputed {
             "combined (Stouffer, one-sided mid-p, weights sqrt(runs)):"
         )?;
         let z = |c: Option<crate::stats::Stouffer>| c.map_or("-".into(), |c| format!("{:.2}", c.z));
+        let over = |s: &[String]| {
+            if s.is_empty() {
+                "-".to_string()
+            } else {
+                s.join(", ")
+            }
+        };
+        let unrecorded = |u: &[String]| {
+            if u.is_empty() {
+                String::new()
+            } else {
+                format!(" (U not recorded: {})", u.join(", "))
+            }
+        };
         for v in &self.verdicts {
+            // The stored before-learning measure is best-of-8 against one trial for BO
+            // (docs/REPLICATION.md, "The fair analysis"): its label is not a finding's verdict.
+            let unequal = self.tests.iter().any(|t| {
+                t.finding == v.finding && t.measure == Measure::Before.as_str() && t.independent
+            });
             writeln!(
                 f,
-                "{:<22} Z = {:>6} p = {:>8} {:<15} over {}{}",
+                "{:<22} Z = {:>6} p = {:>8} {:<15} over {}{}{}",
                 v.finding,
                 z(v.combined),
                 p(v.combined.map(|c| c.p)),
                 verdict_label(v.combined),
-                v.samples.join(", "),
-                if v.unrecorded.is_empty() {
-                    String::new()
+                over(&v.samples),
+                unrecorded(&v.unrecorded),
+                if unequal {
+                    " [unequal by construction: descriptive]"
                 } else {
-                    format!(" (U not recorded: {})", v.unrecorded.join(", "))
+                    ""
                 }
             )?;
             for w in &v.by_world {
                 writeln!(
                     f,
-                    "{:>22} Z = {:>6} p = {:>8} {:<15} over {}",
+                    "{:>22} Z = {:>6} p = {:>8} {:<15} over {}{}",
                     format!("world {}", w.world),
                     z(w.combined),
                     p(w.combined.map(|c| c.p)),
                     verdict_label(w.combined),
-                    w.samples.join(", ")
+                    over(&w.samples),
+                    unrecorded(&w.unrecorded)
                 )?;
             }
         }
@@ -618,22 +674,27 @@ mod tests {
         assert_eq!(v.combined, Some(want));
         assert!((mid(25.0) - 1.0 / 504.0).abs() < 1e-15);
         assert_eq!(verdict_label(v.combined), "reproduced");
-        // Per world: each recorded independent sample alone here (world 2 has only the
-        // unrecorded one, world 4's "copy" is not independent).
-        let worlds: Vec<(&str, &[String])> = v
+        fn names(s: &[String]) -> Vec<&str> {
+            s.iter().map(String::as_str).collect()
+        }
+        // Per world: each recorded independent sample alone here; world 2 has only the
+        // unrecorded one, so it is untested; world 4's "copy" is not independent.
+        let worlds: Vec<(u32, Vec<&str>, Vec<&str>)> = v
             .by_world
             .iter()
-            .map(|w| (w.world.as_str(), w.samples.as_slice()))
+            .map(|w| (w.world, names(&w.samples), names(&w.unrecorded)))
             .collect();
         assert_eq!(
             worlds,
             [
-                ("3", &["one".to_string()][..]),
-                ("4", &["two".to_string()][..])
+                (2, vec![], vec!["old"]),
+                (3, vec!["one"], vec![]),
+                (4, vec!["two"], vec![])
             ]
         );
+        assert_eq!(verdict_label(v.by_world[0].combined), "untested");
         let alone = stouffer(&[mid(21.0)], &[10f64.sqrt()]).unwrap();
-        assert_eq!(v.by_world[1].combined, Some(alone));
+        assert_eq!(v.by_world[2].combined, Some(alone));
         assert_eq!(r.tests[1].scale, "5 runs");
         assert!(verdicts_csv(&r).contains("\nf,4,two,,"));
         // A wrong reported value is caught (here in a file of the header of before `world`
@@ -660,5 +721,20 @@ mod tests {
         .unwrap();
         let e = recompute_tests(&path).unwrap_err().to_string();
         assert!(e.contains("15 fields where the header has 17"), "{e}");
+        for bad in ["w4", "", "0", "99"] {
+            std::fs::write(
+                &path,
+                format!("{TESTS_HEADER}\nf,one,,yes,fitness,env,h,l,,5,5,25,,,,{bad},\n"),
+            )
+            .unwrap();
+            let e = recompute_tests(&path).unwrap_err().to_string();
+            assert!(
+                e.contains("tests.csv:2") && e.contains("world") && e.contains("1 to"),
+                "{e}"
+            );
+        }
+        std::fs::write(&path, "finding,sample\n").unwrap();
+        let e = recompute_tests(&path).unwrap_err().to_string();
+        assert!(e.contains("15-column header"), "{e}");
     }
 }
