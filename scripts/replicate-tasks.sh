@@ -82,10 +82,14 @@ while read -r rep f task; do
     rm -rf "$again" "$db.rerun"
 done <<< "$plan"
 
-# Merge the task databases into one per file and draw the set's report.
+# Merge the task databases into one per file and draw the set's report. Into a scratch file
+# first, so that a merge cut short leaves no half-merged database that would pass for done.
 for f in scenarios/"$set_name"/*.toml; do
     name=$(basename "$f" .toml)
-    [ -f "$out/$name.db" ] || "$bin" merge "$out/$name.db" "$out/tasks/$name"-task*.db
+    [ -f "$out/$name.db" ] && continue
+    rm -f "$out/$name.db.partial"
+    "$bin" merge "$out/$name.db.partial" "$out/tasks/$name"-task*.db
+    mv "$out/$name.db.partial" "$out/$name.db"
 done
 SET=$set_name BIN=$bin OUT=$out DOCS=$docs LAST=$last scripts/replicate.sh
 echo "drawn $(date -u +%F) by $bin from $(ls "$out"/tasks/*.db | wc -l) task databases" > "$docs/finished.txt"
