@@ -168,35 +168,47 @@ impl Test {
     }
 }
 
+/// Stouffer's combination over some of a finding's independent samples.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Combination {
+    /// The samples combined.
+    pub samples: Vec<String>,
+    /// Samples left out because their U was not recorded (with no other sample, untested).
+    pub unrecorded: Vec<String>,
+    /// Stouffer's Z and one-sided p, when at least one sample is known.
+    pub combined: Option<crate::stats::Stouffer>,
+}
+
+impl Combination {
+    /// The combination of `tests`: each recorded one enters with its mid-p and the weight
+    /// √(n_higher + n_lower); `mid_p` is only ever set with `n`, so the two pair up.
+    fn of(tests: &[&Test]) -> Combination {
+        let (known, unknown): (Vec<&Test>, Vec<&Test>) =
+            tests.iter().partition(|t| t.mid_p.is_some());
+        let (p, w): (Vec<f64>, Vec<f64>) = known
+            .iter()
+            .filter_map(|t| Some((t.mid_p?, ((t.n?.0 + t.n?.1) as f64).sqrt())))
+            .unzip();
+        let names = |ts: &[&Test]| ts.iter().map(|t| t.sample.clone()).collect();
+        Combination {
+            samples: names(&known),
+            unrecorded: names(&unknown),
+            combined: stouffer(&p, &w),
+        }
+    }
+}
+
 /// One finding's combined verdict.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Verdict {
     /// The finding.
     pub finding: String,
-    /// The samples combined.
-    pub samples: Vec<String>,
-    /// Independent samples left out because their U was not recorded.
-    pub unrecorded: Vec<String>,
-    /// Stouffer's Z and one-sided p, when at least one sample is known.
-    pub combined: Option<crate::stats::Stouffer>,
-    /// The same combination within each world version that has an independent sample, in
-    /// ascending order of world: a later world may have fixed what an earlier one got wrong
+    /// Over all its independent samples.
+    pub all: Combination,
+    /// The same within each world version that has an independent sample, in ascending
+    /// order of world: a later world may have fixed what an earlier one got wrong
     /// (docs/WORLD.md), so a verdict is read beside its newest world's alone.
-    pub by_world: Vec<WorldVerdict>,
-}
-
-/// A finding's combination over the samples of one world version.
-#[derive(Clone, Debug, PartialEq)]
-pub struct WorldVerdict {
-    /// The world version.
-    pub world: u32,
-    /// The samples combined.
-    pub samples: Vec<String>,
-    /// Its independent samples left out because their U was not recorded (a world with no
-    /// other sample is untested).
-    pub unrecorded: Vec<String>,
-    /// Stouffer's Z and one-sided p over them.
-    pub combined: Option<crate::stats::Stouffer>,
+    pub by_world: Vec<(u32, Combination)>,
 }
 
 /// The declared reading of a combination (docs/REPLICATION.md, "The fair analysis"):
@@ -368,67 +380,40 @@ pub fn recompute_tests(path: &Path) -> Result<Recomputed, ReportError> {
             }
         }
     }
-    let mut verdicts: Vec<Verdict> = Vec::new();
+    let mut findings: Vec<&str> = Vec::new();
     for t in tests.iter().filter(|t| t.independent) {
-        let at = match verdicts.iter().position(|v| v.finding == t.finding) {
-            Some(k) => k,
-            None => {
-                verdicts.push(Verdict {
-                    finding: t.finding.clone(),
-                    samples: Vec::new(),
-                    unrecorded: Vec::new(),
-                    combined: None,
-                    by_world: Vec::new(),
-                });
-                verdicts.len() - 1
-            }
-        };
-        match t.mid_p {
-            Some(_) => verdicts[at].samples.push(t.sample.clone()),
-            None => verdicts[at].unrecorded.push(t.sample.clone()),
+        if !findings.contains(&t.finding.as_str()) {
+            findings.push(&t.finding);
         }
     }
-    // `mid_p` is only ever set with `n`, so each recorded sample gives its p and its weight.
-    let combine = |used: &[&Test]| {
-        let (p, w): (Vec<f64>, Vec<f64>) = used
-            .iter()
-            .filter_map(|t| Some((t.mid_p?, ((t.n?.0 + t.n?.1) as f64).sqrt())))
-            .unzip();
-        stouffer(&p, &w)
-    };
-    for v in &mut verdicts {
-        let independent: Vec<&Test> = tests
-            .iter()
-            .filter(|t| t.independent && t.finding == v.finding)
-            .collect();
-        let recorded: Vec<&Test> = independent
-            .iter()
-            .copied()
-            .filter(|t| t.mid_p.is_some())
-            .collect();
-        v.combined = combine(&recorded);
-        let mut worlds: Vec<u32> = independent.iter().filter_map(|t| t.world).collect();
-        worlds.sort_unstable();
-        worlds.dedup();
-        v.by_world = worlds
-            .into_iter()
-            .map(|world| {
-                let here: Vec<&Test> = independent
-                    .iter()
-                    .copied()
-                    .filter(|t| t.world == Some(world))
-                    .collect();
-                let (known, unknown): (Vec<&Test>, Vec<&Test>) =
-                    here.iter().partition(|t| t.mid_p.is_some());
-                WorldVerdict {
-                    world,
-                    samples: known.iter().map(|t| t.sample.clone()).collect(),
-                    unrecorded: unknown.iter().map(|t| t.sample.clone()).collect(),
-                    combined: combine(&known),
-                }
-            })
-            .collect();
-    }
+    let verdicts = findings
+        .into_iter()
+        .map(|finding| {
+            let independent: Vec<&Test> = tests
+                .iter()
+                .filter(|t| t.independent && t.finding == finding)
+                .collect();
+            let mut worlds: Vec<u32> = independent.iter().filter_map(|t| t.world).collect();
+            worlds.sort_unstable();
+            worlds.dedup();
+            let by_world = worlds
+                .into_iter()
+                .map(|world| {
+                    let here: Vec<&Test> = independent
+                        .iter()
+                        .copied()
+                        .filter(|t| t.world == Some(world))
+                        .collect();
+                    (world, Combination::of(&here))
+                })
+                .collect();
+            Verdict {
+                finding: finding.to_string(),
+                all: Combination::of(&independent),
+                by_world,
+            }
+        })
+        .collect();
     Ok(Recomputed { tests, verdicts })
 }
 
@@ -481,30 +466,21 @@ pub fn tests_csv(r: &Recomputed) -> String {
 /// then one per world version.
 pub fn verdicts_csv(r: &Recomputed) -> String {
     let mut s = String::from("finding,world,samples,unrecorded,stouffer_z,stouffer_p,verdict\n");
-    let mut row = |finding: &str,
-                   world: &str,
-                   samples: &[String],
-                   unrecorded: &[String],
-                   c: Option<crate::stats::Stouffer>| {
+    let mut row = |finding: &str, world: &str, c: &Combination| {
+        let stouffer = c.combined;
         s.push_str(&format!(
             "{finding},{world},{},{},{},{},{}\n",
-            samples.join(";"),
-            unrecorded.join(";"),
-            c.map_or(String::new(), |c| super::csv_num(c.z)),
-            c.map_or(String::new(), |c| super::csv_num(c.p)),
-            verdict_label(c),
+            c.samples.join(";"),
+            c.unrecorded.join(";"),
+            stouffer.map_or(String::new(), |c| super::csv_num(c.z)),
+            stouffer.map_or(String::new(), |c| super::csv_num(c.p)),
+            verdict_label(stouffer),
         ));
     };
     for v in &r.verdicts {
-        row(&v.finding, "all", &v.samples, &v.unrecorded, v.combined);
-        for w in &v.by_world {
-            row(
-                &v.finding,
-                &w.world.to_string(),
-                &w.samples,
-                &w.unrecorded,
-                w.combined,
-            );
+        row(&v.finding, "all", &v.all);
+        for (world, c) in &v.by_world {
+            row(&v.finding, &world.to_string(), c);
         }
     }
     s
@@ -552,20 +528,26 @@ impl std::fmt::Display for Recomputed {
             f,
             "combined (Stouffer, one-sided mid-p, weights sqrt(runs)):"
         )?;
-        let z = |c: Option<crate::stats::Stouffer>| c.map_or("-".into(), |c| format!("{:.2}", c.z));
-        let over = |s: &[String]| {
-            if s.is_empty() {
-                "-".to_string()
-            } else {
-                s.join(", ")
-            }
-        };
-        let unrecorded = |u: &[String]| {
-            if u.is_empty() {
-                String::new()
-            } else {
-                format!(" (U not recorded: {})", u.join(", "))
-            }
+        // One combination's line, after `head` (the finding, or the world indented under it).
+        let line = |f: &mut std::fmt::Formatter<'_>, head: &str, c: &Combination, note: &str| {
+            let stouffer = c.combined;
+            writeln!(
+                f,
+                "{head} Z = {:>6} p = {:>8} {:<15} over {}{}{note}",
+                stouffer.map_or("-".into(), |c| format!("{:.2}", c.z)),
+                p(stouffer.map(|c| c.p)),
+                verdict_label(stouffer),
+                if c.samples.is_empty() {
+                    "-".to_string()
+                } else {
+                    c.samples.join(", ")
+                },
+                if c.unrecorded.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (U not recorded: {})", c.unrecorded.join(", "))
+                }
+            )
         };
         for v in &self.verdicts {
             // The stored before-learning measure is best-of-8 against one trial for BO
@@ -573,32 +555,14 @@ impl std::fmt::Display for Recomputed {
             let unequal = self.tests.iter().any(|t| {
                 t.finding == v.finding && t.measure == Measure::Before.as_str() && t.independent
             });
-            writeln!(
-                f,
-                "{:<22} Z = {:>6} p = {:>8} {:<15} over {}{}{}",
-                v.finding,
-                z(v.combined),
-                p(v.combined.map(|c| c.p)),
-                verdict_label(v.combined),
-                over(&v.samples),
-                unrecorded(&v.unrecorded),
-                if unequal {
-                    " [unequal by construction: descriptive]"
-                } else {
-                    ""
-                }
-            )?;
-            for w in &v.by_world {
-                writeln!(
-                    f,
-                    "{:>22} Z = {:>6} p = {:>8} {:<15} over {}{}",
-                    format!("world {}", w.world),
-                    z(w.combined),
-                    p(w.combined.map(|c| c.p)),
-                    verdict_label(w.combined),
-                    over(&w.samples),
-                    unrecorded(&w.unrecorded)
-                )?;
+            let note = if unequal {
+                " [unequal by construction: descriptive]"
+            } else {
+                ""
+            };
+            line(f, &format!("{:<22}", v.finding), &v.all, note)?;
+            for (world, c) in &v.by_world {
+                line(f, &format!("{:>22}", format!("world {world}")), c, "")?;
             }
         }
         Ok(())
@@ -666,14 +630,14 @@ mod tests {
         assert_eq!(r.tests[0].holm, Some(2.0 * 2.0 / 252.0));
         assert_eq!(r.tests[2].test, None);
         let v = &r.verdicts[0];
-        assert_eq!(v.samples, vec!["one", "two"]);
-        assert_eq!(v.unrecorded, vec!["old"]);
+        assert_eq!(v.all.samples, vec!["one", "two"]);
+        assert_eq!(v.all.unrecorded, vec!["old"]);
         // Stouffer over the two recorded samples' mid-p (U = 25: 1/504), weights √10 each.
         let mid = |u: f64| u_test_p(u, 5, 5, Alternative::GreaterMidP).unwrap().p;
         let want = stouffer(&[mid(25.0), mid(21.0)], &[10f64.sqrt(), 10f64.sqrt()]).unwrap();
-        assert_eq!(v.combined, Some(want));
+        assert_eq!(v.all.combined, Some(want));
         assert!((mid(25.0) - 1.0 / 504.0).abs() < 1e-15);
-        assert_eq!(verdict_label(v.combined), "reproduced");
+        assert_eq!(verdict_label(v.all.combined), "reproduced");
         fn names(s: &[String]) -> Vec<&str> {
             s.iter().map(String::as_str).collect()
         }
@@ -682,7 +646,7 @@ mod tests {
         let worlds: Vec<(u32, Vec<&str>, Vec<&str>)> = v
             .by_world
             .iter()
-            .map(|w| (w.world, names(&w.samples), names(&w.unrecorded)))
+            .map(|(w, c)| (*w, names(&c.samples), names(&c.unrecorded)))
             .collect();
         assert_eq!(
             worlds,
@@ -692,9 +656,9 @@ mod tests {
                 (4, vec!["two"], vec![])
             ]
         );
-        assert_eq!(verdict_label(v.by_world[0].combined), "untested");
+        assert_eq!(verdict_label(v.by_world[0].1.combined), "untested");
         let alone = stouffer(&[mid(21.0)], &[10f64.sqrt()]).unwrap();
-        assert_eq!(v.by_world[2].combined, Some(alone));
+        assert_eq!(v.by_world[2].1.combined, Some(alone));
         assert_eq!(r.tests[1].scale, "5 runs");
         assert!(verdicts_csv(&r).contains("\nf,4,two,,"));
         // A wrong reported value is caught (here in a file of the header of before `world`
