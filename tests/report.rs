@@ -529,11 +529,7 @@ fn the_summary_of_all_rounds_is_the_recomputed_verdicts() {
     assert!(!world.is_empty(), "{:?} names no world", rows[0][2]);
     let token = |cell: &str, after: &str| -> Option<String> {
         let i = cell.find(after)? + after.len();
-        let t: String = cell[i..]
-            .chars()
-            .take_while(|c| c.is_ascii_digit() || matches!(c, '.' | 'e' | '-'))
-            .collect();
-        Some(t.trim_end_matches('.').to_string())
+        Some(leading_number(&cell[i..]).to_string())
     };
     let check = |key: &str, cell: &str, world: &str| {
         // The prose writes a negative Z with the minus sign, U+2212.
@@ -608,18 +604,11 @@ fn the_summary_of_all_rounds_is_the_recomputed_verdicts() {
 /// Every number an evidence cell gives as a p: after each "p = " the number, and the numbers
 /// of a list continuing it ("p = 0.15 (paper text), 1.0 (velocity 0.1), 1.0" gives three).
 fn evidence_p_values(cell: &str) -> Vec<String> {
-    let number = |s: &str| -> String {
-        s.chars()
-            .take_while(|c| c.is_ascii_digit() || matches!(c, '.' | 'e' | '-'))
-            .collect::<String>()
-            .trim_end_matches('.')
-            .to_string()
-    };
     let mut out = Vec::new();
     for (i, _) in cell.match_indices("p = ") {
         let mut rest = &cell[i + 4..];
         loop {
-            let n = number(rest);
+            let n = leading_number(rest).to_string();
             if n.is_empty() {
                 break;
             }
@@ -671,11 +660,7 @@ fn replication_table(heading: &str) -> Vec<Vec<String>> {
 fn p_values(cell: &str) -> Vec<String> {
     let mut out = Vec::new();
     for (i, _) in cell.match_indices("p = ") {
-        let token: String = cell[i + 4..]
-            .chars()
-            .take_while(|c| c.is_ascii_digit() || matches!(c, '.' | 'e' | '-'))
-            .collect();
-        let token = token.trim_end_matches('.');
+        let token = leading_number(&cell[i + 4..]);
         let mut start = 0;
         let bytes = token.as_bytes();
         for k in 1..bytes.len() {
@@ -687,4 +672,13 @@ fn p_values(cell: &str) -> Vec<String> {
         out.push(token[start..].to_string());
     }
     out
+}
+
+/// The number (or range `a-b`) `s` starts with, as printed: digits, points, exponents and
+/// minus signs, without the full stop of a sentence that ends on it.
+fn leading_number(s: &str) -> &str {
+    let end = s
+        .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | 'e' | '-')))
+        .unwrap_or(s.len());
+    s[..end].trim_end_matches('.')
 }
