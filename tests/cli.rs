@@ -316,6 +316,13 @@ fn calibrate_prints_best_so_far_and_the_rl_gain_per_body() {
         2,
         &["ga is not bo or rl"],
     );
+    // Each of its seeds draws its own profile and genome, so a single --seed, which it once
+    // accepted and ignored, is refused and points to --seeds.
+    expect(
+        &["calibrate", "--terrain", "rugged", "--seed", "3"],
+        2,
+        &["unexpected argument '--seed'", "--seeds"],
+    );
 }
 
 #[test]

@@ -31,6 +31,24 @@ fn toml_files(dir: &Path) -> Vec<PathBuf> {
     out
 }
 
+/// The README's scenario example is a valid scenario, and the values it shows for each section
+/// are the defaults (its text says "every default of the study is a field with that default"),
+/// so a default changed in code without the README, or a field renamed, fails here.
+#[test]
+fn the_readme_scenario_example_parses_and_shows_the_defaults() {
+    let readme =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let section = &readme[readme.find("## Scenarios").expect("a Scenarios section")..];
+    let start = section.find("```toml\n").expect("a toml block") + "```toml\n".len();
+    let block = &section[start..start + section[start..].find("```").unwrap()];
+    let s = Scenario::parse(block, "README.md").unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.evolution, Default::default());
+    assert_eq!(s.episode, Default::default());
+    assert_eq!(s.bo, Default::default());
+    assert_eq!(s.ddpg, Default::default());
+    assert_eq!(s.conditions.len(), 1);
+}
+
 #[test]
 fn every_scenario_file_validates_through_the_library_and_lamarck_check() {
     let files = toml_files(&scenarios_dir());

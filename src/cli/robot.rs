@@ -40,19 +40,21 @@ pub struct RobotArgs {
     /// (0 empty, 1 rigid, 2 soft, 3 horizontal actuator, 4 vertical actuator).
     #[arg(long)]
     body: String,
+    /// Seed of the rugged profile and any random genome (and, for `learn`, of the learning).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
     #[command(flatten)]
     world: WorldArgs,
 }
 
-/// The world a robot runs in, shared by `evaluate`, `learn` and `calibrate`.
+/// The world a robot runs in, shared by `evaluate`, `learn` and `calibrate`. The seed is not
+/// here: `evaluate` and `learn` take one `--seed`, `calibrate` runs seeds 1..=N, each drawing
+/// its own rugged profile (a `--seed` it would ignore is not offered).
 #[derive(clap::Args)]
 pub struct WorldArgs {
-    /// Ground: flat, or a rugged profile drawn from --seed.
+    /// Ground: flat, or a rugged profile drawn from the seed.
     #[arg(long, value_enum, default_value = "flat")]
     terrain: TerrainArg,
-    /// Seed of the rugged profile and any random genome.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
     /// Goal direction.
     #[arg(long, value_enum, default_value = "right")]
     goal: GoalArg,
@@ -184,7 +186,7 @@ impl Setting {
 impl RobotArgs {
     /// Resolves the flags (and the scenario, if given) into the robot's [`Setting`].
     pub fn setting(&self) -> anyhow::Result<Setting> {
-        self.world.setting_for(&self.body, self.world.seed)
+        self.world.setting_for(&self.body, self.seed)
     }
 }
 
@@ -311,7 +313,7 @@ pub fn evaluate(a: EvaluateArgs) -> anyhow::Result<ExitCode> {
     let p = lamarck::brain::param_count(life.spec.inputs());
     let genome: Vec<f64> = match a.genome {
         Some(path) => read_genome(&path, life.spec.inputs())?,
-        None if a.random_genome => random_genome(a.robot.world.seed, p),
+        None if a.random_genome => random_genome(a.robot.seed, p),
         None => {
             return Err(usage(format!(
                 "give a genome: --genome FILE (a JSON array of {p} numbers in [-1, 1]) or --random-genome"
@@ -349,12 +351,12 @@ pub fn learn(a: LearnArgs) -> anyhow::Result<ExitCode> {
     let start = Seed {
         genome: match &a.genome {
             Some(path) => read_genome(path, life.spec.inputs())?,
-            None => random_genome(a.robot.world.seed, p),
+            None => random_genome(a.robot.seed, p),
         },
         kind: TrialKind::Initial,
         source: None,
     };
-    let learn_seed = seed::derive(a.robot.world.seed, 0, 0, seed::Purpose::Learning);
+    let learn_seed = seed::derive(a.robot.seed, 0, 0, seed::Purpose::Learning);
     let mut l = learn::driver::build(&spec, life, vec![start], learn_seed)?;
     let t0 = Instant::now();
     while let Some(trial) = learn::driver::step(&mut *l, life, None) {
