@@ -15,10 +15,13 @@ pyo3::create_exception!(
      The message starts with the database's path."
 );
 
-/// A store error: a missing file is `FileNotFoundError`, anything else `DatabaseError`.
+/// A store error: a missing file is `FileNotFoundError`, a row asked for that is not stored
+/// (`db.ancestry` of an unknown robot) `ValueError`, as every other lookup of a missing
+/// robot, trial or generation is, anything else `DatabaseError`.
 pub fn store(e: StoreError) -> PyErr {
     match e {
         StoreError::Missing { .. } => PyFileNotFoundError::new_err(e.to_string()),
+        StoreError::NotFound { .. } => PyValueError::new_err(e.to_string()),
         e => DatabaseError::new_err(e.to_string()),
     }
 }

@@ -161,7 +161,7 @@ def test_database_queries_say_what_is_wrong(tiny_db):
             db.genome(robot_id=12345)
         with pytest.raises(ValueError, match="exactly one of robot_id"):
             db.genome()
-        with pytest.raises(lamarck.DatabaseError, match="robot 999999 does not exist"):
+        with pytest.raises(ValueError, match="robot 999999 does not exist"):
             db.ancestry(999999)
         with pytest.raises(ValueError, match="no robot with id 12345"):
             db.replay(12345)
