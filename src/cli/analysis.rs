@@ -73,6 +73,10 @@ pub struct RecomputeArgs {
     /// combined verdict per finding, each checked against the reported value it carries.
     #[arg(long)]
     tests: Option<PathBuf>,
+    /// With --tests: also combine, per finding, these samples alone (comma-separated sample
+    /// names of the file, e.g. one reading's samples across experiments).
+    #[arg(long, requires = "tests", value_delimiter = ',')]
+    samples: Vec<String>,
     /// Print CSV (full precision) instead of the aligned table.
     #[arg(long)]
     csv: bool,
@@ -258,7 +262,10 @@ pub fn recompute(a: RecomputeArgs) -> anyhow::Result<ExitCode> {
         }
     }
     if let Some(tests) = &a.tests {
-        let r = re::recompute_tests(tests)?;
+        let mut r = re::recompute_tests(tests)?;
+        if !a.samples.is_empty() {
+            r.name_samples(&a.samples)?;
+        }
         match a.csv {
             true => print(format!("{}\n{}", re::tests_csv(&r), re::verdicts_csv(&r)))?,
             false => print(r.to_string())?,

@@ -209,6 +209,10 @@ pub struct Verdict {
     /// order of world: a later world may have fixed what an earlier one got wrong
     /// (docs/WORLD.md), so a verdict is read beside its newest world's alone.
     pub by_world: Vec<(u32, Combination)>,
+    /// Over the samples named with [`Recomputed::name_samples`] alone (`None` until then, or
+    /// when none of them is this finding's): a declared subset, such as one reading's samples
+    /// across experiments, read beside the others.
+    pub named: Option<Combination>,
 }
 
 /// The declared reading of a combination (docs/REPLICATION.md, "The fair analysis"):
@@ -236,6 +240,31 @@ impl Recomputed {
     /// Every reported number that does not match.
     pub fn mismatches(&self) -> Vec<String> {
         self.tests.iter().flat_map(Test::mismatches).collect()
+    }
+
+    /// Adds to every finding that has an independent sample among `samples` the combination
+    /// over those alone ([`Verdict::named`]). A name that is no sample of the file is an error
+    /// that lists the file's samples; a named sample that is not independent enters no
+    /// combination, as everywhere else.
+    pub fn name_samples(&mut self, samples: &[String]) -> Result<(), ReportError> {
+        let mut known: Vec<&str> = self.tests.iter().map(|t| t.sample.as_str()).collect();
+        known.sort_unstable();
+        known.dedup();
+        if let Some(bad) = samples.iter().find(|s| !known.contains(&s.as_str())) {
+            return Err(ReportError::Usage(format!(
+                "--samples: {bad:?} is no sample of the declared tests; they are {}",
+                known.join(", ")
+            )));
+        }
+        for v in &mut self.verdicts {
+            let here: Vec<&Test> = self
+                .tests
+                .iter()
+                .filter(|t| t.independent && t.finding == v.finding && samples.contains(&t.sample))
+                .collect();
+            v.named = (!here.is_empty()).then(|| Combination::of(&here));
+        }
+        Ok(())
     }
 }
 
@@ -411,6 +440,7 @@ pub fn recompute_tests(path: &Path) -> Result<Recomputed, ReportError> {
                 finding: finding.to_string(),
                 all: Combination::of(&independent),
                 by_world,
+                named: None,
             }
         })
         .collect();
@@ -463,7 +493,8 @@ pub fn tests_csv(r: &Recomputed) -> String {
 }
 
 /// The per-finding verdicts as CSV: one row over all independent samples (`world` = `all`),
-/// then one per world version.
+/// then one per world version, then (after [`Recomputed::name_samples`]) one over the named
+/// samples (`world` = `named`).
 pub fn verdicts_csv(r: &Recomputed) -> String {
     let mut s = String::from("finding,world,samples,unrecorded,stouffer_z,stouffer_p,verdict\n");
     let mut row = |finding: &str, world: &str, c: &Combination| {
@@ -481,6 +512,9 @@ pub fn verdicts_csv(r: &Recomputed) -> String {
         row(&v.finding, "all", &v.all);
         for (world, c) in &v.by_world {
             row(&v.finding, &world.to_string(), c);
+        }
+        if let Some(c) = &v.named {
+            row(&v.finding, "named", c);
         }
     }
     s
@@ -563,6 +597,9 @@ impl std::fmt::Display for Recomputed {
             line(f, &format!("{:<22}", v.finding), &v.all, note)?;
             for (world, c) in &v.by_world {
                 line(f, &format!("{:>22}", format!("world {world}")), c, "")?;
+            }
+            if let Some(c) = &v.named {
+                line(f, &format!("{:>22}", "named samples"), c, "")?;
             }
         }
         Ok(())
@@ -661,6 +698,25 @@ mod tests {
         assert_eq!(v.by_world[2].1.combined, Some(alone));
         assert_eq!(r.tests[1].scale, "5 runs");
         assert!(verdicts_csv(&r).contains("\nf,4,two,,"));
+        // Named samples: their own combination beside the others; "copy" (not independent)
+        // enters none, and a name the file does not have is refused with the file's names.
+        let mut r = r;
+        assert_eq!(r.verdicts[0].named, None);
+        r.name_samples(&["two".into(), "old".into(), "copy".into()])
+            .unwrap();
+        let named = r.verdicts[0].named.as_ref().unwrap();
+        assert_eq!(
+            (names(&named.samples), names(&named.unrecorded)),
+            (vec!["two"], vec!["old"])
+        );
+        assert_eq!(named.combined, Some(alone));
+        assert!(verdicts_csv(&r).contains("\nf,named,two,old,"));
+        assert!(r.to_string().contains("named samples"));
+        let e = r.name_samples(&["three".into()]).unwrap_err().to_string();
+        assert!(
+            e.contains("\"three\"") && e.contains("copy, old, one, two"),
+            "{e}"
+        );
         // A wrong reported value is caught (here in a file of the header of before `world`
         // and `scale`, which is still read).
         std::fs::write(
