@@ -1,6 +1,7 @@
 //! `lamarck audit`: on a run without blow-ups it re-simulates every audited robot's best trial
 //! to its stored fitness and recomputes `compare`'s statistic exactly; a diverging trial is
-//! found, a world-2 explosion is told apart from a mismatch, and bad input is named.
+//! found (a diverging trial stored with a fitness its re-simulation does not give is a
+//! mismatch in its own world, and the divergence when tolerated), and bad input is named.
 
 use lamarck::body::Body;
 use lamarck::episode::EpisodeSpec;
@@ -138,7 +139,20 @@ fn a_diverging_trial_is_found_and_a_wrong_stored_fitness_is_a_mismatch() {
     // Tolerated (as an older world's trial was), the divergence is what the audit reports.
     let a = audit_trial(&t, false).unwrap();
     assert!(a.diverged, "{a:?}");
-    assert!(a.steps > 50 && a.steps < a.planned, "{a:?}");
+    // tests/common/mod.rs: this genome passes the limit at its 264th step, the last the
+    // audit counts; the replayed fitness is the episode's own, scored at the state before
+    // that step (world_validity).
+    assert_eq!((a.steps, a.planned), (264, 500), "{a:?}");
+    let mut brain =
+        lamarck::brain::Brain::decode(&common::blowup_genome(), t.life.spec.inputs()).unwrap();
+    let episode = lamarck::episode::run(
+        &t.life.body,
+        &t.life.terrain,
+        &t.life.spec,
+        &mut brain,
+        None,
+    );
+    assert_eq!(a.replayed, episode, "{a:?}");
     assert!(a.replayed.abs() < 10.0, "scored at the state before: {a:?}");
     assert!(a.peak_speed <= 30.0, "no diverged state is observed: {a:?}");
     t.robot.trials[i].trial.fitness = a.replayed;

@@ -329,6 +329,13 @@ fn at_the_paper_learning_rate_the_walker_learns_within_a_lifetime_and_at_rate_0_
         Err(summary) => panic!("no learning at lr 1e-4: {summary}"),
     }
     let control = calibrated_gains(0.0);
+    // At rate 0 Adam moves nothing, so every late start actor is the start actor and plays
+    // its episode to the same fitness: the gain is 0 up to the rounding of the window's mean
+    // (measured: at most 2.2e-16).
+    assert!(
+        control.iter().all(|&g| g.abs() < 1e-12),
+        "lr 0 moved an actor: {control:?}"
+    );
     match check_learning(&control) {
         Ok(summary) => panic!("the lr-0 control passes the bound: {summary}"),
         Err(summary) => println!("lr 0: {summary}"),
@@ -343,5 +350,4 @@ fn at_the_paper_learning_rate_the_walker_learns_within_a_lifetime_and_at_rate_0_
 fn print_update_figures() {
     let f = bench::ddpg::figures();
     println!("{}", serde_json::to_string(&f).unwrap());
-    assert!(f.critic_update_us > 0.0);
 }

@@ -286,10 +286,16 @@ fn compare_pairs_conditions_across_databases_with_hand_computed_u() {
     assert_eq!(f[7].parse::<f64>().unwrap(), 3.5);
     // The table form names the conditions and the same medians.
     let table = stdout_ok(&["compare", "--before", "--db", s(&a), s(&b)]);
-    assert!(
-        table.contains("bo-darwinian-rugged-c10") && table.contains("1.5") && table.contains("2.5"),
-        "{table}"
-    );
+    let row: Vec<&str> = table
+        .lines()
+        .find(|l| l.contains("bo-darwinian-rugged-c10") && l.contains("bo-lamarckian-rugged-c10"))
+        .unwrap_or_else(|| panic!("no row of the pair: {table}"))
+        .split_whitespace()
+        .collect();
+    let at = |name: &str| row.iter().position(|c| *c == name).unwrap();
+    // Each condition's median follows its name.
+    assert_eq!(row[at("bo-darwinian-rugged-c10") + 1], "1.500", "{row:?}");
+    assert_eq!(row[at("bo-lamarckian-rugged-c10") + 1], "2.500", "{row:?}");
 
     // Asking for more generations than the runs have says so; 0 is refused.
     let out = run(&["compare", "--last", "9", "--db", s(&a)]);

@@ -553,7 +553,8 @@ async fn the_sql_page_runs_one_select_with_limits_and_refuses_everything_else() 
         &["db &quot;x&quot;"],
     )
     .await;
-    let start = Instant::now();
+    // The page says the time limit stopped it: that, not a clock here, is what shows the
+    // query was interrupted (a hung query would hang the test instead).
     let forever =
         "WITH RECURSIVE c(x) AS (SELECT 1 UNION ALL SELECT x + 1 FROM c) SELECT count(*) FROM c";
     refused(
@@ -563,10 +564,6 @@ async fn the_sql_page_runs_one_select_with_limits_and_refuses_everything_else() 
         &["ran longer than 3 s and was stopped"],
     )
     .await;
-    assert!(
-        start.elapsed() < Duration::from_secs(30),
-        "the runaway query was stopped"
-    );
     // The connection is still usable after the interrupt.
     ok(&app, &format!("/sql?q={}", enc("SELECT 1"))).await;
 }
@@ -812,51 +809,50 @@ fn rss_mb(pid: u32) -> (f64, f64) {
 fn queries_that_would_exhaust_memory_end_at_once_and_the_server_stays_small() {
     let (server, addr, _) = start_server(&["--db", s(fixture()), "--bind", "127.0.0.1:0"]);
     let pid = server.0.id();
-    let ask = |q: &str| {
-        let start = Instant::now();
-        let (code, body) = http_get(&addr, &format!("/sql?q={}", enc(q)));
-        (code, body, start.elapsed())
-    };
+    // Each query must be refused by a size limit, not by the 3 s time limit: the page says
+    // which limit stopped it, so that is asserted rather than a clock (speed is measured in
+    // docs/serve.md, never asserted).
+    let timed_out = |body: &str| body.contains("ran longer than 3 s");
+    let ask = |q: &str| http_get(&addr, &format!("/sql?q={}", enc(q)));
     // The three: each was a 200 after 6-20 s at 2-3 GB.
     for q in [
         "SELECT zeroblob(1000000000)",
         "SELECT length(hex(randomblob(400000000)))",
     ] {
-        let (code, body, took) = ask(q);
+        let (code, body) = ask(q);
         assert_eq!(code, 400, "{q}: {body}");
         assert!(body.contains("longer than 4 MB"), "{q}: {body}");
-        assert!(took < Duration::from_millis(3500), "{q} took {took:?}");
+        assert!(!timed_out(&body), "{q}: {body}");
     }
     let three: Vec<_> = (0..3)
         .map(|_| {
             let addr = addr.clone();
             std::thread::spawn(move || {
-                let start = Instant::now();
-                let (code, body) = http_get(
+                http_get(
                     &addr,
                     &format!("/sql?q={}", enc("SELECT zeroblob(500000000)")),
-                );
-                (code, body, start.elapsed())
+                )
             })
         })
         .collect();
     for t in three {
-        let (code, body, took) = t.join().unwrap();
+        let (code, body) = t.join().unwrap();
         assert_eq!(code, 400, "{body}");
-        assert!(took < Duration::from_millis(3500), "took {took:?}");
+        assert!(body.contains("longer than 4 MB"), "{body}");
+        assert!(!timed_out(&body), "{body}");
     }
     // Many values under the length limit in one statement (constant expressions each keep
     // their own) add up: SQLite's heap limit stops it.
     let many: Vec<String> = (0..600)
         .map(|i| format!("length(hex(zeroblob({})))", 1_999_999 - i))
         .collect();
-    let (code, body, took) = ask(&format!("SELECT {}", many.join("+")));
+    let (code, body) = ask(&format!("SELECT {}", many.join("+")));
     assert_eq!(code, 400, "{body}");
     assert!(
         body.contains("more memory than the SQL page allows"),
         "{body}"
     );
-    assert!(took < Duration::from_millis(3500), "took {took:?}");
+    assert!(!timed_out(&body), "{body}");
     let (now, peak) = rss_mb(pid);
     assert!(
         peak < 300.0,
@@ -916,42 +912,27 @@ async fn blobs_are_shown_by_their_size_and_sql_results_download_as_csv_and_json(
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn at_most_two_sql_queries_run_at_once_and_a_third_is_refused_with_503() {
-    let app = app().await;
-    let slow = format!(
-        "/sql?q={}",
-        enc(
-            "WITH RECURSIVE c(x) AS (SELECT 1 UNION ALL SELECT x + 1 FROM c) SELECT count(*) FROM c"
-        )
+    // The turns are held here, as two running queries would hold them, so the test does not
+    // depend on how long queries take on a loaded machine (it once raced two 3 s queries
+    // against a third sent 600 ms later).
+    let state = std::sync::Arc::new(
+        lamarck::serve::AppState::open(&[fixture().to_path_buf()])
+            .await
+            .unwrap(),
     );
-    let jobs: Vec<_> = (0..3)
-        .map(|i| {
-            let (app, slow) = (app.clone(), slow.clone());
-            tokio::spawn(async move {
-                // The third starts last, once the two are running.
-                tokio::time::sleep(Duration::from_millis(300 * i)).await;
-                get(&app, &slow).await
-            })
-        })
-        .collect();
-    let mut codes = Vec::new();
-    for j in jobs {
-        let (code, body) = j.await.unwrap();
-        if code == StatusCode::SERVICE_UNAVAILABLE {
-            assert!(body.contains("2 SQL queries are running already"), "{body}");
-        }
-        codes.push(code);
-    }
-    assert_eq!(
-        codes,
-        vec![
-            StatusCode::BAD_REQUEST,
-            StatusCode::BAD_REQUEST,
-            StatusCode::SERVICE_UNAVAILABLE
-        ],
-        "the two ran to the time limit, the third was refused"
-    );
+    let app = lamarck::serve::router(state.clone());
+    let select = format!("/sql?q={}", enc("SELECT 1"));
+    let one = state.sql_turns.clone().acquire_owned().await.unwrap();
+    // One query running: a second still runs.
+    ok(&app, &select).await;
+    let two = state.sql_turns.clone().acquire_owned().await.unwrap();
+    // Two running: a third waits for a turn, then is refused.
+    let (code, body) = get(&app, &select).await;
+    assert_eq!(code, StatusCode::SERVICE_UNAVAILABLE, "{body}");
+    assert!(body.contains("2 SQL queries are running already"), "{body}");
     // Once they are done, a query runs again.
-    ok(&app, &format!("/sql?q={}", enc("SELECT 1"))).await;
+    drop((one, two));
+    ok(&app, &select).await;
 }
 
 #[tokio::test]

@@ -425,9 +425,10 @@ fn a_mirrored_body_with_mirrored_actions_walks_the_other_way() {
         &mut open_loop(&mirror, &table, &body, true),
         None,
     );
-    assert!(f.abs() > 0.5, "the gait moves the body: {f} voxel lengths");
+    // Measured: −1.6146 and +1.6151 voxels (0.03 % apart); the bounds are the comment's above.
+    assert!(f.abs() > 1.5, "the gait moves the body: {f} voxel lengths");
     assert!(
-        (f + g).abs() < 0.05 * f.abs(),
+        (f + g).abs() < 0.01 * f.abs(),
         "original moved {f}, mirror moved {g} voxel lengths"
     );
     // Fitness negates with the goal for the same actions.

@@ -423,27 +423,32 @@ fn an_episode_that_blows_up_is_scored_at_its_last_valid_step() {
     assert_eq!(genome.len(), lamarck::brain::param_count(spec.inputs()));
     let mut brain = Brain::decode(&genome, spec.inputs()).unwrap();
     let (mut seen, mut vmax) = (0usize, 0.0f32);
+    let (mut first_x, mut last_x) = (None, 0.0f64);
     let mut observe = |w: &World| {
         seen += 1;
         vmax = vmax.max(w.max_corner_speed());
+        first_x.get_or_insert(w.mean_x());
+        last_x = w.mean_x();
     };
     let fitness = episode::run(&body, &Terrain::Flat, &spec, &mut brain, Some(&mut observe));
     // Without the stop the episode would run all 500 steps and score the explosion (world
     // version 2 did).
-    assert!(
-        seen < spec.steps + 1,
-        "the episode ended early ({seen} states seen)"
-    );
-    assert!(
-        seen > 50,
-        "it ended where it diverged, not at once ({seen})"
+    // tests/common/mod.rs: this genome's episode passes the limit at its 264th step, so the
+    // observer sees the built world and the 263 steps before it.
+    assert_eq!(
+        seen, 264,
+        "the episode ended where it diverged ({seen} states seen)"
     );
     assert!(
         vmax <= DIVERGED_SPEED,
         "no diverged state was observed ({vmax} m/s)"
     );
-    assert!(
-        fitness.abs() < 10.0,
-        "scored at a physical state: {fitness}"
+    // Scored at the last state the observer saw (goal +x), not at the diverged one.
+    let first_x = first_x.unwrap();
+    assert_eq!(
+        fitness,
+        (last_x - first_x) / lamarck::world::VOXEL as f64,
+        "scored at the last valid state"
     );
+    assert!(fitness.abs() < 10.0, "a physical state: {fitness}");
 }

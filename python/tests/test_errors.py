@@ -181,7 +181,8 @@ def test_run_reports_bad_scenarios_and_databases(tmp_path, tiny_db):
         lamarck.run(TINY, tmp_path / "x.db", task_index=9)
     other = tmp_path / "other.toml"
     other.write_text(TINY.read_text().replace('name = "tiny"', 'name = "other"'))
-    with pytest.raises(lamarck.DatabaseError, match="tiny"):
+    # The message names both scenarios (not merely the path, which holds "tiny" too).
+    with pytest.raises(lamarck.DatabaseError, match=r"another scenario \('tiny'.*this one is 'other'"):
         lamarck.run(other, tiny_db)
     with pytest.raises(lamarck.DatabaseError, match="does not exist"):
         lamarck.run(TINY, tmp_path / "no" / "dir.db")

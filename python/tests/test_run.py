@@ -102,7 +102,8 @@ def test_ctrl_c_stops_cleanly_and_the_same_call_continues(tmp_path):
     assert (trials.groupby("robot_id").size() == 8).all() and trials.robot_id.nunique() == len(robots)
 
     summary = lamarck.run(scenario, db, threads=2)
-    assert summary["finished"] and 0 < summary["robots"] < 160
+    # The continuation computes exactly the robots the interrupted call did not store.
+    assert summary["finished"] and summary["robots"] == 160 - len(robots)
     straight = tmp_path / "straight.db"
     lamarck.run(scenario, straight, threads=1)
     for resumed, reference in zip(results(db), results(straight)):
