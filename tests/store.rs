@@ -258,12 +258,12 @@ async fn a_robot_is_stored_whole_or_not_at_all() {
 
     // An inherited trial without a source violates a CHECK: nothing stored either.
     let bad = vec![trial(0, TrialKind::Inherited, None, genes(1, 5), 1.0)];
-    assert!(
-        store
-            .insert_robot(&robot(run_id, 0, 1, None, 1.0), &bad)
-            .await
-            .is_err()
-    );
+    let err = store
+        .insert_robot(&robot(run_id, 0, 1, None, 1.0), &bad)
+        .await
+        .unwrap_err();
+    assert!(matches!(err, StoreError::Constraint { .. }), "{err}");
+    assert!(store.robots(run_id, 0).await.unwrap().is_empty());
 
     // A batch is one transaction: a bad second robot keeps the first one out too.
     let batch = vec![

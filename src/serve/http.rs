@@ -328,9 +328,25 @@ mod tests {
             check_head(long.as_bytes()),
             Verdict::Refuse(StatusCode::URI_TOO_LONG, _)
         ));
-        let many: String = (0..MAX_HEADERS + 1)
-            .map(|i| format!("h{i}: v\r\n"))
-            .collect();
+        // At the limits exactly, a request passes; one byte or one header more is refused.
+        let line_of = |len: usize| {
+            let pad = len - "GET / HTTP/1.1\r".len();
+            format!("GET /{} HTTP/1.1\r\nHost: x\r\n\r\n", "x".repeat(pad))
+        };
+        assert_eq!(
+            check_head(line_of(MAX_REQUEST_LINE).as_bytes()),
+            Verdict::Pass
+        );
+        assert!(matches!(
+            check_head(line_of(MAX_REQUEST_LINE + 1).as_bytes()),
+            Verdict::Refuse(StatusCode::URI_TOO_LONG, _)
+        ));
+        let headers = |n: usize| -> String { (0..n).map(|i| format!("h{i}: v\r\n")).collect() };
+        assert_eq!(
+            check_head(format!("GET / HTTP/1.1\r\n{}\r\n", headers(MAX_HEADERS)).as_bytes()),
+            Verdict::Pass
+        );
+        let many = headers(MAX_HEADERS + 1);
         assert!(matches!(
             check_head(format!("GET / HTTP/1.1\r\n{many}\r\n").as_bytes()),
             Verdict::Refuse(StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE, _)
