@@ -222,7 +222,25 @@ mod tests {
         k.run(&mut p1, &grad, &mut m1, &mut v1); // the dispatched (AVX-512 where available)
         k.run_any(&mut p2, &grad, &mut m2, &mut v2); // the baseline
         assert_eq!(p1, p2);
-        assert_eq!((m1, v1), (m2, v2));
+        assert_eq!((&m1, &v1), (&m2, &v2));
+        // Without AVX-512 the dispatched path is the baseline, so the comparison above holds
+        // trivially there; the step itself is checked on every machine against Adam's update
+        // in f64.
+        for i in 0..n {
+            let g = grad[i] as f64;
+            let m = 0.9 * 0.01f32 as f64 + 0.1 * g;
+            let v = 0.999 * 0.02f32 as f64 + 0.001 * g * g;
+            let want = start[i] as f64 - 1e-3 * m / (v.sqrt() * 31.6 + 1e-8);
+            assert!(
+                (p2[i] as f64 - want).abs() < 1e-6,
+                "{i}: {} vs {want}",
+                p2[i]
+            );
+            assert!(
+                (m2[i] as f64 - m).abs() < 1e-7 && (v2[i] as f64 - v).abs() < 1e-7,
+                "{i}"
+            );
+        }
         assert_ne!(p1, start);
     }
 
