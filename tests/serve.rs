@@ -806,7 +806,7 @@ fn rss_mb(pid: u32) -> (f64, f64) {
 }
 
 #[test]
-fn queries_that_would_exhaust_memory_end_at_once_and_the_server_stays_small() {
+fn queries_that_would_exhaust_memory_are_refused_by_a_size_limit_and_the_server_stays_small() {
     let (server, addr, _) = start_server(&["--db", s(fixture()), "--bind", "127.0.0.1:0"]);
     let pid = server.0.id();
     // Each query must be refused by a size limit, not by the 3 s time limit: the page says
