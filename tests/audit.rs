@@ -143,15 +143,13 @@ fn a_diverging_trial_is_found_and_a_wrong_stored_fitness_is_a_mismatch() {
     // audit counts; the replayed fitness is the episode's own, scored at the state before
     // that step (world_validity).
     assert_eq!((a.steps, a.planned), (264, 500), "{a:?}");
-    let mut brain =
-        lamarck::brain::Brain::decode(&common::blowup_genome(), t.life.spec.inputs()).unwrap();
-    let episode = lamarck::episode::run(
+    let episode = lamarck::episode::evaluate_genome(
         &t.life.body,
         &t.life.terrain,
         &t.life.spec,
-        &mut brain,
-        None,
-    );
+        &common::blowup_genome(),
+    )
+    .unwrap();
     assert_eq!(a.replayed, episode, "{a:?}");
     assert!(a.replayed.abs() < 10.0, "scored at the state before: {a:?}");
     assert!(a.peak_speed <= 30.0, "no diverged state is observed: {a:?}");

@@ -257,15 +257,22 @@ impl Recomputed {
             )));
         }
         for v in &mut self.verdicts {
-            let here: Vec<&Test> = self
-                .tests
-                .iter()
-                .filter(|t| t.independent && t.finding == v.finding && samples.contains(&t.sample))
+            let here: Vec<&Test> = independent_of(&self.tests, &v.finding)
+                .into_iter()
+                .filter(|t| samples.contains(&t.sample))
                 .collect();
             v.named = (!here.is_empty()).then(|| Combination::of(&here));
         }
         Ok(())
     }
+}
+
+/// The tests that enter `finding`'s combinations: its independent samples, in file order.
+fn independent_of<'a>(tests: &'a [Test], finding: &str) -> Vec<&'a Test> {
+    tests
+        .iter()
+        .filter(|t| t.independent && t.finding == finding)
+        .collect()
 }
 
 /// Recomputes a declared-tests file (see the module doc); runs files it names are read
@@ -418,10 +425,7 @@ pub fn recompute_tests(path: &Path) -> Result<Recomputed, ReportError> {
     let verdicts = findings
         .into_iter()
         .map(|finding| {
-            let independent: Vec<&Test> = tests
-                .iter()
-                .filter(|t| t.independent && t.finding == finding)
-                .collect();
+            let independent = independent_of(&tests, finding);
             let mut worlds: Vec<u32> = independent.iter().filter_map(|t| t.world).collect();
             worlds.sort_unstable();
             worlds.dedup();
