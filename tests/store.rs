@@ -521,6 +521,17 @@ async fn a_database_in_a_read_only_directory_is_read_unless_its_wal_holds_rows()
     s.create_run(&new_run("c", 0)).await.unwrap();
     s.create_run(&new_run("c", 1)).await.unwrap();
     s.close().await;
+    let side_files = |v: &Path| {
+        ["closed.db-shm", "closed.db-wal"]
+            .into_iter()
+            .filter(|f| v.join(f).exists())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(
+        side_files(&volume),
+        Vec::<&str>::new(),
+        "left by the writer's close"
+    );
     // A copy taken while its writer was open: its last run is only in the -wal.
     let live = db(&dir, "live.db");
     let s = Store::open(&live).await.unwrap();
@@ -561,7 +572,11 @@ async fn a_database_in_a_read_only_directory_is_read_unless_its_wal_holds_rows()
         std::fs::read(&closed).unwrap() == before,
         "closed.db was modified"
     );
-    assert!(!volume.join("closed.db-shm").exists() && !volume.join("closed.db-wal").exists());
+    assert_eq!(
+        side_files(&volume),
+        Vec::<&str>::new(),
+        "left by the reader"
+    );
 
     let err = Store::open_read_only(ro.join("pending.db"))
         .await

@@ -266,12 +266,18 @@ impl Store {
     }
 
     /// Closes every connection (checkpointing the WAL into the main file). Clones of this
-    /// store, the writer task's included, cannot be used afterwards.
+    /// store, the writer task's included, cannot be used afterwards. A writer's store is left
+    /// as one file (no `-wal`, no `-shm`) unless another process still has it open: see
+    /// [`fold_wal`].
     pub async fn close(&self) {
         self.pool.close().await;
         if let Some(lock) = &self.lock {
-            // After the pool: the next writer must not start before the WAL is folded in.
-            lock.lock().unwrap_or_else(|p| p.into_inner()).take();
+            let held = lock.lock().unwrap_or_else(|p| p.into_inner()).take();
+            if held.is_some() {
+                fold_wal(&self.path).await;
+            }
+            // After the fold: the next writer must not start before the WAL is folded in.
+            drop(held);
         }
     }
 
@@ -425,7 +431,28 @@ fn check_file(path: &Path) -> Result<bool, StoreError> {
     Ok(true)
 }
 
-/// Opens the pool; its first connection runs the pragmas, so open-time failures surface here.
+/// Folds the WAL into the main file over one lone connection and closes it, which removes
+/// `-wal` and `-shm`. Why, after the pool has closed: SQLite removes them only when the
+/// connection closing last checkpoints and holds the shared memory alone, and how many
+/// connections the pool opened and the order they closed in are the pool's business (a CI
+/// run once found `-shm` or `-wal` beside a database its writer had closed). A finished
+/// database that is one file is what copying it or reading it from a read-only directory
+/// ([`Store::open_read_only`]) needs. Best effort: if it fails, the WAL stays, and the next
+/// open reads or folds it in as usual.
+async fn fold_wal(path: &Path) {
+    use sqlx::Connection;
+    let options = SqliteConnectOptions::new()
+        .filename(path)
+        .create_if_missing(false)
+        .busy_timeout(BUSY_TIMEOUT);
+    if let Ok(mut conn) = sqlx::SqliteConnection::connect_with(&options).await {
+        let _ = sqlx::query("PRAGMA wal_checkpoint(TRUNCATE)")
+            .execute(&mut conn)
+            .await;
+        let _ = conn.close().await;
+    }
+}
+
 /// Whether `DB-wal` beside the database holds anything (committed rows not yet checkpointed
 /// into the main file). An unreadable one counts as holding something.
 fn has_wal_content(path: &Path) -> bool {
@@ -449,6 +476,7 @@ fn read_only_options(path: &Path, immutable: bool) -> SqliteConnectOptions {
         .busy_timeout(BUSY_TIMEOUT)
 }
 
+/// Opens the pool; its first connection runs the pragmas, so open-time failures surface here.
 async fn connect(path: &Path, options: SqliteConnectOptions) -> Result<SqlitePool, StoreError> {
     SqlitePoolOptions::new()
         .max_connections(MAX_CONNECTIONS)
