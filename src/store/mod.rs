@@ -438,15 +438,17 @@ fn check_file(path: &Path) -> Result<bool, StoreError> {
 /// run once found `-shm` or `-wal` beside a database its writer had closed). A finished
 /// database that is one file is what copying it or reading it from a read-only directory
 /// ([`Store::open_read_only`]) needs. Best effort: if it fails, the WAL stays, and the next
-/// open reads or folds it in as usual.
+/// open reads or folds it in as usual. PASSIVE and no busy wait: a reader in another process
+/// (`serve`, `status`) must not hold up the end of a run; with one there, SQLite keeps the
+/// files anyway.
 async fn fold_wal(path: &Path) {
     use sqlx::Connection;
     let options = SqliteConnectOptions::new()
         .filename(path)
         .create_if_missing(false)
-        .busy_timeout(BUSY_TIMEOUT);
+        .busy_timeout(Duration::ZERO);
     if let Ok(mut conn) = sqlx::SqliteConnection::connect_with(&options).await {
-        let _ = sqlx::query("PRAGMA wal_checkpoint(TRUNCATE)")
+        let _ = sqlx::query("PRAGMA wal_checkpoint(PASSIVE)")
             .execute(&mut conn)
             .await;
         let _ = conn.close().await;
