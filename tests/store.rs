@@ -521,15 +521,19 @@ async fn a_database_in_a_read_only_directory_is_read_unless_its_wal_holds_rows()
     s.create_run(&new_run("c", 0)).await.unwrap();
     s.create_run(&new_run("c", 1)).await.unwrap();
     s.close().await;
+    // Named with their sizes: an empty -wal and one holding frames are different failures.
     let side_files = |v: &Path| {
         ["closed.db-shm", "closed.db-wal"]
             .into_iter()
-            .filter(|f| v.join(f).exists())
+            .filter_map(|f| {
+                let len = std::fs::metadata(v.join(f)).ok()?.len();
+                Some(format!("{f} ({len} bytes)"))
+            })
             .collect::<Vec<_>>()
     };
     assert_eq!(
         side_files(&volume),
-        Vec::<&str>::new(),
+        Vec::<String>::new(),
         "left by the writer's close"
     );
     // A copy taken while its writer was open: its last run is only in the -wal.
@@ -574,7 +578,7 @@ async fn a_database_in_a_read_only_directory_is_read_unless_its_wal_holds_rows()
     );
     assert_eq!(
         side_files(&volume),
-        Vec::<&str>::new(),
+        Vec::<String>::new(),
         "left by the reader"
     );
 

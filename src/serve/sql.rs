@@ -299,7 +299,9 @@ pub async fn run_select(
     let outcome = tokio::task::spawn_blocking(move || {
         let _permit = permit;
         let mut handle = rt.block_on(conn.lock_handle())?;
-        let deadline = started + TIME_LIMIT;
+        // From here, not from `started`: waiting for a blocking thread or for the handle on a
+        // loaded machine is not the query running long.
+        let deadline = Instant::now() + TIME_LIMIT;
         handle.set_progress_handler(100, move || Instant::now() < deadline);
         let raw = handle.as_raw_handle().as_ptr();
         // SAFETY: the handle is locked for this thread (sqlx's worker makes no call on it

@@ -46,9 +46,13 @@ impl WriterLock {
     /// Takes the lock for `db` without waiting. Another process holding it gives
     /// [`StoreError::Locked`], naming it by the pid and host it wrote into the lock file.
     ///
-    /// A refusal is retried for [`PROBE_GRACE`] first: a reader's [`writer_present`] probe
-    /// holds a shared lock for the moment of one system call, and a writer starting in that
-    /// moment must not be refused for it.
+    /// A refusal while only shared locks are held is retried: a reader's [`writer_present`]
+    /// probe holds one for the moment of one system call, and a writer starting in that
+    /// moment must not be refused for it. Whether the holder is a writer or only probers is
+    /// asked of the lock itself (a shared lock is granted beside probers, never beside a
+    /// writer), not of a clock, so a prober the machine pauses mid-probe on a loaded node
+    /// cannot make a writer fail; [`PROBE_GRACE`] only bounds the wait for a shared holder
+    /// that is not a probe. A writer holding the lock is reported at once.
     pub(crate) fn acquire(db: &Path) -> Result<WriterLock, StoreError> {
         let lock = lock_path(db);
         let failed = |source: std::io::Error| StoreError::LockFailed {
@@ -77,8 +81,10 @@ impl WriterLock {
         let started = Instant::now();
         let taken = loop {
             match file.try_lock() {
-                Err(TryLockError::WouldBlock) if started.elapsed() < PROBE_GRACE => {
-                    std::thread::sleep(Duration::from_millis(5));
+                Err(TryLockError::WouldBlock)
+                    if only_shared_holders(&file) && started.elapsed() < PROBE_GRACE =>
+                {
+                    std::thread::sleep(Duration::from_millis(1));
                 }
                 other => break other,
             }
@@ -108,9 +114,21 @@ impl WriterLock {
     }
 }
 
-/// How long a writer retries a refused lock before reporting who holds it (see
-/// [`WriterLock::acquire`]): far longer than a probe holds it, short beside a run's start.
-const PROBE_GRACE: Duration = Duration::from_millis(100);
+/// How long a writer waits for shared holders of its lock to go (see [`WriterLock::acquire`]):
+/// a probe holds it for one system call, so one still there after this long is not a probe.
+const PROBE_GRACE: Duration = Duration::from_secs(10);
+
+/// Whether the lock `file` could not be taken exclusively because only shared locks are held
+/// (readers probing it), not a writer's: a shared lock is then granted, and dropped at once.
+fn only_shared_holders(file: &File) -> bool {
+    match file.try_lock_shared() {
+        Ok(()) => {
+            let _ = file.unlock();
+            true
+        }
+        Err(_) => false,
+    }
+}
 
 /// Whether a process holds the writer lock of `db` now, i.e. whether a `run`, `resume` or
 /// `merge` is writing it. Probed with a shared lock taken and dropped at once (never waiting),
@@ -249,6 +267,31 @@ mod tests {
             seen > 0,
             "the probes never saw the writer (the test proves nothing)"
         );
+    }
+
+    /// A prober the machine pauses while it holds its shared lock (here for 300 ms, three
+    /// times the grace a clock once gave it) delays a starting writer but never refuses it.
+    #[test]
+    fn a_prober_paused_mid_probe_delays_a_writer_but_is_not_taken_for_one() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("x.db");
+        drop(WriterLock::acquire(&db).unwrap());
+        let probe = File::open(lock_path(&db)).unwrap();
+        probe.try_lock_shared().unwrap();
+        let (held, release) = std::sync::mpsc::channel::<()>();
+        let prober = std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(300));
+            held.send(()).unwrap();
+            probe.unlock().unwrap();
+        });
+        let lock = WriterLock::acquire(&db).expect("refused beside a paused prober");
+        // The writer got the lock only once the prober had let go of it.
+        release
+            .try_recv()
+            .expect("the lock was taken while the prober held it");
+        prober.join().unwrap();
+        assert!(writer_present(&db));
+        drop(lock);
     }
 
     #[test]
