@@ -268,8 +268,12 @@ fn learn_json_gives_each_trial_with_its_genome_and_plain_fitness() {
 
 #[test]
 fn calibrate_prints_best_so_far_and_the_rl_gain_per_body() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("calibrate.jsonl");
     let out = stdout_ok(&[
         "calibrate",
+        "--out",
+        json.to_str().unwrap(),
         "--bodies",
         "00000/00000/03330/01010/01010",
         "--seeds",
@@ -311,6 +315,59 @@ fn calibrate_prints_best_so_far_and_the_rl_gain_per_body() {
         .unwrap();
     let cols: Vec<f64> = row.split_whitespace().map(|c| c.parse().unwrap()).collect();
     assert!((cols[4] - best).abs() < 1e-3, "{row} vs {best}");
+    // The RL rows and summary, recomputed from the plain fitness of every trial written to
+    // --out: the start is trial 0's, the gain the mean of the GAIN_WINDOW trials before the
+    // final re-run minus the start, and the summary line their mean and positive count.
+    let plains: Vec<Vec<f64>> = std::fs::read_to_string(&json)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|v| v["learner"] == "rl")
+        .map(|v| {
+            v["measured"]["plain"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        })
+        .collect();
+    assert_eq!(plains.len(), 2);
+    let w = lamarck::learn::calibrate::GAIN_WINDOW;
+    let gains: Vec<f64> = plains
+        .iter()
+        .map(|p| {
+            let n = p.len();
+            assert!(n >= w + 2, "{n} trials");
+            p[n - 1 - w..n - 1].iter().sum::<f64>() / w as f64 - p[0]
+        })
+        .collect();
+    let rl_rows: Vec<Vec<f64>> = out
+        .lines()
+        .skip_while(|l| !l.starts_with("## RL"))
+        .skip(2)
+        .take(2)
+        .map(|l| l.split_whitespace().map(|c| c.parse().unwrap()).collect())
+        .collect();
+    for (i, row) in rl_rows.iter().enumerate() {
+        assert_eq!(row[0], (i + 1) as f64);
+        assert!((row[1] - plains[i][0]).abs() < 1e-3, "{row:?}");
+        assert!((row[2] - gains[i]).abs() < 1e-3, "{row:?} vs {}", gains[i]);
+    }
+    let mean = (gains[0] + gains[1]) / 2.0;
+    let positive = gains.iter().filter(|&&g| g > 0.0).count();
+    let summary = out
+        .lines()
+        .find(|l| l.starts_with("plain-fitness gain"))
+        .unwrap();
+    assert!(
+        summary.contains(&format!("{mean:+.3} ± ")),
+        "{summary} vs {mean}"
+    );
+    assert!(
+        summary.contains(&format!("{positive} of 2 seeds positive")),
+        "{summary}"
+    );
     expect(
         &["calibrate", "--learners", "ga"],
         2,
