@@ -237,17 +237,21 @@ impl Drop for SmallDisk {
 fn a_full_disk_stops_the_run_clearly_and_it_resumes_to_the_same_result() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
+    let reference = d.join("reference.db");
+    run_ok(&["run", TINY, "--db", s(&reference)]);
+    // 90 % of the finished database's size: every page of it passes through the write-ahead
+    // log at least once before any checkpoint (SQLite's first comes at 1 000 pages, 16 MB), so
+    // however the robots are batched into commits (which depends on the machine's load) the
+    // run cannot fit, while the schema and the first rows still do.
+    let disk_kb = std::fs::metadata(&reference).unwrap().len() * 9 / 10 / 1024;
     let Some(disk) = SmallDisk::for_test(
         "a_full_disk_stops_the_run_clearly_and_it_resumes_to_the_same_result",
         d.join("small"),
-        "2m",
+        &format!("{disk_kb}k"),
     ) else {
         return;
     };
-    let reference = d.join("reference.db");
-    run_ok(&["run", TINY, "--db", s(&reference)]);
 
-    // tiny's database and write-ahead log need about 2.5 MB: the 2 MB disk fills mid-run.
     let db = disk.dir.join("full.db");
     let out = run(&["run", TINY, "--db", s(&db)]);
     let t = text(&out);
