@@ -704,8 +704,11 @@ fn the_binary_refuses_bad_databases_and_addresses_with_exit_code_2() {
 async fn pages_read_while_a_run_writes_without_an_error_on_either_side() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("live.db");
+    // 8 generations rather than tiny's 3: the overlap this test needs (a page that sees the run
+    // running, two rounds of requests) is then generations of work, whatever the load.
+    let sc = common::longer_tiny(dir.path(), 8);
     let mut run = lamarck()
-        .args(["run", TINY, "--db", s(&db), "--threads", "1"])
+        .args(["run", s(&sc), "--db", s(&db), "--threads", "1"])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()
