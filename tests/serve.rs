@@ -1416,14 +1416,37 @@ async fn every_table_downloads_as_csv_and_json_and_every_figure_as_svg() {
         csv_rows("/db/0/run/1/gen/0?format=csv".into()).await.len(),
         5
     );
+    // A last-generation robot (the fixture has 3) has no children: the header alone.
     for (table, rows) in [("trials", 11), ("ancestry", 4), ("children", 1)] {
         let got = csv_rows(format!("/db/0/robot/{robot}?format=csv&table={table}")).await;
+        assert_eq!(got.len(), rows, "{table}: {got:?}");
         if table == "children" {
             assert!(got[0].starts_with("rank,robot"), "{got:?}");
-        } else {
-            assert_eq!(got.len(), rows, "{table}: {got:?}");
         }
     }
+    // The parent with the most children in run 1: one line per stored child, each by its id.
+    let parent: i64 = query(
+        "SELECT parent_id FROM robots WHERE parent_id IS NOT NULL AND run_id = 1 \
+         GROUP BY parent_id ORDER BY count(*) DESC, parent_id LIMIT 1",
+    )
+    .await[0]
+        .get(0);
+    let mut want: Vec<i64> = query(&format!(
+        "SELECT id FROM robots WHERE parent_id = {parent} ORDER BY id"
+    ))
+    .await
+    .iter()
+    .map(|r| r.get(0))
+    .collect();
+    let got = csv_rows(format!("/db/0/robot/{parent}?format=csv&table=children")).await;
+    let mut ids: Vec<i64> = got[1..]
+        .iter()
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert!(!want.is_empty());
+    ids.sort_unstable();
+    want.sort_unstable();
+    assert_eq!(ids, want, "{got:?}");
     let (_, _, j) = get_with(
         &app,
         &format!("/db/0/robot/{robot}?format=json&table=trials"),
