@@ -159,6 +159,49 @@ fn status_shows_a_running_runs_pace_and_time_left_and_the_results_stay_identical
         assert_ne!(pace, "-", "a run at {gens} has a pace");
         assert_ne!(left, "-", "and a time left");
     }
+    // Frozen (SIGSTOP: it keeps its writer lock, so its runs stay running), the pace status
+    // --json gives each running run is recomputed from the stored timings: the mean over the
+    // last 5 timed generations of seconds x population / robots computed.
+    let frozen = std::process::Command::new("kill")
+        .args(["-STOP", &first.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(frozen.success());
+    let json: serde_json::Value =
+        serde_json::from_str(&stdout_ok(&["status", "--db", s(&db), "--json"])).unwrap();
+    let timings = rt().block_on(async {
+        let pool = read_only_pool(&db).await;
+        let rows: Vec<(i64, f64, i64, i64)> = sqlx::query_as(
+            "SELECT run_id, seconds, robots, population FROM generation_timings \
+             ORDER BY run_id, generation",
+        )
+        .fetch_all(&pool)
+        .await
+        .unwrap();
+        pool.close().await;
+        rows
+    });
+    let mut checked = 0;
+    for r in json["runs"].as_array().unwrap() {
+        if r["status"] != "running" || r["seconds_per_generation"].is_null() {
+            continue;
+        }
+        let id = r["run_id"].as_i64().unwrap();
+        let mine: Vec<f64> = timings
+            .iter()
+            .filter(|t| t.0 == id && t.2 > 0)
+            .map(|t| t.1 * t.3 as f64 / t.2 as f64)
+            .collect();
+        let last5 = &mine[mine.len().saturating_sub(5)..];
+        let want = last5.iter().rev().sum::<f64>() / last5.len() as f64;
+        let got = r["seconds_per_generation"].as_f64().unwrap();
+        assert!(
+            (got - want).abs() <= 1e-12 * want.abs().max(1.0),
+            "run {id}: status says {got} s per generation, its timings {want}"
+        );
+        checked += 1;
+    }
+    assert!(checked >= timed.len(), "{json}");
     first.kill().unwrap();
     first.wait().unwrap();
     // Killed, its runs are no longer running (no process holds the writer lock): stopped,
