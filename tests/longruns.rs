@@ -15,6 +15,15 @@ fn spawn(args: &[&str]) -> Child {
         .unwrap()
 }
 
+/// Sends `signal` (`-STOP`, `-CONT`) to a child that is still running.
+fn send(child: &Child, signal: &str) {
+    let sent = std::process::Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success(), "kill {signal} {}", child.id());
+}
+
 /// Waits until the writer has stored at least one robot (so it is past opening and writing).
 fn wait_for_a_robot(db: &Path, first: &mut Child) {
     let t0 = Instant::now();
@@ -46,6 +55,9 @@ fn a_second_writer_is_refused_at_once_and_the_first_finishes_as_if_alone() {
     let db = d.join("c.db");
     let mut first = spawn(&["run", s(&sc), "--db", s(&db), "--threads", "2"]);
     wait_for_a_robot(&db, &mut first);
+    // Frozen while the others try (it keeps its lock), so it cannot finish first on a fast
+    // or idle machine, which would let a second writer in.
+    send(&first, "-STOP");
     // Both writing commands are refused, naming the database, the holder and what to do.
     let pid = format!("pid {}", first.id());
     for args in [
@@ -66,6 +78,7 @@ fn a_second_writer_is_refused_at_once_and_the_first_finishes_as_if_alone() {
     }
     // Readers do not need the lock.
     run_ok(&["status", "--db", s(&db)]);
+    send(&first, "-CONT");
     let out = first.wait_with_output().unwrap();
     assert!(out.status.success(), "the first run: {}", text(&out));
     assert!(
@@ -85,6 +98,8 @@ fn a_run_killed_by_sigkill_resumes_at_once_without_a_stale_lock() {
     let db = d.join("k.db");
     let mut first = spawn(&["run", s(&sc), "--db", s(&db), "--threads", "2"]);
     wait_for_a_robot(&db, &mut first);
+    // Frozen first, so it cannot finish between the robot seen and the kill.
+    send(&first, "-STOP");
     first.kill().unwrap(); // SIGKILL
     let status = first.wait().unwrap();
     assert_eq!(
@@ -162,11 +177,7 @@ fn status_shows_a_running_runs_pace_and_time_left_and_the_results_stay_identical
     // Frozen (SIGSTOP: it keeps its writer lock, so its runs stay running), the pace status
     // --json gives each running run is recomputed from the stored timings: the mean over the
     // last 5 timed generations of seconds x population / robots computed.
-    let frozen = std::process::Command::new("kill")
-        .args(["-STOP", &first.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(frozen.success());
+    send(&first, "-STOP");
     let json: serde_json::Value =
         serde_json::from_str(&stdout_ok(&["status", "--db", s(&db), "--json"])).unwrap();
     let timings = rt().block_on(async {
