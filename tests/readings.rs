@@ -285,20 +285,34 @@ fn ddpg_optimise_weights_changes_what_is_learned_not_where_it_starts() {
         genome[1].genome, weights[1].genome,
         "a different actor after learning"
     );
-    // Hidden biases move 10x farther on the weights than on the genome; hidden weights alike.
+    // Adam steps each parameter by about its learning rate whatever the gradient's size, so a
+    // gene block decoded as weight = scale x gene moves 1 / scale times as far in genes when
+    // Adam steps on the weights as when it steps on the genes (measured: 10.006 for the
+    // hidden biases, 0.99999 for the hidden weights; all four blocks lie within 1 %).
     let moved = |t: &[Trial], range: std::ops::Range<usize>| -> f64 {
         range
             .map(|i| (t[1].genome[i] - t[0].genome[i]).abs())
             .sum::<f64>()
     };
     let b1 = HIDDEN * INPUTS;
-    let bias = moved(&weights, b1..b1 + HIDDEN) / moved(&genome, b1..b1 + HIDDEN);
-    assert!(bias > 3.0, "hidden-bias genes moved {bias}x as far");
-    let w1 = moved(&weights, 0..b1) / moved(&genome, 0..b1);
-    assert!(
-        (0.3..3.0).contains(&w1),
-        "hidden-weight genes moved {w1}x as far"
-    );
+    let w2 = b1 + HIDDEN;
+    let b2 = w2 + HIDDEN;
+    use lamarck::brain::{
+        HIDDEN_BIAS_SCALE, HIDDEN_WEIGHT_SCALE, OUTPUT_BIAS_SCALE, OUTPUT_WEIGHT_SCALE,
+    };
+    for (block, range, scale) in [
+        ("hidden weights", 0..b1, HIDDEN_WEIGHT_SCALE),
+        ("hidden biases", b1..w2, HIDDEN_BIAS_SCALE),
+        ("output weights", w2..b2, OUTPUT_WEIGHT_SCALE),
+        ("output bias", b2..b2 + 1, OUTPUT_BIAS_SCALE),
+    ] {
+        let ratio = moved(&weights, range.clone()) / moved(&genome, range);
+        let want = 1.0 / f64::from(scale);
+        assert!(
+            (ratio / want - 1.0).abs() < 0.01,
+            "{block}: genes moved {ratio}x as far, want {want}x"
+        );
+    }
 }
 
 #[test]
