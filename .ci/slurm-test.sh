@@ -245,13 +245,19 @@ kill_env=(env LAMARCK="$lamarck" RESULTS="$work/results-kill" LOCAL="$work/local
     SLURM_ARRAY_TASK_ID=1 SLURM_CPUS_PER_TASK=2 SLURM_JOB_ID=kill)
 "${kill_env[@]}" bash scripts/slurm/lamarck-array.sbatch "$work/kill.toml" >"$work/out/kill-1.out" 2>&1 &
 script=$!
+# Killed once it has committed a robot (an event, not a time), so the -wal holds rows to copy.
 child=
-for _ in $(seq 100); do
+killdb="$work/local/lamarck-kill-1/run-1.db"
+for _ in $(seq 1200); do
     child=$(pgrep -P "$script" || true)
-    [ -n "$child" ] && [ -f "$work/local/lamarck-kill-1/run-1.db-wal" ] && break
+    if [ -n "$child" ] && [ -f "$killdb-wal" ] &&
+        [ "$(sqlite3 "file:$killdb?mode=ro" 'SELECT count(*) FROM robots' 2>/dev/null || echo 0)" -ge 1 ]; then
+        break
+    fi
+    child=
     sleep 0.05
 done
-sleep 0.5
+[ -n "$child" ] || { echo "lamarck stored no robot within 60 s in the kill section" >&2; cat "$work/out/kill-1.out" >&2; exit 1; }
 kill -KILL "$child"
 set +e
 wait "$script"
