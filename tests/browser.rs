@@ -26,8 +26,10 @@ fn chromium() -> String {
 /// Runs headless Chromium on `url` with a fresh profile; returns its stderr.
 fn browse(profile: &Path, url: &str, action: &[String]) -> (String, String) {
     let _ = std::fs::remove_dir_all(profile);
+    // A watchdog against a hung browser, not a speed check: a passing page takes seconds, and
+    // a loaded CI machine must not turn a slow launch into a failure.
     let out = Command::new("timeout")
-        .arg("60")
+        .arg("300")
         .arg(chromium())
         .args([
             "--headless",
