@@ -95,6 +95,17 @@ async fn query(sql: &str) -> Vec<sqlx::sqlite::SqliteRow> {
     rows
 }
 
+/// The part of `page` from the last `start` at or before `at` to the next `start` after it (or
+/// the end): one card or table row of a page, for checks that must not match a neighbour's.
+fn enclosing<'a>(page: &'a str, at: usize, start: &str) -> &'a str {
+    let upto = (at + start.len()).min(page.len());
+    let from = page[..upto].rfind(start).expect("no enclosing element");
+    let to = page[from + 1..]
+        .find(start)
+        .map_or(page.len(), |e| from + 1 + e);
+    &page[from..to]
+}
+
 /// `&` as maud escapes it in attributes and text.
 fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
@@ -173,15 +184,25 @@ async fn the_generation_page_sorts_robots_by_fitness_and_marks_what_selection_pi
     .await;
     assert_eq!(robots.len(), 4);
     let mut last = 0;
-    for r in &robots {
+    for (rank, r) in robots.iter().enumerate() {
         let id: i64 = r.get(0);
+        let fitness: f64 = r.get(1);
         let children: i64 = r.get(2);
         let at = page
             .find(&format!("robot {id}</a>"))
             .unwrap_or_else(|| panic!("robot {id} missing"));
         assert!(at > last, "robot {id} is out of fitness order");
         last = at;
-        assert!(page.contains(&format!("children {children}")));
+        // Each figure in this robot's own card, not anywhere on the page.
+        let card = enclosing(&page, at, "<div class=\"card");
+        assert!(card.contains(&format!("#{} · ", rank + 1)), "{card}");
+        assert!(card.contains(&format!("fitness {fitness:.3}")), "{card}");
+        assert!(card.contains(&format!("children {children}<")), "{card}");
+        assert_eq!(
+            card.starts_with("<div class=\"card parent\""),
+            children > 0,
+            "{card}"
+        );
     }
     let parents: i64 =
         query("SELECT count(DISTINCT parent_id) FROM robots WHERE run_id = 1 AND generation = 1")
@@ -245,8 +266,11 @@ async fn the_robot_page_lists_its_ancestors_children_and_trials() {
     .collect();
     assert_eq!(trials.len(), 10, "tiny: 10 BO trials");
     for (idx, f) in &trials {
-        assert!(page.contains(&format!("id=\"trial-{idx}\"")));
-        assert!(page.contains(&format!("{f:.3}")));
+        let at = page
+            .find(&format!("<tr id=\"trial-{idx}\""))
+            .unwrap_or_else(|| panic!("trial {idx} missing"));
+        let row = enclosing(&page, at, "<tr");
+        assert!(row.contains(&format!("{f:.3}")), "trial {idx}: {row}");
     }
     assert!(
         page.contains(&format!("data-src=\"/db/0/robot/{id}/replay/")),
