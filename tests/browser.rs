@@ -206,21 +206,35 @@ fn every_page_loads_in_headless_chromium_without_javascript_errors_and_is_drawn(
     {
         failures.push(format!("the replay's controls were not wired: {controls}"));
     }
-    // The downloads a browser saves: CSV and JSON of a page's tables, a genome.
-    for (path, kind) in [
-        ("/?format=csv&table=runs".to_string(), "text/csv"),
-        ("/db/0/run/1?format=json".into(), "application/json"),
+    // The downloads a browser saves: CSV and JSON of a page's tables, a genome. Each holds
+    // exactly what tiny stored: 4 runs, 3 generations of run 1, 10 trials of the robot, its
+    // genome's 321 genes (run 1 has no sensor), CSV lines counting the header.
+    let records = |kind: &str, body: &str| -> Option<usize> {
+        match kind {
+            "application/json" => {
+                let v = serde_json::from_str::<serde_json::Value>(body).ok()?;
+                v.as_array().or_else(|| v["rows"].as_array()).map(Vec::len)
+            }
+            _ => Some(body.lines().count()),
+        }
+    };
+    for (path, kind, want) in [
+        ("/?format=csv&table=runs".to_string(), "text/csv", 1 + 4),
+        ("/db/0/run/1?format=json".into(), "application/json", 3),
         (
             format!("/db/0/robot/{robot}?format=csv&table=trials"),
             "text/csv",
+            1 + 10,
         ),
         (
             format!("/db/0/robot/{robot}/genome.json"),
             "application/json",
+            lamarck::brain::param_count(lamarck::brain::INPUTS),
         ),
         (
             "/sql?db=0&q=SELECT%20id%20FROM%20runs&format=csv".into(),
             "text/csv",
+            1 + 4,
         ),
     ] {
         let (head, body) = http_get(&addr, &path);
@@ -231,12 +245,11 @@ fn every_page_loads_in_headless_chromium_without_javascript_errors_and_is_drawn(
             && head
                 .to_ascii_lowercase()
                 .contains("content-disposition: attachment")
-            && match kind {
-                "application/json" => serde_json::from_str::<serde_json::Value>(&body).is_ok(),
-                _ => body.lines().count() >= 2,
-            };
+            && records(kind, &body) == Some(want);
         if !ok {
-            failures.push(format!("download {path}: {head}\n{body}"));
+            failures.push(format!(
+                "download {path} (want {want} records): {head}\n{body}"
+            ));
         }
     }
     drop(server);
