@@ -816,13 +816,35 @@ async fn whole_tables_read_as_columns_agree_with_the_row_reads() {
     let dir = tempfile::tempdir().unwrap();
     let path = db(&dir, "columns.db");
     let (store, run_id, ids) = three_generation_fixture(&path).await;
+    // And a Lamarckian child stored as Lamarckian offspring are, with no genome of its own:
+    // its one trial copies its parent's best.
+    store
+        .insert_generation(&generation(run_id, 3))
+        .await
+        .unwrap();
+    let source = store.stored_robot(ids[2][1]).await.unwrap().unwrap().trials[0].id;
+    let mut child = robot(run_id, 3, 0, Some(ids[2][1]), 6.0);
+    child.genome = None;
+    let (child_id, _) = store
+        .insert_robot(
+            &child,
+            &[trial(
+                0,
+                TrialKind::Inherited,
+                Some(source),
+                genes(7, 5),
+                6.0,
+            )],
+        )
+        .await
+        .unwrap();
     store.close().await;
     let store = Store::open_read_only(&path).await.unwrap();
 
     let gens = store.generations(None).await.unwrap();
     assert_eq!(
         gens.iter().map(|g| g.generation).collect::<Vec<_>>(),
-        [0, 1, 2]
+        [0, 1, 2, 3]
     );
     assert_eq!(gens[1], store.generation(run_id, 1).await.unwrap().unwrap());
     assert!(
@@ -834,13 +856,19 @@ async fn whole_tables_read_as_columns_agree_with_the_row_reads() {
     );
 
     let robots = store.robot_columns(None).await.unwrap();
-    let flat: Vec<i64> = ids.concat();
+    let mut flat: Vec<i64> = ids.concat();
+    flat.push(child_id);
     assert_eq!(robots.id, flat);
     assert_eq!(robots.parent_id[..2], [None, None]);
     assert_eq!(robots.parent_id[2], Some(ids[0][1]));
-    assert_eq!(robots.fitness, [1.0, 2.0, 3.0, 1.5, 4.0, 5.0]);
+    assert_eq!(robots.parent_id[6], Some(ids[2][1]));
+    assert_eq!(robots.fitness, [1.0, 2.0, 3.0, 1.5, 4.0, 5.0, 6.0]);
     assert_eq!(robots.seed[1], 1001);
-    assert!(robots.own_genome.iter().all(|&g| g));
+    assert_eq!(
+        robots.own_genome,
+        [true, true, true, true, true, true, false]
+    );
+    assert_eq!(robot_with(&store, run_id, 3, 0).await.genome, None);
     assert_eq!(store.robot_columns(Some(run_id)).await.unwrap(), robots);
     assert!(
         store
@@ -852,7 +880,7 @@ async fn whole_tables_read_as_columns_agree_with_the_row_reads() {
     );
 
     let trials = store.trial_columns(None, None).await.unwrap();
-    assert_eq!(trials.id.len(), 12);
+    assert_eq!(trials.id.len(), 13);
     assert_eq!(
         store.trial_columns(Some(run_id), None).await.unwrap(),
         trials
