@@ -72,15 +72,6 @@ fn has_schema(db: &Path) -> bool {
     run(&["status", "--db", s(db)]).status.success()
 }
 
-fn signal(pid: u32, sig: &str) {
-    let ok = Command::new("kill")
-        .args([sig, &pid.to_string()])
-        .stderr(Stdio::null())
-        .status()
-        .unwrap();
-    let _ = ok; // the process may have exited just before: that moment is fine too
-}
-
 fn killed_by(status: &ExitStatus) -> Option<i32> {
     std::os::unix::process::ExitStatusExt::signal(status)
 }
@@ -124,6 +115,7 @@ fn sigterm_and_sigkill_at_20_random_moments_then_resume_give_the_uninterrupted_d
             .spawn()
             .unwrap();
         std::thread::sleep(wait);
+        // The process may have exited just before: that moment is fine too.
         signal(child.id(), if sigkill { "-KILL" } else { "-TERM" });
         let out = child.wait_with_output().unwrap();
         let t = text(&out);
@@ -237,6 +229,13 @@ impl Drop for SmallDisk {
 fn a_full_disk_stops_the_run_clearly_and_it_resumes_to_the_same_result() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
+    let Some(disk) = SmallDisk::for_test(
+        "a_full_disk_stops_the_run_clearly_and_it_resumes_to_the_same_result",
+        d.join("small"),
+        "2m",
+    ) else {
+        return;
+    };
     let reference = d.join("reference.db");
     run_ok(&["run", TINY, "--db", s(&reference)]);
     // 90 % of the finished database's size: every page of it passes through the write-ahead
@@ -244,13 +243,7 @@ fn a_full_disk_stops_the_run_clearly_and_it_resumes_to_the_same_result() {
     // however the robots are batched into commits (which depends on the machine's load) the
     // run cannot fit, while the schema and the first rows still do.
     let disk_kb = std::fs::metadata(&reference).unwrap().len() * 9 / 10 / 1024;
-    let Some(disk) = SmallDisk::for_test(
-        "a_full_disk_stops_the_run_clearly_and_it_resumes_to_the_same_result",
-        d.join("small"),
-        &format!("{disk_kb}k"),
-    ) else {
-        return;
-    };
+    disk.resize(&format!("{disk_kb}k"));
 
     let db = disk.dir.join("full.db");
     let out = run(&["run", TINY, "--db", s(&db)]);

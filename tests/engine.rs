@@ -11,7 +11,7 @@ use std::process::{Child, Output, Stdio};
 use std::time::Duration;
 
 use crate::common;
-use common::{TINY, dump, is_root, lamarck, rt};
+use common::{TINY, dump, is_root, lamarck, rt, signal};
 
 fn run_ok(args: &[&str]) -> Output {
     let out = lamarck().args(args).output().expect("lamarck runs");
@@ -268,11 +268,7 @@ fn ctrl_c_exits_130_with_the_resume_hint_and_resume_gives_the_uninterrupted_data
     let dbs = db.to_str().unwrap();
     let child = start_and_wait_for_robots(&["run", TINY, "--db", dbs, "--threads", "2"], &db, 10)
         .expect("the run ended before 10 robots were stored");
-    let sent = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(sent.success());
+    assert!(signal(child.id(), "-INT"));
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(130), "{err}");

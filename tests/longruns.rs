@@ -15,13 +15,9 @@ fn spawn(args: &[&str]) -> Child {
         .unwrap()
 }
 
-/// Sends `signal` (`-STOP`, `-CONT`) to a child that is still running.
-fn send(child: &Child, signal: &str) {
-    let sent = std::process::Command::new("kill")
-        .args([signal, &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(sent.success(), "kill {signal} {}", child.id());
+/// Sends `sig` (`-STOP`, `-CONT`) to a child that is still running.
+fn send(child: &Child, sig: &str) {
+    assert!(signal(child.id(), sig), "kill {sig} {}", child.id());
 }
 
 /// Waits until the writer has stored at least one robot (so it is past opening and writing).
@@ -98,8 +94,6 @@ fn a_run_killed_by_sigkill_resumes_at_once_without_a_stale_lock() {
     let db = d.join("k.db");
     let mut first = spawn(&["run", s(&sc), "--db", s(&db), "--threads", "2"]);
     wait_for_a_robot(&db, &mut first);
-    // Frozen first, so it cannot finish between the robot seen and the kill.
-    send(&first, "-STOP");
     first.kill().unwrap(); // SIGKILL
     let status = first.wait().unwrap();
     assert_eq!(
@@ -176,7 +170,7 @@ fn status_shows_a_running_runs_pace_and_time_left_and_the_results_stay_identical
     }
     // Frozen (SIGSTOP: it keeps its writer lock, so its runs stay running), the pace status
     // --json gives each running run is recomputed from the stored timings: the mean over the
-    // last 5 timed generations of seconds x population / robots computed.
+    // last RunPace::WINDOW timed generations of seconds x population / robots computed.
     send(&first, "-STOP");
     let json: serde_json::Value =
         serde_json::from_str(&stdout_ok(&["status", "--db", s(&db), "--json"])).unwrap();
@@ -203,8 +197,8 @@ fn status_shows_a_running_runs_pace_and_time_left_and_the_results_stay_identical
             .filter(|t| t.0 == id && t.2 > 0)
             .map(|t| t.1 * t.3 as f64 / t.2 as f64)
             .collect();
-        let last5 = &mine[mine.len().saturating_sub(5)..];
-        let want = last5.iter().rev().sum::<f64>() / last5.len() as f64;
+        let recent = &mine[mine.len().saturating_sub(lamarck::store::RunPace::WINDOW)..];
+        let want = recent.iter().rev().sum::<f64>() / recent.len() as f64;
         let got = r["seconds_per_generation"].as_f64().unwrap();
         assert!(
             (got - want).abs() <= 1e-12 * want.abs().max(1.0),

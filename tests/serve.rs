@@ -95,14 +95,15 @@ async fn query(sql: &str) -> Vec<sqlx::sqlite::SqliteRow> {
     rows
 }
 
-/// The part of `page` from the last `start` at or before `at` to the next `start` after it (or
-/// the end): one card or table row of a page, for checks that must not match a neighbour's.
-fn enclosing<'a>(page: &'a str, at: usize, start: &str) -> &'a str {
-    let upto = (at + start.len()).min(page.len());
-    let from = page[..upto].rfind(start).expect("no enclosing element");
-    let to = page[from + 1..]
-        .find(start)
-        .map_or(page.len(), |e| from + 1 + e);
+/// The element of `page` around byte `at`: from the last `start` at or before it through the
+/// first `end` after it, for checks that must not match a neighbour's card or row.
+fn enclosing<'a>(page: &'a str, at: usize, start: &str, end: &str) -> &'a str {
+    let from = if page[at..].starts_with(start) {
+        at
+    } else {
+        page[..at].rfind(start).expect("no enclosing element")
+    };
+    let to = page[at..].find(end).expect("the element is not closed") + at + end.len();
     &page[from..to]
 }
 
@@ -194,7 +195,8 @@ async fn the_generation_page_sorts_robots_by_fitness_and_marks_what_selection_pi
         assert!(at > last, "robot {id} is out of fitness order");
         last = at;
         // Each figure in this robot's own card, not anywhere on the page.
-        let card = enclosing(&page, at, "<div class=\"card");
+        // A card's last line is its children count: "children N</div></div>" closes it.
+        let card = enclosing(&page, at, "<div class=\"card", "</div></div>");
         assert!(card.contains(&format!("#{} · ", rank + 1)), "{card}");
         assert!(card.contains(&format!("fitness {fitness:.3}")), "{card}");
         assert!(card.contains(&format!("children {children}<")), "{card}");
@@ -269,7 +271,7 @@ async fn the_robot_page_lists_its_ancestors_children_and_trials() {
         let at = page
             .find(&format!("<tr id=\"trial-{idx}\""))
             .unwrap_or_else(|| panic!("trial {idx} missing"));
-        let row = enclosing(&page, at, "<tr");
+        let row = enclosing(&page, at, "<tr", "</tr>");
         assert!(row.contains(&format!("{f:.3}")), "trial {idx}: {row}");
     }
     assert!(

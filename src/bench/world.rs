@@ -145,11 +145,14 @@ mod tests {
         let bodies = validity::random_bodies(4, CREEP_SEED);
         assert_eq!(f.creep, validity::creep(&bodies));
         let controlled = validity::random_bodies(4, CONTROLLER_BODY_SEED);
+        // At least one episode moved far enough to count (else the quantiles are NaN and the
+        // comparison below says nothing).
+        assert!(f.mirror.episodes > 0, "{:?}", f.mirror);
         assert_eq!(f.mirror, validity::mirror(&controlled, MIRROR_SEED));
-        assert!(f.mirror.episodes <= controlled.len());
         // Four bodies are too few for bounds on the mirror and landscape figures (Spearman over
-        // four values is 0.2 to 1.0 here): those are pinned over 60 to 100 bodies in
-        // tests/world_physics.rs and docs/WORLD.md; this checks they are the documented seeds'.
+        // four values is 0.2 to 1.0 here): the mirror's are pinned over 60 bodies in
+        // tests/world_physics.rs, the landscape's 100-body figures are docs/WORLD.md's (its
+        // print test); this checks the figures are the documented seeds'.
         assert_eq!(
             f.landscape.per_seed,
             LANDSCAPE_SEEDS

@@ -295,27 +295,27 @@ pub async fn run_select(
         ))
     })?;
     let rt = tokio::runtime::Handle::current();
-    let started = Instant::now();
-    let outcome = tokio::task::spawn_blocking(move || {
+    let (outcome, elapsed) = tokio::task::spawn_blocking(move || {
         let _permit = permit;
         let mut handle = rt.block_on(conn.lock_handle())?;
-        // From here, not from `started`: waiting for a blocking thread or for the handle on a
-        // loaded machine is not the query running long.
-        let deadline = Instant::now() + TIME_LIMIT;
+        // Timed from here: waiting for a blocking thread or for the handle on a loaded machine
+        // is not the query running long, for the limit or for the time the page shows.
+        let started = Instant::now();
+        let deadline = started + TIME_LIMIT;
         handle.set_progress_handler(100, move || Instant::now() < deadline);
         let raw = handle.as_raw_handle().as_ptr();
         // SAFETY: the handle is locked for this thread (sqlx's worker makes no call on it
         // meanwhile) and stays open for the call.
         let result = unsafe { execute(raw, &sql, limits) };
         handle.remove_progress_handler();
+        let elapsed = started.elapsed();
         drop(handle);
         drop(conn);
-        Ok::<_, sqlx::Error>(result)
+        Ok::<_, sqlx::Error>((result, elapsed))
     })
     .await
     .map_err(|e| PageError::internal(format!("the query's task failed: {e}")))?
     .map_err(|e| PageError::internal(format!("reading the database: {e}")))?;
-    let elapsed = started.elapsed();
     match outcome {
         Ok(table) => Ok(SqlResult { table, elapsed }),
         Err(f) => Err(PageError::bad_request(f.message())),

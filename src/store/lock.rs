@@ -43,8 +43,9 @@ pub fn lock_path(db: &Path) -> PathBuf {
 }
 
 impl WriterLock {
-    /// Takes the lock for `db` without waiting. Another process holding it gives
-    /// [`StoreError::Locked`], naming it by the pid and host it wrote into the lock file.
+    /// Takes the lock for `db`, never waiting for a writer: another process writing it gives
+    /// [`StoreError::Locked`] at once, naming it by the pid and host it wrote into the lock
+    /// file. (It blocks the calling thread only while readers' probes are in the way.)
     ///
     /// A refusal while only shared locks are held is retried: a reader's [`writer_present`]
     /// probe holds one for the moment of one system call, and a writer starting in that
@@ -82,7 +83,7 @@ impl WriterLock {
         let taken = loop {
             match file.try_lock() {
                 Err(TryLockError::WouldBlock)
-                    if only_shared_holders(&file) && started.elapsed() < PROBE_GRACE =>
+                    if probe_shared(&file).is_ok() && started.elapsed() < PROBE_GRACE =>
                 {
                     std::thread::sleep(Duration::from_millis(1));
                 }
@@ -91,6 +92,15 @@ impl WriterLock {
         };
         match taken {
             Ok(()) => {}
+            // No writer, but a shared lock held far longer than any probe: not lamarck's.
+            Err(TryLockError::WouldBlock) if probe_shared(&file).is_ok() => {
+                return Err(failed(std::io::Error::other(format!(
+                    "only shared locks are held on it, one for over {} s, which no lamarck \
+                     reader does (its probe lasts one system call); `fuser {}` names the process",
+                    PROBE_GRACE.as_secs(),
+                    lock.display()
+                ))));
+            }
             Err(TryLockError::WouldBlock) => {
                 let mut text = String::new();
                 let _ = file.read_to_string(&mut text);
@@ -118,16 +128,13 @@ impl WriterLock {
 /// a probe holds it for one system call, so one still there after this long is not a probe.
 const PROBE_GRACE: Duration = Duration::from_secs(10);
 
-/// Whether the lock `file` could not be taken exclusively because only shared locks are held
-/// (readers probing it), not a writer's: a shared lock is then granted, and dropped at once.
-fn only_shared_holders(file: &File) -> bool {
-    match file.try_lock_shared() {
-        Ok(()) => {
-            let _ = file.unlock();
-            true
-        }
-        Err(_) => false,
-    }
+/// Takes a shared lock on the lock `file` and drops it at once: a probe. It is granted beside
+/// other probes and refused (`WouldBlock`) only while a writer holds the lock, which is how
+/// both [`writer_present`] and a starting writer tell a writer from readers probing.
+fn probe_shared(file: &File) -> Result<(), TryLockError> {
+    file.try_lock_shared()?;
+    let _ = file.unlock();
+    Ok(())
 }
 
 /// Whether a process holds the writer lock of `db` now, i.e. whether a `run`, `resume` or
@@ -139,14 +146,7 @@ pub fn writer_present(db: &Path) -> bool {
     let Ok(file) = File::open(lock_path(db)) else {
         return false;
     };
-    match file.try_lock_shared() {
-        Ok(()) => {
-            let _ = file.unlock();
-            false
-        }
-        Err(TryLockError::WouldBlock) => true,
-        Err(TryLockError::Error(_)) => false,
-    }
+    matches!(probe_shared(&file), Err(TryLockError::WouldBlock))
 }
 
 /// "pid 123 on host node7" from the lock file's "pid 123 host node7" line, or a note that
@@ -292,6 +292,22 @@ mod tests {
         prober.join().unwrap();
         assert!(writer_present(&db));
         drop(lock);
+    }
+
+    /// The probe that tells a writer from readers: refused only beside an exclusive lock.
+    #[test]
+    fn a_shared_probe_is_granted_beside_probes_and_refused_beside_a_writer() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("x.db");
+        let writer = WriterLock::acquire(&db).unwrap();
+        let file = File::open(lock_path(&db)).unwrap();
+        assert!(matches!(probe_shared(&file), Err(TryLockError::WouldBlock)));
+        drop(writer);
+        assert!(probe_shared(&file).is_ok(), "no holder");
+        let reader = File::open(lock_path(&db)).unwrap();
+        reader.try_lock_shared().unwrap();
+        assert!(probe_shared(&file).is_ok(), "beside another probe");
+        reader.unlock().unwrap();
     }
 
     #[test]

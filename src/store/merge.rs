@@ -829,6 +829,17 @@ impl TempDb {
     }
 
     fn rename_to(mut self, out: &Path) -> Result<(), StoreError> {
+        // Renaming drops the temporary name's -wal: rows still in it (a close whose checkpoint
+        // failed) would be lost, so such a database is not put in place.
+        if super::has_wal_content(&self.path) {
+            return Err(StoreError::Io {
+                path: out.to_path_buf(),
+                source: std::io::Error::other(format!(
+                    "the merged database's write-ahead log {}-wal could not be folded into it",
+                    self.path.display()
+                )),
+            });
+        }
         std::fs::rename(&self.path, out).map_err(|source| StoreError::Io {
             path: out.to_path_buf(),
             source,

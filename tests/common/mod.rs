@@ -110,6 +110,16 @@ pub fn one(db: &Path, q: &str) -> i64 {
     })
 }
 
+/// Sends `sig` (`-TERM`, `-STOP`, ...) to process `pid` with `kill`; whether it was delivered
+/// (false when the process has already exited).
+pub fn signal(pid: u32, sig: &str) -> bool {
+    Command::new("kill")
+        .args([sig, &pid.to_string()])
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
 /// Whether the tests run as root (who ignores directory permissions).
 pub fn is_root() -> bool {
     std::fs::read_to_string("/proc/self/status")
