@@ -443,6 +443,15 @@ fn check_file(path: &Path) -> Result<bool, StoreError> {
 /// files anyway.
 async fn fold_wal(path: &Path) {
     use sqlx::Connection;
+    let beside = |ext: &str| {
+        let mut p = path.as_os_str().to_owned();
+        p.push(ext);
+        PathBuf::from(p).exists()
+    };
+    // Already one file (the usual case): a connection would only make both files again.
+    if !beside("-wal") && !beside("-shm") {
+        return;
+    }
     let options = SqliteConnectOptions::new()
         .filename(path)
         .create_if_missing(false)
