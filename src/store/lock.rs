@@ -82,9 +82,17 @@ impl WriterLock {
         let started = Instant::now();
         let taken = loop {
             match file.try_lock() {
-                Err(TryLockError::WouldBlock)
-                    if probe_shared(&file).is_ok() && started.elapsed() < PROBE_GRACE =>
-                {
+                Err(TryLockError::WouldBlock) if probe_shared(&file).is_ok() => {
+                    if started.elapsed() >= PROBE_GRACE {
+                        // No writer, but a shared lock held far longer than any probe.
+                        break Err(TryLockError::Error(std::io::Error::other(format!(
+                            "only shared locks are held on it, one for over {} s, which no \
+                             lamarck reader does (its probe lasts one system call); `fuser {}` \
+                             names the process",
+                            PROBE_GRACE.as_secs(),
+                            lock.display()
+                        ))));
+                    }
                     std::thread::sleep(Duration::from_millis(1));
                 }
                 other => break other,
@@ -92,15 +100,6 @@ impl WriterLock {
         };
         match taken {
             Ok(()) => {}
-            // No writer, but a shared lock held far longer than any probe: not lamarck's.
-            Err(TryLockError::WouldBlock) if probe_shared(&file).is_ok() => {
-                return Err(failed(std::io::Error::other(format!(
-                    "only shared locks are held on it, one for over {} s, which no lamarck \
-                     reader does (its probe lasts one system call); `fuser {}` names the process",
-                    PROBE_GRACE.as_secs(),
-                    lock.display()
-                ))));
-            }
             Err(TryLockError::WouldBlock) => {
                 let mut text = String::new();
                 let _ = file.read_to_string(&mut text);
