@@ -37,9 +37,7 @@ impl Drop for WriterLock {
 
 /// The lock file's path for a database: the database path with `.lock` appended.
 pub fn lock_path(db: &Path) -> PathBuf {
-    let mut p = db.as_os_str().to_owned();
-    p.push(".lock");
-    PathBuf::from(p)
+    super::beside(db, ".lock")
 }
 
 impl WriterLock {

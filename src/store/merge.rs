@@ -822,9 +822,7 @@ impl TempDb {
 
     fn remove(&self) {
         for suffix in ["", "-wal", "-shm", "-journal", ".lock"] {
-            let mut p = self.path.clone().into_os_string();
-            p.push(suffix);
-            let _ = std::fs::remove_file(PathBuf::from(p));
+            let _ = std::fs::remove_file(super::beside(&self.path, suffix));
         }
     }
 

@@ -443,13 +443,8 @@ fn check_file(path: &Path) -> Result<bool, StoreError> {
 /// files anyway.
 async fn fold_wal(path: &Path) {
     use sqlx::Connection;
-    let beside = |ext: &str| {
-        let mut p = path.as_os_str().to_owned();
-        p.push(ext);
-        PathBuf::from(p).exists()
-    };
     // Already one file (the usual case): a connection would only make both files again.
-    if !beside("-wal") && !beside("-shm") {
+    if !beside(path, "-wal").exists() && !beside(path, "-shm").exists() {
         return;
     }
     let options = SqliteConnectOptions::new()
@@ -464,12 +459,18 @@ async fn fold_wal(path: &Path) {
     }
 }
 
+/// The file SQLite or lamarck keeps beside a database: its path with `suffix` appended
+/// (`-wal`, `-shm`, `.lock`).
+fn beside(db: &Path, suffix: &str) -> PathBuf {
+    let mut p = db.as_os_str().to_owned();
+    p.push(suffix);
+    PathBuf::from(p)
+}
+
 /// Whether `DB-wal` beside the database holds anything (committed rows not yet checkpointed
 /// into the main file). An unreadable one counts as holding something.
 fn has_wal_content(path: &Path) -> bool {
-    let mut wal = path.as_os_str().to_owned();
-    wal.push("-wal");
-    match std::fs::metadata(std::path::PathBuf::from(wal)) {
+    match std::fs::metadata(beside(path, "-wal")) {
         Ok(m) => m.len() > 0,
         Err(e) => e.kind() != std::io::ErrorKind::NotFound,
     }
