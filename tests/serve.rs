@@ -1457,7 +1457,7 @@ async fn every_table_downloads_as_csv_and_json_and_every_figure_as_svg() {
     )
     .await[0]
         .get(0);
-    let mut want: Vec<i64> = query(&format!(
+    let want: Vec<i64> = query(&format!(
         "SELECT id FROM robots WHERE parent_id = {parent} ORDER BY id"
     ))
     .await
@@ -1471,7 +1471,6 @@ async fn every_table_downloads_as_csv_and_json_and_every_figure_as_svg() {
         .collect();
     assert!(!want.is_empty());
     ids.sort_unstable();
-    want.sort_unstable();
     assert_eq!(ids, want, "{got:?}");
     let (_, _, j) = get_with(
         &app,
