@@ -44,11 +44,20 @@ binary() {
     echo "$bin"
 }
 
-for line in "${experiments[@]}"; do
-    read -r set commit nice <<< "$line"
-    [ -f "docs/$set/finished.txt" ] && continue
-    bin=$(binary "$commit")
-    echo "== $set with $bin $(date -u +%T)"
-    SET=$set BIN=$bin OUT=$exp/$set NICE=$nice THREADS=${THREADS:-2} LAST=4 scripts/replicate-tasks.sh
+# Two passes. The first runs every set's tasks that have no committed values yet, so each
+# set's declared tests (which read only those values) are known as early as the machine
+# allows; the second makes again the task databases an earlier machine lost, merges and draws
+# each set. Added 2026-12-25, when experiment 7 had 30 new tasks left and 32 lost databases to
+# remake: without it experiment 9 would have waited about 4 hours for figures of values
+# already committed.
+for values_only in 1 ""; do
+    for line in "${experiments[@]}"; do
+        read -r set commit nice <<< "$line"
+        [ -f "docs/$set/finished.txt" ] && continue
+        bin=$(binary "$commit")
+        echo "== $set with $bin${values_only:+, new tasks only} $(date -u +%T)"
+        SET=$set BIN=$bin OUT=$exp/$set NICE=$nice THREADS=${THREADS:-2} LAST=4 \
+            VALUES_ONLY=$values_only scripts/replicate-tasks.sh
+    done
 done
 echo "== every declared experiment has finished $(date -u +%T)"

@@ -21,6 +21,7 @@
 # an unfinished task database is resumed. STOP_AFTER=n stops after n tasks. A task whose values
 # are committed but whose database was lost with a machine is run again before the merge, and
 # its new values must equal the committed ones byte for byte (else exit 1, nothing merged).
+# VALUES_ONLY=1 stops once every task has its values, before those reruns and the merge.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 set_name=${SET:?SET names a folder of scenarios/}
@@ -65,8 +66,17 @@ while read -r rep f task; do
     fi
 done <<< "$plan"
 
-# Every task has its values. A task database lost with an earlier machine is made again for
-# the figures, and must give the values committed for it.
+# Every task has its values, and with them every declared test (`lamarck recompute` reads
+# only the committed CSVs). VALUES_ONLY=1 stops here: what follows makes again the databases
+# an earlier machine lost, which only the figures, the audit and the fixed-robot analysis need,
+# so scripts/background.sh runs it after every set's new tasks.
+if [ -n "${VALUES_ONLY:-}" ]; then
+    echo "== every task of $set_name has its values; reruns, merge and figures are left for a run without VALUES_ONLY"
+    exit 0
+fi
+
+# A task database lost with an earlier machine is made again for the figures, and must give
+# the values committed for it.
 while read -r rep f task; do
     id=$(printf '%s-task%02d' "$(basename "$f" .toml)" "$task")
     db="$out/tasks/$id.db"
