@@ -106,14 +106,35 @@ pub fn classify(e: &anyhow::Error) -> Exit {
     e.chain().find_map(class_of).unwrap_or(Exit::Runtime)
 }
 
+/// The error and its causes, outermost first, joined by ": ", leaving out a cause whose text
+/// the message already ends with.
+///
+/// Why not anyhow's `{:#}`: the library's errors name their cause in their own text (so that
+/// one `to_string()` is a whole message, as `serve` and the Python package show it) *and* give
+/// it as `source()`, so the chain printed it twice: "cannot read scenario file s.toml: No such
+/// file or directory (os error 2): No such file or directory (os error 2)".
+pub fn message(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let part = cause.to_string();
+        if text.is_empty() {
+            text = part;
+        } else if !text.ends_with(&part) {
+            text.push_str(": ");
+            text.push_str(&part);
+        }
+    }
+    text
+}
+
 /// Prints the error (unless the pipe is gone) and returns its exit code.
 pub fn report(e: anyhow::Error) -> ExitCode {
     let class = classify(&e);
     match class {
         Exit::BrokenPipe => {}
         // Not a failure: the message says how to go on.
-        Exit::Interrupted => eprintln!("{e:#}"),
-        Exit::Usage | Exit::Runtime => eprintln!("error: {e:#}"),
+        Exit::Interrupted => eprintln!("{}", message(&e)),
+        Exit::Usage | Exit::Runtime => eprintln!("error: {}", message(&e)),
     }
     ExitCode::from(class.code())
 }
@@ -195,6 +216,22 @@ mod tests {
             lamarck::body::Body::parse("123").context("--body");
         assert_eq!(classify(&body.unwrap_err()), Exit::Usage);
         assert_eq!(classify(&anyhow::anyhow!("plain")), Exit::Runtime);
+    }
+
+    #[test]
+    fn a_cause_is_printed_once_even_when_its_error_names_it_too() {
+        let missing = std::path::Path::new("/nonexistent/s.toml");
+        let read = lamarck::scenario::Scenario::load(missing).unwrap_err();
+        let io = std::fs::read_to_string(missing).unwrap_err().to_string();
+        let text = message(&anyhow::Error::new(read));
+        assert_eq!(text.matches(&io).count(), 1, "{text}");
+        assert!(text.contains("/nonexistent/s.toml"), "{text}");
+        // Context that adds something is kept, outermost first.
+        let chained = anyhow::anyhow!("inner").context("middle").context("outer");
+        assert_eq!(message(&chained), "outer: middle: inner");
+        // Only a repeated ending is left out, not a cause that happens to occur earlier.
+        let early = anyhow::anyhow!("disk").context("disk full at row 3");
+        assert_eq!(message(&early), "disk full at row 3: disk");
     }
 
     /// Every type the crate defines as an error (derives `thiserror::Error` or implements
