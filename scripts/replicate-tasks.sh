@@ -66,10 +66,28 @@ while read -r rep f task; do
     fi
 done <<< "$plan"
 
-# Every task has its values, and with them every declared test (`lamarck recompute` reads
-# only the committed CSVs). VALUES_ONLY=1 stops here: what follows makes again the databases
-# an earlier machine lost, which only the figures, the audit and the fixed-robot analysis need,
-# so scripts/background.sh runs it after every set's new tasks.
+# Every task has its values, and with them every declared test: the set's runs CSVs are its
+# tasks' rows, each under its file's database name, as `compare --runs` over the merged
+# databases writes them (scripts/replicate.sh writes them again from those, and the end of this
+# script checks that it wrote the same rows). `lamarck recompute` reads only these.
+measures=(fitness fitness-by-goal before-best-inherited before-trial0)
+for m in "${measures[@]}"; do
+    {
+        any=("$docs"/tasks/*/runs-"$m".csv)
+        head -n 1 "${any[0]}"
+        for f in scenarios/"$set_name"/*.toml; do
+            name=$(basename "$f" .toml)
+            for dir in "$docs/tasks/$name"-task*/; do
+                tail -n +2 "$dir/runs-$m.csv" | awk -F, -v OFS=, -v db="$name.db" '{ $1 = db; print }'
+            done
+        done
+    } > "$docs/runs-$m.csv.tmp"
+    mv "$docs/runs-$m.csv.tmp" "$docs/runs-$m.csv"
+done
+
+# VALUES_ONLY=1 stops here: what follows makes again the databases an earlier machine lost,
+# which only the figures, the audit and the fixed-robot analysis need, so
+# scripts/background.sh runs it after every set's new tasks.
 if [ -n "${VALUES_ONLY:-}" ]; then
     echo "== every task of $set_name has its values; reruns, merge and figures are left for a run without VALUES_ONLY"
     exit 0
@@ -101,5 +119,14 @@ for f in scenarios/"$set_name"/*.toml; do
     "$bin" merge "$out/$name.db.partial" "$out/tasks/$name"-task*.db
     mv "$out/$name.db.partial" "$out/$name.db"
 done
+from_tasks=$(mktemp -d)
+for m in "${measures[@]}"; do cp "$docs/runs-$m.csv" "$from_tasks/"; done
 SET=$set_name BIN=$bin OUT=$out DOCS=$docs LAST=$last scripts/replicate.sh
+for m in "${measures[@]}"; do
+    if ! diff <(sort "$from_tasks/runs-$m.csv") <(sort "$docs/runs-$m.csv") > /dev/null; then
+        echo "== runs-$m.csv from the merged databases differs from the tasks' committed rows (kept in $from_tasks); not marking $set_name drawn" >&2
+        exit 1
+    fi
+done
+rm -rf "$from_tasks"
 echo "drawn $(date -u +%F) by $bin from $(ls "$out"/tasks/*.db | wc -l) task databases" > "$docs/finished.txt"
