@@ -380,6 +380,119 @@ fn calibrate_prints_best_so_far_and_the_rl_gain_per_body() {
         2,
         &["unexpected argument '--seed'", "--seeds"],
     );
+    // Refused before any lifetime runs: a learner twice, a learning rate no learner has, a
+    // bad body (named by calibrate's own flag), one DDPG episode.
+    expect(
+        &["calibrate", "--learners", "bo,bo"],
+        2,
+        &["--learners: bo is given twice"],
+    );
+    expect(
+        &["calibrate", "--learners", "bo", "--lr", "0.1"],
+        2,
+        &["--lr is DDPG's learning rate", "no rl"],
+    );
+    let bad_body = expect(
+        &["calibrate", "--bodies", "abc"],
+        2,
+        &["--bodies: body `abc`"],
+    );
+    assert!(!bad_body.contains("--body:"), "{bad_body}");
+    expect(
+        &["calibrate", "--learners", "rl", "--trials", "1"],
+        2,
+        &["--trials is 1; DDPG needs at least 2 episodes"],
+    );
+}
+
+/// A slip in an output flag (`--out run.db`) must never replace a run, and a size no machine
+/// has is refused with its bound instead of a panic or an allocation abort.
+#[test]
+fn output_flags_never_write_over_a_database_and_sizes_are_bounded() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let db = d.join("micro.db");
+    let micro = common::micro(d);
+    run_ok(&["run", s(&micro), "--db", s(&db), "--task-index", "0"]);
+    let before = std::fs::read(&db).unwrap();
+    let lock = d.join("micro.db.lock");
+    std::fs::write(d.join("micro.db-wal"), b"").unwrap();
+    let wal = d.join("micro.db-wal");
+    for target in [&db, &lock, &wal] {
+        let t = s(target);
+        for (args, flag) in [
+            (vec!["export", "--db", s(&db), "--out", t], "--out"),
+            (vec!["compare", "--db", s(&db), "--runs", t], "--runs"),
+            (
+                vec![
+                    "calibrate",
+                    "--seeds",
+                    "1",
+                    "--trials",
+                    "2",
+                    "--steps",
+                    "10",
+                    "--out",
+                    t,
+                ],
+                "--out",
+            ),
+        ] {
+            expect(&args, 2, &[&format!("{flag} {t}: is an SQLite database")]);
+        }
+    }
+    assert_eq!(
+        std::fs::read(&db).unwrap(),
+        before,
+        "a refused output changed the database"
+    );
+    // Not a database: written as asked.
+    let csv = d.join("export.csv");
+    run_ok(&["export", "--db", s(&db), "--out", s(&csv)]);
+    assert!(
+        std::fs::read_to_string(&csv)
+            .unwrap()
+            .starts_with("run_id,")
+    );
+    // An output folder that is a file.
+    expect(
+        &["report", "--db", s(&db), "--out", s(&csv)],
+        2,
+        &["the output folder", "export.csv is a file"],
+    );
+    // Sizes: threads beyond the pool's bound, a smoothing window beyond any run.
+    let huge = u64::MAX.to_string();
+    let fresh = d.join("fresh.db");
+    expect(
+        &["run", s(&micro), "--db", s(&fresh), "--threads", &huge],
+        2,
+        &[&format!("--threads {huge} is more than 4096")],
+    );
+    assert!(
+        !fresh.exists(),
+        "a refused --threads created {}",
+        fresh.display()
+    );
+    for flag in ["--window-rugged", "--window-bidirectional"] {
+        for w in ["0", huge.as_str()] {
+            expect(
+                &["report", "--db", s(&db), "--out", s(&d.join("r")), flag, w],
+                2,
+                &[&format!("{flag} is {w}, must be 1 to 16383")],
+            );
+        }
+    }
+    expect(
+        &[
+            "evaluate",
+            "--body",
+            "00300/01330/11111/01010/01010",
+            "--steps",
+            "1000001",
+        ],
+        2,
+        &["--steps is 1000001, must be 1 to 1000000"],
+    );
 }
 
 #[test]

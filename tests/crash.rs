@@ -286,7 +286,7 @@ fn a_full_disk_stops_the_run_clearly_and_it_resumes_to_the_same_result() {
     let t = text(&m);
     assert_eq!(m.status.code(), Some(1), "{t}");
     assert!(
-        t.contains("disk is full") && t.contains("left as it was"),
+        t.contains("disk is full") && t.contains("merged.db was not created"),
         "{t}"
     );
     let left: Vec<_> = std::fs::read_dir(&tiny_disk.dir).unwrap().collect();

@@ -199,9 +199,10 @@ pub fn threads(n: Option<i64>) -> PyResult<usize> {
         None => Ok(std::thread::available_parallelism()
             .map(|n| n.get())
             .unwrap_or(1)),
-        Some(n) if n >= 1 => Ok(n as usize),
+        Some(n) if (1..=lamarck::evolve::MAX_THREADS as i64).contains(&n) => Ok(n as usize),
         Some(n) => Err(PyValueError::new_err(format!(
-            "threads must be at least 1 (or None for every core), not {n}"
+            "threads must be 1 to {} (or None for every core), not {n}",
+            lamarck::evolve::MAX_THREADS
         ))),
     }
 }

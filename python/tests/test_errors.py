@@ -83,8 +83,10 @@ def test_bad_episode_settings_are_value_errors(kw, match):
 
 
 def test_bad_counts_are_value_errors():
-    with pytest.raises(ValueError, match="threads must be at least 1"):
+    with pytest.raises(ValueError, match="threads must be 1 to 4096"):
         lamarck.evaluate_many(WALKER, [G], threads=0)
+    with pytest.raises(ValueError, match="threads must be 1 to 4096 .*, not 5000"):
+        lamarck.evaluate_many(WALKER, [G], threads=5000)
     with pytest.raises(ValueError, match="3 bodies for 2 genomes"):
         lamarck.evaluate_many([WALKER] * 3, [G, G])
     with pytest.raises(ValueError, match=r"bodies\[1\]: body `x`"):

@@ -1,7 +1,7 @@
 //! The commands that analyse finished databases: `report`, `compare`, `audit`, `fixed-robots`,
 //! `replay`.
 
-use super::common::{print, runtime, threads_or_default};
+use super::common::{print, runtime, threads_or_default, write_output};
 use lamarck::report::Smoothing;
 use lamarck::report::{
     AuditConfig, FixedConfig, ReplayConfig, ReplayOutput, ReportConfig, ReportError, TrialChoice,
@@ -219,16 +219,22 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<ExitCode> {
         );
     }
     if let Some(path) = &a.runs_csv {
-        std::fs::write(path, cmp::runs_csv(&values))
-            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+        write_output("--runs", path, cmp::runs_csv(&values))?;
     }
     let comparisons = cmp::compare(&runs);
+    if comparisons.is_empty() {
+        eprintln!("note: {}", NOTHING_TO_COMPARE);
+    }
     match a.csv {
         true => print(cmp::csv(&comparisons))?,
         false => print(cmp::table(&comparisons))?,
     }
     Ok(ExitCode::SUCCESS)
 }
+
+/// Said when no environment has two conditions: the table would be its header alone.
+const NOTHING_TO_COMPARE: &str =
+    "no environment has runs of two conditions, so there is no pair to compare";
 
 pub fn recompute(a: RecomputeArgs) -> anyhow::Result<ExitCode> {
     use lamarck::report::{compare as cmp, recompute as re};
@@ -240,6 +246,9 @@ pub fn recompute(a: RecomputeArgs) -> anyhow::Result<ExitCode> {
     }
     if !a.runs.is_empty() {
         let comparisons = re::comparisons(&re::read_runs(&a.runs)?);
+        if comparisons.is_empty() {
+            eprintln!("note: {}", NOTHING_TO_COMPARE);
+        }
         let mut last = None;
         for (measure, c) in comparisons {
             let one = std::slice::from_ref(&c);

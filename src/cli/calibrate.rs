@@ -5,7 +5,7 @@
 //! learning stream), so any row of the table can be looked at trial by trial with
 //! `lamarck learn --seed s --plain`.
 
-use super::common::{print_lines, runtime, threads_or_default};
+use super::common::{check_output, print_lines, runtime, threads_or_default, write_output};
 use super::robot::{BudgetArgs, WorldArgs, random_genome};
 use lamarck::evolve::ComputePool;
 use lamarck::learn::calibrate::{self, CHECKPOINTS, MeanSe, Measured, RlGain};
@@ -61,13 +61,25 @@ pub fn calibrate(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
         return Err(usage("--seeds must be at least 1"));
     }
     let threads = threads_or_default(a.threads)?;
+    if let Some(path) = &a.out {
+        check_output("--out", path)?;
+    }
     let mut kinds = Vec::new();
     for l in &a.learners {
-        kinds.push(match l.as_str() {
+        let kind = match l.as_str() {
             "bo" => LearnerKind::Bo,
             "rl" => LearnerKind::Rl,
             other => return Err(usage(format!("--learners: {other} is not bo or rl"))),
-        });
+        };
+        if kinds.contains(&kind) {
+            return Err(usage(format!("--learners: {l} is given twice")));
+        }
+        kinds.push(kind);
+    }
+    if a.budget.lr.is_some() && !kinds.contains(&LearnerKind::Rl) {
+        return Err(usage(
+            "--lr is DDPG's learning rate, and --learners has no rl; BO has none",
+        ));
     }
     let bodies: Vec<&str> = a.bodies.split(',').map(str::trim).collect();
     let mut jobs = Vec::new();
@@ -75,7 +87,7 @@ pub fn calibrate(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
     for &kind in &kinds {
         for body in &bodies {
             for s in 1..=a.seeds {
-                let setting = a.world.setting_for(body, s)?;
+                let setting = a.world.setting_for("--bodies", body, s)?;
                 // --lr is DDPG's; the BO lifetimes beside it keep their budget only.
                 let budget = match kind {
                     LearnerKind::Bo => BudgetArgs {
@@ -118,8 +130,7 @@ pub fn calibrate(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
             text.push_str(&serde_json::to_string(r)?);
             text.push('\n');
         }
-        std::fs::write(path, text)
-            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+        write_output("--out", path, text)?;
     }
     print_lines(table(&rows, &kinds, &bodies))?;
     Ok(ExitCode::SUCCESS)

@@ -1,7 +1,9 @@
 //! Small pieces every command group uses.
 
 use super::exit::usage;
+use anyhow::Context;
 use std::io::Write;
+use std::path::Path;
 
 /// The tokio runtime of a command: two workers are plenty, since CPU work runs on the compute
 /// pool's own threads, never on the async workers.
@@ -16,11 +18,36 @@ pub fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
 pub fn threads_or_default(threads: Option<usize>) -> anyhow::Result<usize> {
     match threads {
         Some(0) => Err(usage("--threads must be at least 1")),
+        Some(n) if n > lamarck::evolve::MAX_THREADS => Err(usage(format!(
+            "--threads {n} is more than {}, the most a compute pool runs",
+            lamarck::evolve::MAX_THREADS
+        ))),
         Some(n) => Ok(n),
         None => Ok(std::thread::available_parallelism()
             .map(|n| n.get())
             .unwrap_or(1)),
     }
+}
+
+/// Refuses an output file that `flag` named if it holds or belongs to a database
+/// ([`lamarck::store::is_database_file`]): a usage error naming the flag. A command that
+/// computes for long calls it before it starts, and [`write_output`] again before it writes.
+pub fn check_output(flag: &str, path: &Path) -> anyhow::Result<()> {
+    if lamarck::store::is_database_file(path) {
+        return Err(usage(format!(
+            "{flag} {}: is an SQLite database (or one's -wal, -shm or .lock file); lamarck \
+             never writes output over one, so give another file name",
+            path.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Writes an output file that `flag` named, unless [`check_output`] refuses it (the file is
+/// then left as it was).
+pub fn write_output(flag: &str, path: &Path, text: impl AsRef<[u8]>) -> anyhow::Result<()> {
+    check_output(flag, path)?;
+    std::fs::write(path, text).with_context(|| format!("cannot write {flag} {}", path.display()))
 }
 
 /// Writes text to standard output, returning the I/O error (a broken pipe is then success,

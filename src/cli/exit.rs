@@ -188,11 +188,23 @@ mod tests {
         assert_eq!(code(GpError::Empty), 1);
         assert_eq!(code(LearnError::Ddpg(ddpg)), 2);
         assert_eq!(code(MergeError::Refused("no input".into())), 2);
-        let write = MergeError::Write {
+        // A failed merge write is classed as its cause, as `run` classes it.
+        let write = |cause| MergeError::Write {
             out: "out.db".into(),
-            cause: missing(),
+            existed: true,
+            cause,
         };
-        assert_eq!(code(write), 1);
+        let full = StoreError::DiskFull {
+            path: "out.db".into(),
+            what: "copying runs".into(),
+        };
+        assert_eq!(code(write(full)), 1);
+        let locked = StoreError::Locked {
+            path: "out.db".into(),
+            lock: "out.db.lock".into(),
+            holder: "pid 1 on host h".into(),
+        };
+        assert_eq!(code(write(locked)), 2);
         assert_eq!(code(ReportError::Usage("--last 0".into())), 2);
         assert_eq!(code(ReportError::Store(missing())), 2);
         assert_eq!(

@@ -1,9 +1,8 @@
 //! The commands that read scenarios and databases without running anything: `check`, `tasks`,
 //! `status`, `lineage`, `export`, and `merge` (which writes only its output database).
 
-use super::common::{print, print_lines, runtime};
+use super::common::{print, print_lines, runtime, write_output};
 use super::tables;
-use anyhow::Context;
 use clap::ValueEnum;
 use lamarck::scenario::Scenario;
 use lamarck::store::Store;
@@ -205,8 +204,7 @@ pub fn export(a: ExportArgs) -> anyhow::Result<ExitCode> {
         let store = Store::open_read_only(&a.db).await?;
         let csv = tables::export_csv(&store).await?;
         match a.out {
-            Some(path) => std::fs::write(&path, csv)
-                .with_context(|| format!("cannot write {}", path.display()))?,
+            Some(path) => write_output("--out", &path, csv)?,
             None => print(csv)?,
         }
         Ok(ExitCode::SUCCESS)

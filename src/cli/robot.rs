@@ -172,6 +172,12 @@ impl Setting {
             }
             LearnerSpec::Rl(mut c) => {
                 if let Some(n) = budget.trials {
+                    if n < 2 {
+                        return Err(usage(format!(
+                            "--trials is {n}; DDPG needs at least 2 episodes (learning \
+                             episodes plus the final re-run)"
+                        )));
+                    }
                     c.episodes = n;
                 }
                 if let Some(lr) = budget.lr {
@@ -186,7 +192,7 @@ impl Setting {
 impl RobotArgs {
     /// Resolves the flags (and the scenario, if given) into the robot's [`Setting`].
     pub fn setting(&self) -> anyhow::Result<Setting> {
-        self.world.setting_for(&self.body, self.seed)
+        self.world.setting_for("--body", &self.body, self.seed)
     }
 }
 
@@ -207,10 +213,14 @@ impl WorldArgs {
 
     /// The [`Setting`] of `body` with the terrain `--seed seed_value` would draw (`calibrate`
     /// runs several bodies and seeds).
-    pub fn setting_for(&self, body: &str, seed_value: u64) -> anyhow::Result<Setting> {
-        let body = Body::parse(body).context("--body")?;
-        if self.steps == Some(0) {
-            return Err(usage("--steps must be at least 1"));
+    /// `flag` names the body's flag in messages (`--body`, or `calibrate`'s `--bodies`).
+    pub fn setting_for(&self, flag: &str, body: &str, seed_value: u64) -> anyhow::Result<Setting> {
+        let body = Body::parse(body).with_context(|| flag.to_string())?;
+        use lamarck::scenario::MAX_STEPS;
+        if let Some(n) = self.steps
+            && !(1..=MAX_STEPS).contains(&n)
+        {
+            return Err(usage(format!("--steps is {n}, must be 1 to {MAX_STEPS}")));
         }
         let (spec, scenario, condition_learner) = match &self.reading.scenario {
             None => (

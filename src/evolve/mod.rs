@@ -20,5 +20,5 @@ pub use experiment::{Outcome, run_tasks};
 pub use inheritance::{mutate_genome, random_genome};
 pub use lineage::{Lineage, canonical_text, scenario_hash};
 pub use member::Member;
-pub use pool::ComputePool;
+pub use pool::{ComputePool, MAX_THREADS};
 pub use progress::{Progress, RunProgress};

@@ -20,10 +20,15 @@ pub struct ComputePool {
     busy_ns: Arc<AtomicU64>,
 }
 
+/// Most compute threads a pool runs. Why a bound: tokio's semaphore panics above its permit
+/// limit (2^61), and no machine lamarck runs on has more than a few hundred cores; commands
+/// refuse a larger `--threads` with this number in the message.
+pub const MAX_THREADS: usize = 4096;
+
 impl ComputePool {
-    /// A pool running at most `threads` jobs at once (at least 1).
+    /// A pool running at most `threads` jobs at once (1 to [`MAX_THREADS`]).
     pub fn new(threads: usize, busy_ns: Arc<AtomicU64>) -> ComputePool {
-        let threads = threads.max(1);
+        let threads = threads.clamp(1, MAX_THREADS);
         ComputePool {
             permits: Arc::new(Semaphore::new(threads)),
             threads,

@@ -63,6 +63,12 @@ impl Default for BoConfig {
     }
 }
 
+/// Most random candidates per suggestion: 100 times the default. A typo beyond it would make
+/// one suggestion take hours (they are drawn and scored per trial).
+pub const MAX_CANDIDATES: usize = 1_000_000;
+/// Most L-BFGS-B restarts per suggestion, for the same reason.
+pub const MAX_RESTARTS: usize = 1_000;
+
 impl BoConfig {
     /// Checks every field, naming the first bad one.
     pub fn validate(&self) -> Result<(), BoError> {
@@ -93,8 +99,19 @@ impl BoConfig {
                 "a non-negative finite number",
             );
         }
-        if self.candidates == 0 {
-            return bad("candidates", "0".into(), "at least 1");
+        if !(1..=MAX_CANDIDATES).contains(&self.candidates) {
+            return bad(
+                "candidates",
+                self.candidates.to_string(),
+                "1 to 1000000 (100 times the default)",
+            );
+        }
+        if self.restarts > MAX_RESTARTS {
+            return bad(
+                "restarts",
+                self.restarts.to_string(),
+                "0 to 1000 (each is one L-BFGS-B run per suggestion)",
+            );
         }
         Ok(())
     }

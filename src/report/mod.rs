@@ -152,8 +152,15 @@ impl ReportError {
     }
 }
 
-/// Creates the output folder (and its parents) if missing.
+/// Creates the output folder (and its parents) if missing. An existing file of that name is
+/// the user's slip, not an I/O failure: a usage error that says so, with the file untouched.
 pub(crate) fn ensure_dir(dir: &Path) -> Result<(), ReportError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(ReportError::Usage(format!(
+            "the output folder {} is a file; give a folder (it is created if missing)",
+            dir.display()
+        )));
+    }
     std::fs::create_dir_all(dir).map_err(ReportError::io(dir))
 }
 

@@ -41,6 +41,9 @@ pub fn read_runs(paths: &[PathBuf]) -> Result<Vec<RunValue>, ReportError> {
             RUNS_HEADER,
             "a runs CSV (`lamarck compare --runs`)",
         )?;
+        // A run's value per measure and goals is one row: a second one would be counted as
+        // another run (`compare` refuses duplicate runs for the same reason).
+        let mut seen: BTreeMap<(String, String, String, String), usize> = BTreeMap::new();
         for (i, line) in lines {
             let at = |what: &str| format!("{}:{}: {what}", path.display(), i + 1);
             let f: Vec<&str> = line.split(',').collect();
@@ -50,11 +53,22 @@ pub fn read_runs(paths: &[PathBuf]) -> Result<Vec<RunValue>, ReportError> {
                     f.len()
                 ))));
             }
-            let num = |k: usize, name: &str| {
-                f[k].parse::<f64>().map_err(|_| {
-                    ReportError::Usage(at(&format!("{name} {:?} is not a number", f[k])))
-                })
+            // Finite only: a NaN has no rank, so the test it is in could not be made.
+            let num = |k: usize, name: &str| match f[k].parse::<f64>() {
+                Ok(x) if x.is_finite() => Ok(x),
+                _ => Err(ReportError::Usage(at(&format!(
+                    "{name} {:?} is not a finite number",
+                    f[k]
+                )))),
             };
+            let key = (f[0].into(), f[1].into(), f[5].into(), f[6].into());
+            if let Some(first) = seen.insert(key, i + 1) {
+                return Err(ReportError::Usage(at(&format!(
+                    "run {} of {} has a second {} value for goals {} (the first is on line \
+                     {first}); each run is one row",
+                    f[1], f[0], f[5], f[6]
+                ))));
+            }
             let int = |k: usize, name: &str| {
                 f[k].parse::<i64>().map_err(|_| {
                     ReportError::Usage(at(&format!("{name} {:?} is not an integer", f[k])))
@@ -326,7 +340,8 @@ pub fn recompute_tests(path: &Path) -> Result<Recomputed, ReportError> {
             let values = match runs_cache.get(f[8]) {
                 Some(v) => v,
                 None => {
-                    let v = read_runs(&[folder.join(f[8])])?;
+                    let v = read_runs(&[folder.join(f[8])])
+                        .map_err(|e| at(format!("runs {}: {e}", f[8])))?;
                     runs_cache.entry(f[8].to_string()).or_insert(v)
                 }
             };
@@ -351,6 +366,27 @@ pub fn recompute_tests(path: &Path) -> Result<Recomputed, ReportError> {
             n = Some((h.len(), l.len()));
             test = mann_whitney_with(&h, &l, Alternative::TwoSided);
             mid_p = mann_whitney_with(&h, &l, Alternative::GreaterMidP).map(|t| t.p);
+            // With a runs file the counts and U come from it; any also written in the row
+            // must be the file's, or the row says two things.
+            let from_file = [
+                ("n_higher", Some(h.len() as f64)),
+                ("n_lower", Some(l.len() as f64)),
+                ("u_higher", test.map(|t| t.u)),
+            ];
+            for (k, (name, recomputed)) in (9..12).zip(from_file) {
+                if f[k].is_empty() {
+                    continue;
+                }
+                if f[k].parse::<f64>().ok() != recomputed {
+                    return Err(at(format!(
+                        "{name} is {}, but {} gives {}; leave n_higher, n_lower and u_higher \
+                         empty when runs names a file",
+                        f[k],
+                        f[8],
+                        recomputed.map_or("none".into(), |x| x.to_string())
+                    )));
+                }
+            }
         } else if let (Some(a), Some(b)) = (count(9, "n_higher")?, count(10, "n_lower")?) {
             n = Some((a, b));
             if !f[11].is_empty() {
@@ -365,6 +401,16 @@ pub fn recompute_tests(path: &Path) -> Result<Recomputed, ReportError> {
                     )));
                 }
                 mid_p = u_test_p(u, a, b, Alternative::GreaterMidP).map(|t| t.p);
+            }
+        }
+        // A reported p or Holm value is a probability; anything else is a typo in the file,
+        // not a number that differs from its recomputation.
+        for (k, name) in [(12, "p"), (13, "holm")] {
+            if !f[k].is_empty() && !f[k].parse::<f64>().is_ok_and(|x| (0.0..=1.0).contains(&x)) {
+                return Err(at(format!(
+                    "{name} {:?} is not a probability in [0, 1]",
+                    f[k]
+                )));
             }
         }
         tests.push(Test {
@@ -760,5 +806,102 @@ mod tests {
         std::fs::write(&path, "finding,sample\n").unwrap();
         let e = recompute_tests(&path).unwrap_err().to_string();
         assert!(e.contains("15-column header"), "{e}");
+        // A reported p or Holm value that is no probability is bad input, not a mismatch.
+        for bad in ["nan", "2.5", "-0.1", "p"] {
+            std::fs::write(
+                &path,
+                format!("{TESTS_HEADER}\nf,one,,yes,fitness,env,h,l,,5,5,25,{bad},,,4,\n"),
+            )
+            .unwrap();
+            let e = recompute_tests(&path).unwrap_err().to_string();
+            assert!(
+                e.contains("tests.csv:2") && e.contains("not a probability"),
+                "{e}"
+            );
+        }
+    }
+
+    /// Writes a runs CSV of `rows` (db, run id, condition, value).
+    fn runs_file(dir: &Path, name: &str, rows: &[(&str, i64, &str, &str)]) -> PathBuf {
+        let mut text = format!("{RUNS_HEADER}\n");
+        for (db, id, condition, value) in rows {
+            text.push_str(&format!(
+                "{db},{id},0,{condition},env,fitness,all,6;7;8;9,{value}\n"
+            ));
+        }
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        path
+    }
+
+    #[test]
+    fn a_runs_file_with_a_value_that_is_no_number_or_a_run_twice_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        for bad in ["NaN", "inf", "-inf", "x"] {
+            let p = runs_file(
+                dir.path(),
+                "r.csv",
+                &[("a.db", 1, "h", "1.0"), ("a.db", 2, "l", bad)],
+            );
+            let e = read_runs(&[p]).unwrap_err().to_string();
+            assert!(
+                e.contains("r.csv:3") && e.contains("not a finite number"),
+                "{e}"
+            );
+        }
+        let p = runs_file(
+            dir.path(),
+            "r.csv",
+            &[("a.db", 1, "h", "1"), ("a.db", 1, "h", "2")],
+        );
+        let e = read_runs(&[p]).unwrap_err().to_string();
+        assert!(
+            e.contains("r.csv:3") && e.contains("first is on line 2"),
+            "{e}"
+        );
+        // The same run id of another database is another run.
+        let p = runs_file(
+            dir.path(),
+            "r.csv",
+            &[("a.db", 1, "h", "1"), ("b.db", 1, "h", "2")],
+        );
+        assert_eq!(read_runs(&[p]).unwrap().len(), 2);
+    }
+
+    #[test]
+    fn counts_written_beside_a_runs_file_must_be_the_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let rows: Vec<(&str, i64, &str, &str)> = vec![
+            ("a.db", 1, "h", "3"),
+            ("a.db", 2, "h", "4"),
+            ("a.db", 3, "l", "1"),
+            ("a.db", 4, "l", "2"),
+        ];
+        runs_file(dir.path(), "runs.csv", &rows);
+        let path = dir.path().join("tests.csv");
+        let row = |n_h: &str, n_l: &str, u: &str| {
+            format!("{TESTS_HEADER}\nf,one,,yes,fitness,env,h,l,runs.csv,{n_h},{n_l},{u},,,,4,\n")
+        };
+        for ok in [row("", "", ""), row("2", "2", "4")] {
+            std::fs::write(&path, ok).unwrap();
+            let r = recompute_tests(&path).unwrap();
+            assert_eq!(r.tests[0].n, Some((2, 2)));
+        }
+        for (bad, field) in [
+            (row("7", "", ""), "n_higher"),
+            (row("", "9", ""), "n_lower"),
+            (row("", "", "1"), "u_higher"),
+        ] {
+            std::fs::write(&path, bad).unwrap();
+            let e = recompute_tests(&path).unwrap_err().to_string();
+            assert!(
+                e.contains("tests.csv:2") && e.contains(field) && e.contains("runs.csv gives"),
+                "{e}"
+            );
+        }
+        // A runs file that cannot be read is named with the line that names it.
+        std::fs::write(&path, row("", "", "").replace("runs.csv", "nope.csv")).unwrap();
+        let e = recompute_tests(&path).unwrap_err().to_string();
+        assert!(e.contains("tests.csv:2") && e.contains("nope.csv"), "{e}");
     }
 }

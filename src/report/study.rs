@@ -667,6 +667,19 @@ pub fn write_csv<'a, W: Write>(
 
 /// `lamarck report`: reads the databases, builds every series and writes figures and CSV.
 pub async fn report(cfg: &ReportConfig) -> Result<ReportSummary, ReportError> {
+    // A window is generations, so one longer than a run can be has no meaning (and a huge one
+    // would be allocated).
+    use crate::scenario::MAX_GENERATIONS;
+    for (flag, w) in [
+        ("window-rugged", cfg.window_rugged),
+        ("window-bidirectional", cfg.window_bidirectional),
+    ] {
+        if !(1..=MAX_GENERATIONS).contains(&w) {
+            return Err(ReportError::Usage(format!(
+                "--{flag} is {w}, must be 1 to {MAX_GENERATIONS} generations"
+            )));
+        }
+    }
     let (curves, notes) = load_curves(&cfg.dbs).await?;
     if curves.is_empty() {
         return Err(ReportError::Usage(format!(

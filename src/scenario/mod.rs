@@ -405,8 +405,12 @@ impl Scenario {
         if self.name.trim().is_empty() {
             return Err(err("", "name", "must not be empty".into()));
         }
-        if self.repetitions == 0 {
-            return Err(err("", "repetitions", "must be at least 1".into()));
+        if !(1..=MAX_RUNS).contains(&self.repetitions) {
+            return Err(err(
+                "",
+                "repetitions",
+                format!("is {}, must be 1 to {MAX_RUNS}", self.repetitions),
+            ));
         }
         let ev = &self.evolution;
         if !(1..=MAX_SLOTS).contains(&ev.population) {
@@ -441,11 +445,23 @@ impl Scenario {
             ));
         }
         let ep = &self.episode;
-        if ep.steps == 0 {
-            return Err(err("episode", "steps", "must be at least 1".into()));
+        if !(1..=MAX_STEPS).contains(&ep.steps) {
+            return Err(err(
+                "episode",
+                "steps",
+                format!("is {}, must be 1 to {MAX_STEPS}", ep.steps),
+            ));
         }
-        if ep.control_every == 0 {
-            return Err(err("episode", "control_every", "must be at least 1".into()));
+        if !(1..=ep.steps).contains(&ep.control_every) {
+            return Err(err(
+                "episode",
+                "control_every",
+                format!(
+                    "is {}, must be 1 to the episode's steps ({}): the brain acts once every \
+                     control_every steps",
+                    ep.control_every, ep.steps
+                ),
+            ));
         }
         if !(ep.friction >= 0.0 && ep.friction.is_finite()) {
             return Err(err(
@@ -479,6 +495,19 @@ impl Scenario {
                 "",
                 "condition",
                 "the scenario names no condition: add a [[condition]] table with learner, inheritance and environment".into(),
+            ));
+        }
+        if self.conditions.len().saturating_mul(self.repetitions) > MAX_RUNS {
+            return Err(err(
+                "",
+                "repetitions",
+                format!(
+                    "{} conditions × {} repetitions is {} runs, more than run ids hold \
+                     ({MAX_RUNS})",
+                    self.conditions.len(),
+                    self.repetitions,
+                    self.conditions.len().saturating_mul(self.repetitions)
+                ),
             ));
         }
         let mut names = std::collections::HashSet::new();
@@ -586,6 +615,12 @@ pub const MAX_SLOTS: usize = crate::ids::MAX_INDEX as usize;
 pub const MAX_GENERATIONS: usize = crate::ids::MAX_INDEX as usize;
 /// Most trials per robot: trial ids pack the index ([`crate::ids`]).
 pub const MAX_TRIALS: usize = crate::ids::MAX_INDEX as usize;
+/// Most runs of a scenario (conditions × repetitions): run ids are task index + 1
+/// ([`crate::ids::MAX_RUN`]).
+pub const MAX_RUNS: usize = crate::ids::MAX_RUN as usize;
+/// Most simulation steps of an episode: 2 000 times the paper's 500. Why a bound at all: a
+/// typo (`steps = 5000000000`) would otherwise start a lifetime that never ends.
+pub const MAX_STEPS: usize = 1_000_000;
 
 /// 1-based line where `key = ...` appears inside `[table]` (or `[[table]]`), else the table's
 /// header line, else 1. A plain scan is enough: this is only for pointing at the line.
@@ -698,6 +733,69 @@ environment = "bidirectional-sensor"
             e.contains("c.toml:14") && e.contains("condition.change"),
             "{e}"
         );
+    }
+
+    /// Values whose ids could not be packed, or whose cost or memory has no bound, are
+    /// refused before anything is built (a typo must not start a lifetime that never ends,
+    /// or a task list of 10^8 entries).
+    #[test]
+    fn sizes_beyond_what_ids_memory_or_time_allow_are_rejected_naming_the_field() {
+        let with = |section: &str, line: &str| {
+            GOOD.replacen(
+                "[[condition]]",
+                &format!("{section}\n{line}\n\n[[condition]]"),
+                1,
+            )
+        };
+        let cases = [
+            (
+                GOOD.replace("repetitions = 2", "repetitions = 100000000"),
+                "repetitions",
+                "must be 1 to 2097151",
+            ),
+            (
+                GOOD.replace("repetitions = 2", "repetitions = 1048576"),
+                "repetitions",
+                "2 conditions × 1048576 repetitions is 2097152 runs",
+            ),
+            (
+                with("[episode]", "steps = 1000001"),
+                "episode.steps",
+                "must be 1 to 1000000",
+            ),
+            (
+                with("[episode]", "steps = 20\ncontrol_every = 21"),
+                "episode.control_every",
+                "1 to the episode's steps (20)",
+            ),
+            (
+                with("[bo]", "candidates = 1000001"),
+                "bo.candidates",
+                "1 to 1000000",
+            ),
+            (with("[bo]", "restarts = 1001"), "bo.restarts", "0 to 1000"),
+            (
+                with("[ddpg]", "buffer = 1000001"),
+                "ddpg.buffer",
+                "1 to 1000000 transitions",
+            ),
+        ];
+        for (text, field, message) in cases {
+            let e = Scenario::parse(&text, "big.toml").unwrap_err().to_string();
+            assert!(
+                e.contains("big.toml:") && e.contains(field) && e.contains(message),
+                "{field}: {e}"
+            );
+        }
+        // The largest allowed values of each are accepted.
+        for text in [
+            GOOD.replace("repetitions = 2", "repetitions = 1048575"),
+            with("[episode]", "steps = 1000000\ncontrol_every = 1000000"),
+            with("[bo]", "candidates = 1000000\nrestarts = 1000"),
+            with("[ddpg]", "buffer = 1000000"),
+        ] {
+            Scenario::parse(&text, "max.toml").unwrap();
+        }
     }
 
     #[test]

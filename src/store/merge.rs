@@ -58,14 +58,19 @@ pub enum MergeError {
     /// foreign, corrupted, another schema. Nothing was written.
     #[error("{0}")]
     Input(StoreError),
-    /// Writing OUT failed (disk full, I/O); OUT is as it was before the merge.
+    /// Writing OUT failed (disk full, I/O, a writer holding it, a read-only folder); OUT is as
+    /// it was before the merge, or still absent.
     #[error(
-        "merging into {out} failed: {}; {out} was left as it was before the merge",
-        write_cause(.cause)
+        "merging into {out} failed: {}; {}",
+        write_cause(.cause),
+        if *.existed { format!("{} was left as it was before the merge", out.display()) }
+        else { format!("{} was not created", out.display()) }
     )]
     Write {
         /// The output database.
         out: PathBuf,
+        /// Whether OUT existed before the merge.
+        existed: bool,
         /// What failed (possibly in a temporary file beside OUT).
         cause: StoreError,
     },
@@ -84,12 +89,13 @@ fn write_cause(e: &StoreError) -> String {
     }
 }
 
-/// A refusal of the request is the user's input (exit code 2); a failure while carrying it out
-/// is a runtime failure (exit code 1).
+/// A refusal of the request is the user's input (exit code 2); a failed write is classed as
+/// its cause, as `run` classes it: a writer holding OUT or a read-only folder is the user's
+/// (2), a full disk or an I/O error a runtime failure (1).
 impl ExitClass for MergeError {
     fn exit_class(&self) -> Exit {
         match self {
-            MergeError::Write { .. } => Exit::Runtime,
+            MergeError::Write { cause, .. } => cause.exit_class(),
             _ => Exit::Usage,
         }
     }
@@ -414,6 +420,7 @@ pub async fn merge(out: &Path, inputs: &[PathBuf]) -> Result<MergeReport, MergeE
     // Writing.
     let write = |cause| MergeError::Write {
         out: out.to_path_buf(),
+        existed: out_exists,
         cause,
     };
     let trials = if out_exists {

@@ -431,6 +431,28 @@ fn check_file(path: &Path) -> Result<bool, StoreError> {
     Ok(true)
 }
 
+/// Whether writing a file at `path` would destroy a database: it is an SQLite database file,
+/// or the `-wal`, `-shm` or `.lock` file beside one. Why: `export --out`, `compare --runs` and
+/// `calibrate --out` take any path, and a researcher's slip (`--out run.db`) must not replace
+/// the run it meant to read. Reads only; a missing or unreadable file is no database.
+pub fn is_database_file(path: &Path) -> bool {
+    let starts_with_header = |p: &Path| {
+        let mut head = Vec::with_capacity(16);
+        std::fs::File::open(p)
+            .and_then(|f| f.take(16).read_to_end(&mut head))
+            .is_ok()
+            && head.as_slice() == SQLITE_HEADER
+    };
+    if starts_with_header(path) {
+        return true;
+    }
+    let name = path.as_os_str().to_string_lossy();
+    ["-wal", "-shm", ".lock"].iter().any(|suffix| {
+        name.strip_suffix(suffix)
+            .is_some_and(|db| starts_with_header(Path::new(db)))
+    })
+}
+
 /// Folds the WAL into the main file over one lone connection and closes it, which removes
 /// `-wal` and `-shm`. Why, after the pool has closed: SQLite removes them only when the
 /// connection closing last checkpoints and holds the shared memory alone, and how many

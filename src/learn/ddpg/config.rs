@@ -101,6 +101,11 @@ impl Default for DdpgConfig {
     }
 }
 
+/// Most transitions of the replay buffer. It is allocated whole when a lifetime starts, so a
+/// typo beyond this would abort the process; the paper's lifetime (50 episodes of 500 steps,
+/// acting every 5) makes only 5 000 transitions.
+pub const MAX_BUFFER: usize = 1_000_000;
+
 impl DdpgConfig {
     /// Whether trial `index` is the lifetime's last: a plain episode of the best
     /// start-of-episode genome so far, without learning (see the module doc). The one place
@@ -131,8 +136,12 @@ impl DdpgConfig {
         if !(0.0..=1.0).contains(&self.tau) {
             return bad("tau", self.tau.to_string(), "a number in [0, 1]");
         }
-        if self.buffer == 0 {
-            return bad("buffer", "0".into(), "at least 1 transition");
+        if !(1..=MAX_BUFFER).contains(&self.buffer) {
+            return bad(
+                "buffer",
+                self.buffer.to_string(),
+                "1 to 1000000 transitions (it is allocated whole when a lifetime starts)",
+            );
         }
         if self.batch == 0 {
             return bad("batch", "0".into(), "at least 1 transition");
