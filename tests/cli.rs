@@ -482,6 +482,38 @@ fn output_flags_never_write_over_a_database_and_sizes_are_bounded() {
             );
         }
     }
+    // Refused before any work: an empty file to resume (it must stay empty), a database
+    // listed twice, a benchmark name after a slow group, a robot id below every run's.
+    let empty = d.join("empty.db");
+    std::fs::write(&empty, b"").unwrap();
+    expect(
+        &["resume", "--db", s(&empty)],
+        2,
+        &["is empty (0 bytes)", "lamarck run"],
+    );
+    assert_eq!(std::fs::metadata(&empty).unwrap().len(), 0);
+    assert!(!d.join("empty.db-wal").exists());
+    let dotted = format!("{}/./micro.db", d.display());
+    expect(&["status", "--db", s(&db), &dotted], 2, &["is given twice"]);
+    let bench = expect(
+        &["bench", "--only", "world,bogus"],
+        2,
+        &["bogus", "generation"],
+    );
+    assert!(!bench.contains("measuring"), "{bench}");
+    expect(
+        &[
+            "replay",
+            "--db",
+            s(&db),
+            "--robot",
+            "1",
+            "--out",
+            s(&d.join("r.gif")),
+        ],
+        2,
+        &["no robot with id 1", "a robot id is (run << 28)"],
+    );
     expect(
         &[
             "evaluate",

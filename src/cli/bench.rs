@@ -10,8 +10,10 @@ pub struct BenchArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
-    /// Which groups to run (default: world, bo, ddpg, lifetime).
-    #[arg(long, value_delimiter = ',')]
+    /// Which groups to run (default: world, bo, ddpg, lifetime). Every name is checked before
+    /// the first group runs, so a typo after a slow group does not cost that group's minutes.
+    #[arg(long, value_delimiter = ',',
+          value_parser = clap::builder::PossibleValuesParser::new(lamarck::bench::GROUPS))]
     only: Vec<String>,
 }
 

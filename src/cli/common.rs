@@ -50,6 +50,23 @@ pub fn write_output(flag: &str, path: &Path, text: impl AsRef<[u8]>) -> anyhow::
     std::fs::write(path, text).with_context(|| format!("cannot write {flag} {}", path.display()))
 }
 
+/// Refuses a file given twice to `flag` (by its canonical path, so `./a.db` and `a.db` are
+/// one): its runs would be shown twice.
+pub fn refuse_repeated(flag: &str, paths: &[std::path::PathBuf]) -> anyhow::Result<()> {
+    let mut seen = Vec::new();
+    for p in paths {
+        let canonical = std::fs::canonicalize(p).unwrap_or_else(|_| p.clone());
+        if seen.contains(&canonical) {
+            return Err(usage(format!(
+                "{flag} {} is given twice; give each database once",
+                p.display()
+            )));
+        }
+        seen.push(canonical);
+    }
+    Ok(())
+}
+
 /// Writes text to standard output, returning the I/O error (a broken pipe is then success,
 /// see [`super::exit`]) where `print!` would panic.
 pub fn print(text: impl std::fmt::Display) -> anyhow::Result<()> {

@@ -1,7 +1,7 @@
 //! The commands that read scenarios and databases without running anything: `check`, `tasks`,
 //! `status`, `lineage`, `export`, and `merge` (which writes only its output database).
 
-use super::common::{print, print_lines, runtime, write_output};
+use super::common::{print, print_lines, refuse_repeated, runtime, write_output};
 use super::tables;
 use clap::ValueEnum;
 use lamarck::scenario::Scenario;
@@ -144,6 +144,7 @@ pub fn tasks(a: TasksArgs) -> anyhow::Result<ExitCode> {
 }
 
 pub fn status(a: StatusArgs) -> anyhow::Result<ExitCode> {
+    refuse_repeated("--db", &a.db)?;
     let several = a.db.len() > 1;
     runtime()?.block_on(async {
         let mut json = Vec::new();

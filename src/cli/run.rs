@@ -78,6 +78,16 @@ pub fn resume(a: ResumeArgs) -> anyhow::Result<ExitCode> {
                 db.display()
             )));
         }
+        // An empty file is no database yet: opening it to write would give it a schema, and
+        // resume would then refuse it anyway for holding no runs.
+        if std::fs::metadata(&db).is_ok_and(|m| m.is_file() && m.len() == 0) {
+            return Err(usage(format!(
+                "database {} is empty (0 bytes): it holds no run to resume; start one with \
+                 `lamarck run SCENARIO --db {}`",
+                db.display(),
+                db.display()
+            )));
+        }
         let lineage = Lineage::open(&db).await?;
         let (scenario, tasks) = lineage.unfinished().await?;
         drive(lineage, scenario, tasks, &db, threads).await

@@ -191,8 +191,8 @@ pub async fn load_trial(
             db.display()
         ))
     };
-    let (run_id, g, slot) =
-        split_robot_id(robot_id).ok_or_else(|| missing("robot ids are positive".into()))?;
+    let (run_id, g, slot) = split_robot_id(robot_id)
+        .ok_or_else(|| missing(format!("a robot id is {}", crate::ids::robot_id_layout())))?;
     let run = store
         .decoded_run(run_id)
         .await?

@@ -30,9 +30,10 @@ impl Run {
 impl Store {
     /// Decodes a run row's scenario and condition.
     pub fn decode_run(&self, row: RunRow) -> Result<Run, StoreError> {
-        let origin = format!("{} run {} (stored scenario)", self.path.display(), row.id);
+        // The store's error names the database; the scenario's names the run and line.
+        let origin = format!("run {} (stored scenario)", row.id);
         let scenario = Scenario::parse(&row.run.scenario_text, &origin)
-            .map_err(|e| self.bad(format!("run {}: {e}", row.id)))?;
+            .map_err(|e| self.bad(e.to_string()))?;
         let condition = self.condition(&row)?;
         Ok(Run {
             row,

@@ -89,7 +89,7 @@ impl Activity {
     pub fn advice(self, db: &std::path::Path) -> Option<String> {
         let how = match self {
             Activity::Stopped => "its writer is gone without finishing it",
-            Activity::Interrupted => "it was interrupted",
+            Activity::Interrupted => "Ctrl-C or SIGTERM stopped it",
             Activity::Running | Activity::Finished => return None,
         };
         Some(format!(
