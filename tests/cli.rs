@@ -595,6 +595,22 @@ fn lineage_prints_the_stored_ancestry_chain() {
     let out = run(&["lineage", "--db", s(&db), "--robot", "5"]);
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
     assert!(text(&out).contains("robot 5"), "{}", text(&out));
+    // A slot beyond tiny's 4 robots of a finished generation is just a wrong id ...
+    let beyond = lamarck::ids::robot_id(1, 2, 7).to_string();
+    let t = expect(
+        &["lineage", "--db", s(&db), "--robot", &beyond],
+        2,
+        &["does not exist"],
+    );
+    assert!(!t.contains("--check"), "{t}");
+    // ... but a robot of a finished generation that has no row was stored and lost: the
+    // message says how to scan the file for the damage.
+    sql_without_foreign_keys(&db, &[&format!("DELETE FROM robots WHERE id = {robot}")]);
+    expect(
+        &["lineage", "--db", s(&db), "--robot", &robot.to_string()],
+        2,
+        &["generation 2, which has finished", "--check"],
+    );
 }
 
 fn run_seeds(db: &Path) -> Vec<(String, i64, u64)> {

@@ -3,7 +3,6 @@
 //! idempotent, and every refusal or failure names the files and runs and leaves OUT as it was.
 
 use sqlx::Row;
-use sqlx::sqlite::{SqliteConnectOptions, SqlitePoolOptions};
 use std::path::{Path, PathBuf};
 
 use crate::common;
@@ -26,24 +25,6 @@ fn ids(db: &Path) -> Vec<Vec<i64>> {
         }
         pool.close().await;
         out
-    })
-}
-
-/// Runs SQL on a database (to make altered copies).
-fn sql(db: &Path, statements: &[&str]) {
-    rt().block_on(async {
-        let pool = SqlitePoolOptions::new()
-            .max_connections(1)
-            .connect_with(SqliteConnectOptions::new().filename(db).foreign_keys(false))
-            .await
-            .unwrap();
-        for q in statements {
-            sqlx::query(sqlx::AssertSqlSafe(q.to_string()))
-                .execute(&pool)
-                .await
-                .unwrap();
-        }
-        pool.close().await;
     })
 }
 
@@ -258,7 +239,7 @@ fn refusals_name_the_files_and_runs_and_write_nothing() {
     // An unfinished copy of run 1 (as a killed task leaves it) conflicts with the finished one.
     let cut = d.join("cut.db");
     std::fs::copy(&run0, &cut).unwrap();
-    sql(
+    sql_without_foreign_keys(
         &cut,
         &[
             "DELETE FROM trials WHERE robot_id IN (SELECT id FROM robots WHERE generation = 2)",
@@ -318,7 +299,7 @@ fn an_unfinished_run_is_merged_and_reported_as_unfinished() {
     let run1 = task_db(d, TINY, 1);
     let cut = d.join("cut.db");
     std::fs::copy(task_db(d, TINY, 2), &cut).unwrap();
-    sql(
+    sql_without_foreign_keys(
         &cut,
         &[
             "DELETE FROM trials WHERE robot_id IN (SELECT id FROM robots WHERE generation = 2)",
@@ -356,7 +337,7 @@ fn a_failure_while_writing_leaves_out_as_it_was() {
     // trial count check), after runs 1 to 3 were already inserted in the transaction.
     let bad = d.join("bad.db");
     std::fs::copy(&tasks[3], &bad).unwrap();
-    sql(
+    sql_without_foreign_keys(
         &bad,
         &["UPDATE trials SET id = id + (1 << 50) WHERE idx = 1"],
     );

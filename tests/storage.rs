@@ -4,29 +4,11 @@
 //! lamarck before schema 2 wrote it) still reads, merges, resumes and upgrades to the same rows.
 
 use sqlx::Row;
-use sqlx::sqlite::{SqliteConnectOptions, SqlitePoolOptions};
+use sqlx::sqlite::SqliteConnectOptions;
 use std::path::{Path, PathBuf};
 
 use crate::common;
 use common::*;
-
-/// Runs SQL statements on a database (foreign keys on, as the store has them).
-fn sql(db: &Path, statements: &[&str]) {
-    rt().block_on(async {
-        let pool = SqlitePoolOptions::new()
-            .max_connections(1)
-            .connect_with(SqliteConnectOptions::new().filename(db))
-            .await
-            .unwrap();
-        for q in statements {
-            sqlx::query(sqlx::AssertSqlSafe(q.to_string()))
-                .execute(&pool)
-                .await
-                .unwrap_or_else(|e| panic!("{q}: {e}"));
-        }
-        pool.close().await;
-    })
-}
 
 /// The dump without its first line (the list of applied schema migrations).
 fn rows(db: &Path) -> String {

@@ -9,6 +9,41 @@ use std::collections::BTreeMap;
 use std::io::Write;
 
 impl Store {
+    /// What to say of a robot id with no row. When its run's generation has finished (its
+    /// statistics are stored) and its slot is within the population, the robot was written, so a missing row is damage SQLite
+    /// did not notice on this read, not a wrong id; the message says how to scan for it.
+    async fn missing_robot(&self, robot_id: i64) -> String {
+        let what = format!("robot {robot_id}");
+        let Some((run, generation, slot)) = crate::ids::split_robot_id(robot_id) else {
+            return what;
+        };
+        let population = match self.decoded_run(run).await {
+            Ok(Some(r)) => r.scenario.evolution.population,
+            _ => return what,
+        };
+        if slot as usize >= population {
+            return what;
+        }
+        let finished: Option<i64> = sqlx::query_scalar(
+            "SELECT 1 FROM generations WHERE run_id = ? AND generation = ? \
+             AND mean_fitness IS NOT NULL",
+        )
+        .bind(run)
+        .bind(generation as i64)
+        .fetch_optional(&self.pool)
+        .await
+        .ok()
+        .flatten();
+        match finished {
+            Some(_) => format!(
+                "{what} (run {run}, generation {generation}, which has finished, so its robots \
+                 were stored: `lamarck status --db {} --check` scans the file for damage)",
+                self.path.display()
+            ),
+            None => what,
+        }
+    }
+
     /// One line per run, ordered by condition, repetition and id, with what each is doing
     /// now ([`Activity`]: the writer lock is probed once for the whole file).
     pub async fn status(&self) -> Result<Vec<RunStatus>, StoreError> {
@@ -112,7 +147,7 @@ impl Store {
         .await
         .map_err(|e| self.err(format!("reading the lineage of robot {robot_id}"), e))?;
         if rows.is_empty() {
-            return Err(self.not_found(format!("robot {robot_id}")));
+            return Err(self.not_found(self.missing_robot(robot_id).await));
         }
         rows.iter()
             .map(|r| {

@@ -258,3 +258,37 @@ pub fn blowup_genome() -> Vec<f64> {
         })
         .collect()
 }
+
+/// Runs SQL statements on a database, foreign keys on as the store has them (to make altered
+/// copies for tests of damage and refusals).
+pub fn sql(db: &Path, statements: &[&str]) {
+    run_sql(db, statements, true)
+}
+
+/// [`sql`] with foreign keys off: for rows the store's constraints would not let a test
+/// remove or move (a robot deleted under its trials, trials moved off their derived ids).
+pub fn sql_without_foreign_keys(db: &Path, statements: &[&str]) {
+    run_sql(db, statements, false)
+}
+
+fn run_sql(db: &Path, statements: &[&str], foreign_keys: bool) {
+    use sqlx::sqlite::{SqliteConnectOptions, SqlitePoolOptions};
+    rt().block_on(async {
+        let pool = SqlitePoolOptions::new()
+            .max_connections(1)
+            .connect_with(
+                SqliteConnectOptions::new()
+                    .filename(db)
+                    .foreign_keys(foreign_keys),
+            )
+            .await
+            .unwrap();
+        for q in statements {
+            sqlx::query(sqlx::AssertSqlSafe(q.to_string()))
+                .execute(&pool)
+                .await
+                .unwrap_or_else(|e| panic!("{q}: {e}"));
+        }
+        pool.close().await;
+    })
+}
