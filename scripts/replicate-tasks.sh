@@ -36,15 +36,23 @@ plan=$(for f in scenarios/"$set_name"/*.toml; do
     "$bin" tasks "$f" | awk -v f="$f" '!/^#/ { print $4, f, $1 }'
 done | sort -k1,1n -k2,2 -k3,3n)
 
+# The four runs CSVs of every declared measure, of databases $2..., into folder $1.
+measures=(fitness fitness-by-goal before-best-inherited before-trial0)
+runs_csvs() {
+    local dir=$1
+    shift
+    "$bin" compare --db "$@" --last "$last" --runs "$dir/runs-fitness.csv" > /dev/null
+    "$bin" compare --db "$@" --last "$last" --by-goal --runs "$dir/runs-fitness-by-goal.csv" > /dev/null
+    "$bin" compare --db "$@" --last "$last" --measure before --runs "$dir/runs-before-best-inherited.csv" > /dev/null
+    "$bin" compare --db "$@" --last "$last" --measure before-trial0 --runs "$dir/runs-before-trial0.csv" > /dev/null
+}
+
 # Runs task $3 of file $2 into database $1 (resuming it) and writes its values to folder $4.
 task_values() {
     local db=$1 f=$2 task=$3 dir=$4 tmp
     nice -n "${NICE:-0}" "$bin" run "$f" --db "$db" --task-index "$task" ${THREADS:+--threads "$THREADS"}
     tmp=$(mktemp -d)
-    "$bin" compare --db "$db" --last "$last" --runs "$tmp/runs-fitness.csv" > /dev/null
-    "$bin" compare --db "$db" --last "$last" --by-goal --runs "$tmp/runs-fitness-by-goal.csv" > /dev/null
-    "$bin" compare --db "$db" --last "$last" --measure before --runs "$tmp/runs-before-best-inherited.csv" > /dev/null
-    "$bin" compare --db "$db" --last "$last" --measure before-trial0 --runs "$tmp/runs-before-trial0.csv" > /dev/null
+    runs_csvs "$tmp" "$db"
     "$bin" report --db "$db" --out "$tmp/report" > /dev/null
     mkdir -p "$dir"
     cp "$tmp"/runs-*.csv "$dir/"
@@ -68,9 +76,8 @@ done <<< "$plan"
 
 # Every task has its values, and with them every declared test: the set's runs CSVs are its
 # tasks' rows, each under its file's database name, as `compare --runs` over the merged
-# databases writes them (scripts/replicate.sh writes them again from those, and the end of this
-# script checks that it wrote the same rows). `lamarck recompute` reads only these.
-measures=(fitness fitness-by-goal before-best-inherited before-trial0)
+# databases writes them (checked after the merge, before the figures). `lamarck recompute`
+# reads only these.
 for m in "${measures[@]}"; do
     {
         any=("$docs"/tasks/*/runs-"$m".csv)
@@ -119,14 +126,16 @@ for f in scenarios/"$set_name"/*.toml; do
     "$bin" merge "$out/$name.db.partial" "$out/tasks/$name"-task*.db
     mv "$out/$name.db.partial" "$out/$name.db"
 done
-from_tasks=$(mktemp -d)
-for m in "${measures[@]}"; do cp "$docs/runs-$m.csv" "$from_tasks/"; done
-SET=$set_name BIN=$bin OUT=$out DOCS=$docs LAST=$last scripts/replicate.sh
+# The merged databases must give the rows the tasks' values gave, before hours of figures are
+# drawn from them (scripts/replicate.sh writes the same files again from the merged databases).
+merged=$(mktemp -d)
+runs_csvs "$merged" "$out"/*.db
 for m in "${measures[@]}"; do
-    if ! diff <(sort "$from_tasks/runs-$m.csv") <(sort "$docs/runs-$m.csv") > /dev/null; then
-        echo "== runs-$m.csv from the merged databases differs from the tasks' committed rows (kept in $from_tasks); not marking $set_name drawn" >&2
+    if ! diff <(sort "$docs/runs-$m.csv") <(sort "$merged/runs-$m.csv") > /dev/null; then
+        echo "== runs-$m.csv of the merged databases (in $merged) differs from the tasks' committed rows; not drawing $set_name" >&2
         exit 1
     fi
 done
-rm -rf "$from_tasks"
+rm -rf "$merged"
+SET=$set_name BIN=$bin OUT=$out DOCS=$docs LAST=$last scripts/replicate.sh
 echo "drawn $(date -u +%F) by $bin from $(ls "$out"/tasks/*.db | wc -l) task databases" > "$docs/finished.txt"

@@ -10,9 +10,9 @@ pub const SLOT_BITS: u32 = 14;
 pub const TRIAL_BITS: u32 = 14;
 /// Largest generation, slot or trial index an id can hold.
 pub const MAX_INDEX: u32 = (1 << SLOT_BITS) - 1;
-/// Largest run id: a trial id packs the run above 2 × 14 + 14 bits, and ids are 63-bit
-/// positive integers.
-pub const MAX_RUN: i64 = (1 << 21) - 1;
+/// Largest run id: a trial id packs the run above the generation, slot and trial index, and
+/// ids are positive 63-bit integers.
+pub const MAX_RUN: i64 = (1 << (63 - 2 * SLOT_BITS - TRIAL_BITS)) - 1;
 
 /// The id of the robot in `slot` of `generation` of run `run_id`.
 pub const fn robot_id(run_id: i64, generation: u32, slot: u32) -> i64 {

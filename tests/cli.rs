@@ -401,7 +401,7 @@ fn calibrate_prints_best_so_far_and_the_rl_gain_per_body() {
     expect(
         &["calibrate", "--learners", "rl", "--trials", "1"],
         2,
-        &["--trials is 1; DDPG needs at least 2 episodes"],
+        &["--trials is 1, must be at least 2 (learning episodes plus the final re-run)"],
     );
 }
 
@@ -455,11 +455,12 @@ fn output_flags_never_write_over_a_database_and_sizes_are_bounded() {
             .starts_with("run_id,")
     );
     // An output folder that is a file.
-    expect(
-        &["report", "--db", s(&db), "--out", s(&csv)],
-        2,
-        &["the output folder", "export.csv is a file"],
-    );
+    for args in [
+        vec!["report", "--db", s(&db), "--out", s(&csv)],
+        vec!["fixed-robots", "--db", s(&db), "--out", s(&csv)],
+    ] {
+        expect(&args, 2, &["the output folder", "export.csv is a file"]);
+    }
     // Sizes: threads beyond the pool's bound, a smoothing window beyond any run.
     let huge = u64::MAX.to_string();
     let fresh = d.join("fresh.db");

@@ -353,10 +353,9 @@ fn a_failure_while_writing_leaves_out_as_it_was() {
     };
     let new = args(&[&tasks[1], &tasks[2], &bad]);
     let new: Vec<&str> = new.iter().map(String::as_str).collect();
-    // Exit 2: the input cannot be used as asked (a write failure is classed as its cause).
     expect(
         &new,
-        2,
+        1,
         &["bad.db", "run 4", "derived ids", "out.db was not created"],
     );
     assert!(!out.exists(), "a failed merge left a new OUT behind");
@@ -366,7 +365,7 @@ fn a_failure_while_writing_leaves_out_as_it_was() {
     let before_dump = dump(&out);
     let grow = args(&[&tasks[1], &tasks[2], &bad]);
     let grow: Vec<&str> = grow.iter().map(String::as_str).collect();
-    expect(&grow, 2, &["bad.db", "run 4", "out.db was left as it was"]);
+    expect(&grow, 1, &["bad.db", "run 4", "out.db was left as it was"]);
     assert!(dump(&out) == before_dump, "OUT was half-merged");
     let status = run_ok(&["status", "--db", s(&out)]);
     assert_eq!(status.lines().count(), 2, "only run 1: {status}");

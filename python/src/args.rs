@@ -117,9 +117,10 @@ pub fn seed(obj: &Bound<'_, PyAny>) -> PyResult<u64> {
 
 /// The episode settings of `lamarck evaluate`: SPEC's defaults with goal, sensor and steps.
 pub fn spec(goal_name: &str, sensor: bool, steps: i64) -> PyResult<EpisodeSpec> {
-    if steps < 1 {
+    let max = lamarck::scenario::MAX_STEPS;
+    if !(1..=max as i64).contains(&steps) {
         return Err(PyValueError::new_err(format!(
-            "steps must be at least 1, not {steps}"
+            "steps must be 1 to {max}, not {steps}"
         )));
     }
     Ok(EpisodeSpec {

@@ -73,7 +73,8 @@ def test_genomes_of_the_wrong_kind_are_type_errors():
         (dict(terrain=[0] * 10 + [2] + [0] * 89), "terrain step 10 is 2; each step"),
         (dict(terrain=[1] + [0] * 99), "column 0: the first 10 columns are flat"),
         (dict(goal="up"), r'unknown goal "up": valid are "right" \(\+x\) and "left"'),
-        (dict(steps=0), "steps must be at least 1, not 0"),
+        (dict(steps=0), "steps must be 1 to 1000000, not 0"),
+        (dict(steps=1000001), "steps must be 1 to 1000000, not 1000001"),
         (dict(seed=-1), r"seed must be an integer in \[0, 2\*\*64\), not -1"),
     ],
 )

@@ -1,7 +1,7 @@
 //! The commands that analyse finished databases: `report`, `compare`, `audit`, `fixed-robots`,
 //! `replay`.
 
-use super::common::{print, runtime, threads_or_default, write_output};
+use super::common::{print, refuse_repeated, runtime, threads_or_default, write_output};
 use lamarck::report::Smoothing;
 use lamarck::report::{
     AuditConfig, FixedConfig, ReplayConfig, ReplayOutput, ReportConfig, ReportError, TrialChoice,
@@ -222,7 +222,9 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<ExitCode> {
         write_output("--runs", path, cmp::runs_csv(&values))?;
     }
     let comparisons = cmp::compare(&runs);
-    if comparisons.is_empty() {
+    // Writing the runs CSV of one task's database (one condition) is the usual reason for
+    // no pair: no note then.
+    if comparisons.is_empty() && a.runs_csv.is_none() {
         eprintln!("note: {}", NOTHING_TO_COMPARE);
     }
     match a.csv {
@@ -245,6 +247,7 @@ pub fn recompute(a: RecomputeArgs) -> anyhow::Result<ExitCode> {
         .into());
     }
     if !a.runs.is_empty() {
+        refuse_repeated("--runs", &a.runs)?;
         let comparisons = re::comparisons(&re::read_runs(&a.runs)?);
         if comparisons.is_empty() {
             eprintln!("note: {}", NOTHING_TO_COMPARE);

@@ -50,19 +50,16 @@ pub fn write_output(flag: &str, path: &Path, text: impl AsRef<[u8]>) -> anyhow::
     std::fs::write(path, text).with_context(|| format!("cannot write {flag} {}", path.display()))
 }
 
-/// Refuses a file given twice to `flag` (by its canonical path, so `./a.db` and `a.db` are
-/// one): its runs would be shown twice.
+/// Refuses a file given twice to `flag` ([`lamarck::store::same_file`]): its rows would be
+/// shown or counted twice.
 pub fn refuse_repeated(flag: &str, paths: &[std::path::PathBuf]) -> anyhow::Result<()> {
-    let mut seen = Vec::new();
-    for p in paths {
-        let canonical = std::fs::canonicalize(p).unwrap_or_else(|_| p.clone());
-        if seen.contains(&canonical) {
+    for (i, p) in paths.iter().enumerate() {
+        if paths[..i].iter().any(|q| lamarck::store::same_file(q, p)) {
             return Err(usage(format!(
-                "{flag} {} is given twice; give each database once",
+                "{flag} {} is given twice; give each file once",
                 p.display()
             )));
         }
-        seen.push(canonical);
     }
     Ok(())
 }

@@ -205,6 +205,12 @@ mod tests {
             holder: "pid 1 on host h".into(),
         };
         assert_eq!(code(write(locked)), 2);
+        // Counts that differ after copying are a failure of the merge, not of its input.
+        let counts = StoreError::BadValue {
+            path: "out.db".into(),
+            what: "run 4: 10 trials, but 9 have the derived ids".into(),
+        };
+        assert_eq!(code(write(counts)), 1);
         assert_eq!(code(ReportError::Usage("--last 0".into())), 2);
         assert_eq!(code(ReportError::Store(missing())), 2);
         assert_eq!(

@@ -153,13 +153,6 @@ impl Setting {
         if budget.trials == Some(0) {
             return Err(usage("--trials must be at least 1"));
         }
-        if let Some(lr) = budget.lr
-            && !(lr.is_finite() && lr >= 0.0)
-        {
-            return Err(usage(format!(
-                "--lr must be a finite number >= 0, not {lr}"
-            )));
-        }
         Ok(match base {
             LearnerSpec::Bo(mut c) => {
                 if budget.lr.is_some() {
@@ -172,17 +165,17 @@ impl Setting {
             }
             LearnerSpec::Rl(mut c) => {
                 if let Some(n) = budget.trials {
-                    if n < 2 {
-                        return Err(usage(format!(
-                            "--trials is {n}; DDPG needs at least 2 episodes (learning \
-                             episodes plus the final re-run)"
-                        )));
-                    }
                     c.episodes = n;
                 }
                 if let Some(lr) = budget.lr {
                     c.lr = lr;
                 }
+                // DDPG's own ranges, said in terms of the flag that set the field.
+                c.validate().map_err(|(field, m)| match field {
+                    "episodes" if budget.trials.is_some() => usage(format!("--trials {m}")),
+                    "lr" if budget.lr.is_some() => usage(format!("--lr {m}")),
+                    _ => usage(format!("ddpg.{field} {m}")),
+                })?;
                 LearnerSpec::Rl(c)
             }
         })
@@ -253,6 +246,12 @@ impl WorldArgs {
             steps: self.steps.unwrap_or(spec.steps),
             ..spec
         };
+        if spec.control_every > spec.steps {
+            return Err(usage(format!(
+                "--steps {} is fewer than the control period ({} steps): the brain would never act",
+                spec.steps, spec.control_every
+            )));
+        }
         Ok(Setting {
             life: Lifetime {
                 body,

@@ -72,11 +72,11 @@ pub const MAX_RESTARTS: usize = 1_000;
 impl BoConfig {
     /// Checks every field, naming the first bad one.
     pub fn validate(&self) -> Result<(), BoError> {
-        let bad = |field: &'static str, value: String, valid: &'static str| {
+        let bad = |field: &'static str, value: String, valid: &str| {
             Err(BoError::Config {
                 field,
                 value,
-                valid,
+                valid: valid.to_string(),
             })
         };
         if self.trials == 0 {
@@ -103,14 +103,14 @@ impl BoConfig {
             return bad(
                 "candidates",
                 self.candidates.to_string(),
-                "1 to 1000000 (100 times the default)",
+                &format!("1 to {MAX_CANDIDATES} (100 times the default)"),
             );
         }
         if self.restarts > MAX_RESTARTS {
             return bad(
                 "restarts",
                 self.restarts.to_string(),
-                "0 to 1000 (each is one L-BFGS-B run per suggestion)",
+                &format!("0 to {MAX_RESTARTS} (each is one L-BFGS-B run per suggestion)"),
             );
         }
         Ok(())
@@ -128,7 +128,7 @@ pub enum BoError {
         /// Its value.
         value: String,
         /// What is valid.
-        valid: &'static str,
+        valid: String,
     },
     /// A genome dimension of 0.
     #[error("the genome dimension is 0; BO needs at least 1 parameter")]

@@ -395,6 +395,7 @@ fn write_csv(path: &Path, bodies: &[FixedBody], pairs: &[FixedPair]) -> std::io:
 
 /// `lamarck fixed-robots`: chooses the bodies, runs every episode, writes figure and CSV.
 pub async fn fixed_robots(cfg: &FixedConfig) -> Result<FixedSummary, ReportError> {
+    super::check_out_dir(&cfg.out)?;
     if cfg.bodies == 0 || cfg.genomes == 0 {
         return Err(ReportError::Usage(format!(
             "--bodies {} and --genomes {} must both be at least 1",

@@ -152,15 +152,22 @@ impl ReportError {
     }
 }
 
-/// Creates the output folder (and its parents) if missing. An existing file of that name is
-/// the user's slip, not an I/O failure: a usage error that says so, with the file untouched.
-pub(crate) fn ensure_dir(dir: &Path) -> Result<(), ReportError> {
+/// Refuses an output folder that is an existing file: the user's slip, not an I/O failure,
+/// so a usage error that says so, with the file untouched. Commands call it before their
+/// work (a fixed-robot analysis simulates for minutes first), and [`ensure_dir`] again.
+pub(crate) fn check_out_dir(dir: &Path) -> Result<(), ReportError> {
     if dir.exists() && !dir.is_dir() {
         return Err(ReportError::Usage(format!(
             "the output folder {} is a file; give a folder (it is created if missing)",
             dir.display()
         )));
     }
+    Ok(())
+}
+
+/// Creates the output folder (and its parents) if missing (see [`check_out_dir`]).
+pub(crate) fn ensure_dir(dir: &Path) -> Result<(), ReportError> {
+    check_out_dir(dir)?;
     std::fs::create_dir_all(dir).map_err(ReportError::io(dir))
 }
 

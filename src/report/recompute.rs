@@ -340,8 +340,7 @@ pub fn recompute_tests(path: &Path) -> Result<Recomputed, ReportError> {
             let values = match runs_cache.get(f[8]) {
                 Some(v) => v,
                 None => {
-                    let v = read_runs(&[folder.join(f[8])])
-                        .map_err(|e| at(format!("runs {}: {e}", f[8])))?;
+                    let v = read_runs(&[folder.join(f[8])]).map_err(|e| at(e.to_string()))?;
                     runs_cache.entry(f[8].to_string()).or_insert(v)
                 }
             };

@@ -396,6 +396,9 @@ pub async fn replay(cfg: &ReplayConfig) -> Result<ReplaySummary, ReportError> {
             cfg.size.0, cfg.size.1
         )));
     }
+    if let ReplayOutput::Frames(d) = &cfg.output {
+        super::check_out_dir(d)?;
+    }
     let t = load_trial(&cfg.db, cfg.robot, cfg.trial).await?;
     let every = cfg.every.unwrap_or(t.life.spec.control_every);
     let Recorded {

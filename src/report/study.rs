@@ -680,6 +680,7 @@ pub async fn report(cfg: &ReportConfig) -> Result<ReportSummary, ReportError> {
             )));
         }
     }
+    super::check_out_dir(&cfg.out)?;
     let (curves, notes) = load_curves(&cfg.dbs).await?;
     if curves.is_empty() {
         return Err(ReportError::Usage(format!(

@@ -67,11 +67,7 @@ impl AppState {
         }
         let mut dbs: Vec<Db> = Vec::new();
         for (index, path) in paths.iter().enumerate() {
-            let canonical = std::fs::canonicalize(path).ok();
-            if dbs
-                .iter()
-                .any(|d| canonical.is_some() && std::fs::canonicalize(&d.path).ok() == canonical)
-            {
+            if dbs.iter().any(|d| crate::store::same_file(&d.path, path)) {
                 return Err(ServeError::Duplicate(path.display().to_string()));
             }
             let store = Store::open_read_only(path).await?;

@@ -178,7 +178,7 @@ pub enum StoreError {
     /// The writer lock could not be taken for a reason other than another holder (a
     /// filesystem without `flock` support, for one).
     #[error(
-        "{path}: cannot take the writer lock on {lock}: {source}; put the database on a \
+        "{path}: cannot take the writer lock on {lock}: {cause}; put the database on a \
          filesystem that supports file locks (node-local disk does; see docs/cluster.md)"
     )]
     LockFailed {
@@ -186,9 +186,9 @@ pub enum StoreError {
         path: PathBuf,
         /// The lock file.
         lock: PathBuf,
-        /// The OS error.
-        #[source]
-        source: std::io::Error,
+        /// The OS error: in the message's middle, so not also a `source()` that the CLI
+        /// would print a second time after it.
+        cause: std::io::Error,
     },
     /// Reading the file header failed.
     #[error("{path}: {source}")]

@@ -54,10 +54,10 @@ impl WriterLock {
     /// that is not a probe. A writer holding the lock is reported at once.
     pub(crate) fn acquire(db: &Path) -> Result<WriterLock, StoreError> {
         let lock = lock_path(db);
-        let failed = |source: std::io::Error| StoreError::LockFailed {
+        let failed = |cause: std::io::Error| StoreError::LockFailed {
             path: db.to_path_buf(),
             lock: lock.clone(),
-            source,
+            cause,
         };
         let mut file = OpenOptions::new()
             .read(true)

@@ -29,7 +29,7 @@ use super::read::{
     TRIAL_ROW_COLUMNS,
 };
 use super::rows::{RunRow, RunState, RunStatus};
-use super::{Store, StoreError};
+use super::{Store, StoreError, same_file};
 use crate::exit::{Exit, ExitClass};
 use crate::ids::{run_robots, trial_id};
 use sqlx::sqlite::SqliteConnection;
@@ -46,8 +46,9 @@ pub const CHUNK: usize = 8;
 const RUN_COMPARED: &str = "id, scenario_name, scenario_hash, scenario_text, condition, \
     condition_json, repetition, seed, status, generations";
 
-/// Why a merge did not happen. [`MergeError::exit_class`] tells configuration problems
-/// (exit code 2) from failures while writing (exit code 1).
+/// Why a merge did not happen. Its exit class tells the user's input (exit code 2: a refusal,
+/// an unusable input, OUT held by a writer or in a read-only folder) from failures while
+/// writing (exit code 1).
 #[derive(Debug, Error)]
 pub enum MergeError {
     /// The inputs cannot be merged as given (mismatched scenarios, conflicting runs, OUT
@@ -89,13 +90,22 @@ fn write_cause(e: &StoreError) -> String {
     }
 }
 
-/// A refusal of the request is the user's input (exit code 2); a failed write is classed as
-/// its cause, as `run` classes it: a writer holding OUT or a read-only folder is the user's
-/// (2), a full disk or an I/O error a runtime failure (1).
+/// A refusal of the request is the user's input (exit code 2). A failed write is a runtime
+/// failure (1: a full disk, an I/O error, counts that differ after copying), except where
+/// `run` would refuse OUT for the same cause (2): another writer holds it, or it or its folder
+/// cannot be written.
 impl ExitClass for MergeError {
     fn exit_class(&self) -> Exit {
         match self {
-            MergeError::Write { cause, .. } => cause.exit_class(),
+            MergeError::Write {
+                cause:
+                    cause @ (StoreError::Locked { .. }
+                    | StoreError::ReadOnly { .. }
+                    | StoreError::NoDirectory { .. }
+                    | StoreError::IsDirectory { .. }),
+                ..
+            } => cause.exit_class(),
+            MergeError::Write { .. } => Exit::Runtime,
             _ => Exit::Usage,
         }
     }
@@ -420,7 +430,7 @@ pub async fn merge(out: &Path, inputs: &[PathBuf]) -> Result<MergeReport, MergeE
     // Writing.
     let write = |cause| MergeError::Write {
         out: out.to_path_buf(),
-        existed: out_exists,
+        existed: out.exists(),
         cause,
     };
     let trials = if out_exists {
@@ -505,14 +515,6 @@ fn describe(s: &RunStatus) -> String {
         s.generations_planned,
         s.robots
     )
-}
-
-/// Whether two paths name the same file (an output that does not exist yet is no input).
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => false,
-    }
 }
 
 /// The id range of a run's robots, and of its trials.
@@ -828,7 +830,7 @@ impl TempDb {
     }
 
     fn remove(&self) {
-        for suffix in ["", "-wal", "-shm", "-journal", ".lock"] {
+        for suffix in std::iter::once("").chain(super::SIDE_FILES) {
             let _ = std::fs::remove_file(super::beside(&self.path, suffix));
         }
     }

@@ -413,17 +413,11 @@ fn check_file(path: &Path) -> Result<bool, StoreError> {
     if meta.len() == 0 {
         return Ok(true);
     }
-    let io = |source| StoreError::Io {
+    let has_header = has_sqlite_header(path).map_err(|source| StoreError::Io {
         path: path.to_path_buf(),
         source,
-    };
-    let mut head = Vec::with_capacity(16);
-    std::fs::File::open(path)
-        .map_err(io)?
-        .take(16)
-        .read_to_end(&mut head)
-        .map_err(io)?;
-    if head.as_slice() != SQLITE_HEADER {
+    })?;
+    if !has_header {
         return Err(StoreError::NotSqlite {
             path: path.to_path_buf(),
         });
@@ -431,25 +425,47 @@ fn check_file(path: &Path) -> Result<bool, StoreError> {
     Ok(true)
 }
 
+/// Whether the file at `path` starts with the SQLite header. Reads 16 bytes.
+fn has_sqlite_header(path: &Path) -> std::io::Result<bool> {
+    let mut head = Vec::with_capacity(16);
+    std::fs::File::open(path)?.take(16).read_to_end(&mut head)?;
+    Ok(head.as_slice() == SQLITE_HEADER)
+}
+
+/// Whether two paths name the same existing file (`./a.db`, `a.db` and a symlink to it are
+/// one); a path that does not exist names no file yet, so it is no other path's. Commands that
+/// take several databases refuse one given twice with it: its runs would count twice.
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
+}
+
+/// The files SQLite and lamarck keep beside a database, by the suffix appended to its path.
+pub(crate) const SIDE_FILES: [&str; 4] = ["-wal", "-shm", "-journal", ".lock"];
+
 /// Whether writing a file at `path` would destroy a database: it is an SQLite database file,
-/// or the `-wal`, `-shm` or `.lock` file beside one. Why: `export --out`, `compare --runs` and
+/// or one of the [`SIDE_FILES`] beside one. Why: `export --out`, `compare --runs` and
 /// `calibrate --out` take any path, and a researcher's slip (`--out run.db`) must not replace
-/// the run it meant to read. Reads only; a missing or unreadable file is no database.
+/// the run it meant to read. Reads only, and only regular files: opening a pipe, a FIFO or a
+/// terminal (`--out /dev/stdout`) to read would block. A missing or unreadable file is no
+/// database.
 pub fn is_database_file(path: &Path) -> bool {
-    let starts_with_header = |p: &Path| {
-        let mut head = Vec::with_capacity(16);
-        std::fs::File::open(p)
-            .and_then(|f| f.take(16).read_to_end(&mut head))
-            .is_ok()
-            && head.as_slice() == SQLITE_HEADER
+    let database = |p: &Path| {
+        std::fs::metadata(p).is_ok_and(|m| m.is_file()) && has_sqlite_header(p).unwrap_or(false)
     };
-    if starts_with_header(path) {
+    if database(path) {
         return true;
     }
-    let name = path.as_os_str().to_string_lossy();
-    ["-wal", "-shm", ".lock"].iter().any(|suffix| {
+    // A side file's name is its database's name and a suffix ([`beside`]). A name that is
+    // not UTF-8 cannot be cut by suffix here; lamarck's own databases have UTF-8 names.
+    let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
+        return false;
+    };
+    SIDE_FILES.iter().any(|suffix| {
         name.strip_suffix(suffix)
-            .is_some_and(|db| starts_with_header(Path::new(db)))
+            .is_some_and(|db| !db.is_empty() && database(&path.with_file_name(db)))
     })
 }
 
@@ -518,4 +534,46 @@ async fn connect(path: &Path, options: SqliteConnectOptions) -> Result<SqlitePoo
         .connect_with(options)
         .await
         .map_err(|e| classify(path, "opening the database", e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_database_and_its_side_files_count_as_databases_and_nothing_else_does() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let db = d.join("a.db");
+        let mut bytes = SQLITE_HEADER.to_vec();
+        bytes.resize(4096, 0);
+        std::fs::write(&db, bytes).unwrap();
+        assert!(is_database_file(&db));
+        // A side file is named by its database's path, whether it exists now or not.
+        for suffix in SIDE_FILES {
+            assert!(is_database_file(&beside(&db, suffix)), "{suffix}");
+        }
+        let notes = d.join("notes.txt");
+        std::fs::write(&notes, "SQLite format 2, a text about databases").unwrap();
+        for p in [
+            notes.clone(),
+            beside(&notes, "-wal"),
+            beside(&notes, ".lock"),
+            d.join("missing.db"),
+            d.join("-wal"),
+            d.to_path_buf(),
+        ] {
+            assert!(!is_database_file(&p), "{}", p.display());
+        }
+        // A FIFO is not read (opening it to read would wait for a writer that never comes).
+        let fifo = d.join("pipe");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        if made.is_ok_and(|s| s.success()) {
+            let (tx, rx) = std::sync::mpsc::channel();
+            let f = fifo.clone();
+            std::thread::spawn(move || tx.send(is_database_file(&f)));
+            let answer = rx.recv_timeout(Duration::from_secs(10));
+            assert_eq!(answer, Ok(false), "is_database_file blocked on a FIFO");
+        }
+    }
 }

@@ -140,7 +140,9 @@ impl DdpgConfig {
             return bad(
                 "buffer",
                 self.buffer.to_string(),
-                "1 to 1000000 transitions (it is allocated whole when a lifetime starts)",
+                &format!(
+                    "1 to {MAX_BUFFER} transitions (it is allocated whole when a lifetime starts)"
+                ),
             );
         }
         if self.batch == 0 {
