@@ -882,6 +882,28 @@ fn queries_that_would_exhaust_memory_are_refused_by_a_size_limit_and_the_server_
         "{body}"
     );
     assert!(!timed_out(&body), "{body}");
+    // A download of many short cells: each counts against the download's bytes (a probe's
+    // 100 000 rows of 100 integer columns took 2.8 GB as JSON when only text counted).
+    let cols: Vec<String> = (1..=100).map(|i| format!("x AS c{i}")).collect();
+    let wide = format!(
+        "WITH RECURSIVE t(x) AS (SELECT 1 UNION ALL SELECT x + 1 FROM t LIMIT 100000) \
+         SELECT {} FROM t",
+        cols.join(", ")
+    );
+    let (code, answer) = http_get(&addr, &format!("/sql?q={}&format=json", enc(&wide)));
+    let (head, body) = answer.split_once("\r\n\r\n").unwrap();
+    assert_eq!(code, 200, "{head}");
+    assert!(
+        head.to_ascii_lowercase().contains("x-lamarck-truncated"),
+        "{head}"
+    );
+    let json: serde_json::Value = serde_json::from_str(body).unwrap();
+    let rows = json["rows"].as_array().unwrap().len();
+    assert!(json["truncated"] == true && rows < 100_000, "{rows} rows");
+    // A LIKE pattern longer than the pattern limit is refused before it runs.
+    let (code, body) = ask(&format!("SELECT 'a' LIKE '{}'", "a".repeat(201)));
+    assert_eq!(code, 400, "{body}");
+    assert!(body.contains("pattern too complex"), "{body}");
     let (now, peak) = rss_mb(pid);
     assert!(
         peak < 300.0,

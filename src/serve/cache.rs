@@ -19,7 +19,7 @@ type Cell = Arc<OnceCell<Arc<String>>>;
 /// Rendered replay fragments, the oldest dropped beyond [`CAPACITY`].
 #[derive(Debug)]
 pub struct ReplayCache {
-    permits: Semaphore,
+    permits: Arc<Semaphore>,
     entries: Mutex<(HashMap<Key, Cell>, VecDeque<Key>)>,
 }
 
@@ -27,7 +27,7 @@ impl ReplayCache {
     /// A cache whose renderings run at most `permits` at a time.
     pub fn new(permits: usize) -> ReplayCache {
         ReplayCache {
-            permits: Semaphore::new(permits.max(1)),
+            permits: Arc::new(Semaphore::new(permits.max(1))),
             entries: Mutex::new((HashMap::new(), VecDeque::new())),
         }
     }
@@ -36,7 +36,7 @@ impl ReplayCache {
     /// rendered.
     pub async fn get<F>(&self, key: Key, make: F) -> Arc<String>
     where
-        F: std::future::Future<Output = String>,
+        F: std::future::Future<Output = String> + Send + 'static,
     {
         let cell = {
             let mut guard = self.entries.lock().expect("not poisoned");
@@ -56,22 +56,49 @@ impl ReplayCache {
                 }
             }
         };
-        cell.get_or_init(|| async {
-            let _permit = self.permits.acquire().await.expect("never closed");
-            Arc::new(make.await)
-        })
-        .await
-        .clone()
+        // A rendering task that failed is said, not kept: the next request renders again.
+        match cell
+            .get_or_try_init(|| async { self.run(make).await.map(Arc::new) })
+            .await
+        {
+            Ok(fragment) => fragment.clone(),
+            Err(e) => Arc::new(e.message),
+        }
     }
 
     /// Runs a GIF rendering under the same permits as the replays (not cached: each is a
     /// download of a megabyte or so).
     pub async fn gif<F>(&self, make: F) -> Result<Vec<u8>, PageError>
     where
-        F: std::future::Future<Output = Result<Vec<u8>, PageError>>,
+        F: std::future::Future<Output = Result<Vec<u8>, PageError>> + Send + 'static,
     {
-        let _permit = self.permits.acquire().await.expect("never closed");
-        make.await
+        self.run(make).await?
+    }
+
+    /// Runs `make` once a permit is free, in a task of its own that holds the permit to its
+    /// end. Why a task: a rendering's simulation runs on a blocking thread that cannot be
+    /// stopped, so a reader who closes the page must not take the permit with them (six
+    /// closed GIF requests once rendered at once on a one-permit server). Waiting for the
+    /// permit is given up with the request, so a closed request that never started costs
+    /// nothing.
+    async fn run<F, T>(&self, make: F) -> Result<T, PageError>
+    where
+        F: std::future::Future<Output = T> + Send + 'static,
+        T: Send + 'static,
+    {
+        let permit = self
+            .permits
+            .clone()
+            .acquire_owned()
+            .await
+            .expect("never closed");
+        tokio::spawn(async move {
+            let out = make.await;
+            drop(permit);
+            out
+        })
+        .await
+        .map_err(|e| PageError::internal(format!("the replay task failed: {e}")))
     }
 
     /// Whether `key` is rendered and kept.
@@ -123,6 +150,45 @@ mod tests {
             "{most} renderings at once with two permits"
         );
         assert!((0..4).all(|k| cache.is_cached(&(0, 1, k))));
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_closed_request_keeps_its_permit_until_its_rendering_ends() {
+        let cache = Arc::new(ReplayCache::new(1));
+        let (running, most, finished) = (
+            Arc::new(AtomicUsize::new(0)),
+            Arc::new(AtomicUsize::new(0)),
+            Arc::new(AtomicUsize::new(0)),
+        );
+        let job = || {
+            let (running, most, finished) = (running.clone(), most.clone(), finished.clone());
+            async move {
+                let now = running.fetch_add(1, Ordering::SeqCst) + 1;
+                most.fetch_max(now, Ordering::SeqCst);
+                tokio::time::sleep(Duration::from_millis(200)).await;
+                running.fetch_sub(1, Ordering::SeqCst);
+                finished.fetch_add(1, Ordering::SeqCst);
+                Ok(Vec::new())
+            }
+        };
+        let first = {
+            let (cache, make) = (cache.clone(), job());
+            tokio::spawn(async move { cache.gif(make).await })
+        };
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        // The reader closes the page while its GIF renders.
+        first.abort();
+        cache.gif(job()).await.unwrap();
+        assert_eq!(
+            most.load(Ordering::SeqCst),
+            1,
+            "two renderings at once on one permit"
+        );
+        assert_eq!(
+            finished.load(Ordering::SeqCst),
+            2,
+            "the closed request's rendering ran to its end"
+        );
     }
 
     #[tokio::test]

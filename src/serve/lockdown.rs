@@ -23,6 +23,12 @@ pub const AT_ONCE: usize = 2;
 /// Longest statement accepted, bytes.
 pub const MAX_SQL: usize = 20_000;
 
+/// The longest LIKE or GLOB pattern, bytes (`SQLITE_LIMIT_LIKE_PATTERN_LENGTH`; SQLite's
+/// default is 50 000). One match runs inside one step of SQLite's machine, where the 3 s
+/// progress handler cannot stop it, and costs about string × pattern: a 20 000-byte pattern
+/// over a 1 MB string held a query slot for 23 s. Patterns over stored text are short.
+const MAX_PATTERN: c_int = 200;
+
 /// Columns a result may have at most (`SQLITE_LIMIT_COLUMN`; the widest table has 11).
 const MAX_COLUMNS: c_int = 100;
 
@@ -76,6 +82,7 @@ pub async fn lock_down(conn: &mut SqliteConnection) -> Result<(), sqlx::Error> {
         ffi::sqlite3_limit(db, ffi::SQLITE_LIMIT_LENGTH, VALUE_LIMIT as c_int);
         ffi::sqlite3_limit(db, ffi::SQLITE_LIMIT_SQL_LENGTH, MAX_SQL as c_int);
         ffi::sqlite3_limit(db, ffi::SQLITE_LIMIT_COLUMN, MAX_COLUMNS);
+        ffi::sqlite3_limit(db, ffi::SQLITE_LIMIT_LIKE_PATTERN_LENGTH, MAX_PATTERN);
         ffi::sqlite3_set_authorizer(db, Some(authorize), std::ptr::null_mut())
     };
     if rc != SQLITE_OK {

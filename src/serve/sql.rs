@@ -57,6 +57,11 @@ pub const QUEUE_WAIT: Duration = Duration::from_secs(2);
 /// Characters of a text cell shown on the page.
 const MAX_CELL: usize = 300;
 
+/// What one cell counts against a result's byte limit besides its text: about the memory of
+/// its value in the table (32 bytes) rounded up. Why: a download of 100 000 rows of 100
+/// integer columns counted only text and NULL cells, and its JSON took 2.8 GB.
+const CELL_COST: usize = 40;
+
 /// The README's example queries (docs/schema.md has more), one click away.
 pub const EXAMPLES: &[(&str, &str)] = &[
     (
@@ -205,7 +210,7 @@ impl Limits {
     pub const PAGE: Limits = Limits {
         rows: ROW_LIMIT,
         chars: MAX_CELL,
-        bytes: ROW_LIMIT * 100 * (MAX_CELL + 40),
+        bytes: ROW_LIMIT * 100 * (MAX_CELL + CELL_COST),
     };
     /// A download's: [`DOWNLOAD_ROW_LIMIT`] rows of whole cells, [`DOWNLOAD_BYTES`] in all.
     pub const DOWNLOAD: Limits = Limits {
@@ -424,7 +429,8 @@ unsafe fn execute(db: *mut ffi::sqlite3, sql: &str, limits: Limits) -> Result<Da
 
 /// Column `i` of the current row: a BLOB by its size only (its bytes stay in SQLite), text
 /// cut to `chars` characters (with the count of the rest said), adding to `bytes` what it
-/// keeps.
+/// keeps. Every cell counts at least [`CELL_COST`]: a result of a million integers holds a
+/// million values, and a JSON download a map entry for each, however short each prints.
 ///
 /// # Safety
 /// `stmt` must be a statement whose last step returned a row.
@@ -432,9 +438,18 @@ unsafe fn cell(stmt: *mut ffi::sqlite3_stmt, i: c_int, chars: usize, bytes: &mut
     // SAFETY: the caller's; the text pointer is valid until the next step or conversion.
     unsafe {
         match ffi::sqlite3_column_type(stmt, i) {
-            ffi::SQLITE_INTEGER => Value::Int(ffi::sqlite3_column_int64(stmt, i)),
-            ffi::SQLITE_FLOAT => Value::Real(ffi::sqlite3_column_double(stmt, i)),
-            ffi::SQLITE_BLOB => Value::Blob(ffi::sqlite3_column_bytes(stmt, i).max(0) as usize),
+            ffi::SQLITE_INTEGER => {
+                *bytes += CELL_COST;
+                Value::Int(ffi::sqlite3_column_int64(stmt, i))
+            }
+            ffi::SQLITE_FLOAT => {
+                *bytes += CELL_COST;
+                Value::Real(ffi::sqlite3_column_double(stmt, i))
+            }
+            ffi::SQLITE_BLOB => {
+                *bytes += CELL_COST;
+                Value::Blob(ffi::sqlite3_column_bytes(stmt, i).max(0) as usize)
+            }
             ffi::SQLITE_TEXT => {
                 let p = ffi::sqlite3_column_text(stmt, i);
                 let n = ffi::sqlite3_column_bytes(stmt, i).max(0) as usize;
@@ -443,11 +458,11 @@ unsafe fn cell(stmt: *mut ffi::sqlite3_stmt, i: c_int, chars: usize, bytes: &mut
                 }
                 let text = std::slice::from_raw_parts(p, n);
                 let shown = shorten(text, chars);
-                *bytes += shown.len() + 8;
+                *bytes += shown.len() + CELL_COST;
                 Value::Text(shown)
             }
             _ => {
-                *bytes += 8;
+                *bytes += CELL_COST;
                 Value::Null
             }
         }

@@ -68,6 +68,23 @@ impl Value {
     }
 }
 
+/// Column names made unique as JSON keys: a name seen before gets `:2`, `:3`, ... (`SELECT
+/// r.id, ru.id` has two columns named `id`, and a JSON object keeps one value per key, so the
+/// robot's id was lost). The first of each name keeps it, so single names read as before.
+fn unique_names(columns: &[String]) -> Vec<String> {
+    let mut out: Vec<String> = Vec::with_capacity(columns.len());
+    for c in columns {
+        let mut name = c.clone();
+        let mut k = 2;
+        while out.contains(&name) {
+            name = format!("{c}:{k}");
+            k += 1;
+        }
+        out.push(name);
+    }
+    out
+}
+
 /// How a BLOB is shown: its size, not its bytes.
 pub fn blob_text(n: usize) -> String {
     format!("BLOB, {n} bytes")
@@ -127,13 +144,13 @@ impl DataTable {
 
     /// `{"columns": [...], "rows": [{column: value, ...}, ...], "truncated": bool}`.
     pub fn json(&self) -> serde_json::Value {
+        let keys = unique_names(&self.columns);
         let rows: Vec<serde_json::Value> = self
             .rows
             .iter()
             .map(|r| {
                 serde_json::Value::Object(
-                    self.columns
-                        .iter()
+                    keys.iter()
                         .cloned()
                         .zip(r.iter().map(Value::json))
                         .collect(),
@@ -142,7 +159,7 @@ impl DataTable {
             .collect();
         serde_json::json!({
             "table": self.name,
-            "columns": self.columns,
+            "columns": keys,
             "rows": rows,
             "truncated": self.truncated,
         })
@@ -327,6 +344,30 @@ pub fn figure_link(base: &str, figure: &str) -> Markup {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn repeated_column_names_keep_every_value_in_json() {
+        let mut t = DataTable::new("result", &["id", "id", "b", "id:2"]);
+        t.rows.push(vec![
+            Value::Int(7),
+            Value::Int(1),
+            Value::Int(3),
+            Value::Int(9),
+        ]);
+        let j = t.json();
+        assert_eq!(
+            j["columns"],
+            serde_json::json!(["id", "id:2", "b", "id:2:2"])
+        );
+        let row = &j["rows"][0];
+        assert_eq!(
+            (&row["id"], &row["id:2"], &row["b"], &row["id:2:2"]),
+            (&7.into(), &1.into(), &3.into(), &9.into())
+        );
+        assert_eq!(row.as_object().unwrap().len(), 4);
+        // CSV keeps the names as SQLite gave them.
+        assert!(t.csv().starts_with("id,id,b,id:2\n"), "{}", t.csv());
+    }
 
     #[test]
     fn csv_and_json_carry_full_precision_nulls_and_blob_sizes() {
