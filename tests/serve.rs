@@ -1009,9 +1009,12 @@ async fn cross_site_requests_and_foreign_origins_get_403_and_costly_pages_only_a
         let (status, _, body) = code(&[("sec-fetch-site", "cross-site")], uri.clone()).await;
         assert_eq!(status, StatusCode::FORBIDDEN, "{uri}");
         assert!(body.contains("another site"), "{body}");
-        let (status, _, body) = code(&[("origin", "http://evil.example")], uri.clone()).await;
+        let (status, head, body) = code(&[("origin", "http://evil.example")], uri.clone()).await;
         assert_eq!(status, StatusCode::FORBIDDEN, "{uri}");
         assert!(body.contains("evil.example"), "{body}");
+        // A refusal is a page like any other, with the same headers.
+        assert_eq!(head["x-frame-options"], "DENY");
+        assert_eq!(head["cross-origin-resource-policy"], "same-origin");
         let (status, ..) = code(&[("origin", "null")], uri.clone()).await;
         assert_eq!(status, StatusCode::FORBIDDEN, "{uri}");
     }

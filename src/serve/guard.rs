@@ -113,53 +113,63 @@ fn header_str<'a>(headers: &'a HeaderMap, name: &header::HeaderName) -> Option<&
     headers.get(name).map(|v| v.to_str().unwrap_or("\u{fffd}"))
 }
 
-/// The checks of every request (see the module doc), and the headers of every answer.
-pub async fn guard(State(at): State<Listening>, req: Request, next: Next) -> Response {
-    let headers = req.headers();
+/// The answer that refuses a request failing the checks of [`guard`], if it fails one.
+fn refusal(at: &Listening, headers: &HeaderMap) -> Option<Response> {
     let host = header_str(headers, &header::HOST);
     if at.loopback {
         match host {
             None => {
-                return PageError::bad_request(
+                return Some(PageError::bad_request(
                     "the request has no Host header; HTTP/1.1 requires one (e.g. Host: localhost:8080)",
                 )
-                .into_response();
+                .into_response());
             }
             Some(h) if parse_host(h).is_none() => {
-                return PageError::bad_request(format!(
-                    "the Host header {h:?} is not a host name or address with an optional \
+                return Some(
+                    PageError::bad_request(format!(
+                        "the Host header {h:?} is not a host name or address with an optional \
                      port (e.g. localhost:8080 or 127.0.0.1:8080)"
-                ))
-                .into_response();
+                    ))
+                    .into_response(),
+                );
             }
             Some(h) if !is_loopback_host(h) => {
-                return forbidden(format!(
+                return Some(forbidden(format!(
                     "this server listens on loopback and answers only to localhost, \
                      127.0.0.1 or [::1], not to Host {h:?} (a guard against DNS rebinding)"
-                ));
+                )));
             }
             Some(_) => {}
         }
     }
     if header_str(headers, &SEC_FETCH_SITE) == Some("cross-site") {
-        return forbidden(
+        return Some(forbidden(
             "this request was sent by a page of another site (Sec-Fetch-Site: cross-site); \
              the server answers only its own pages and addresses opened directly: open the \
              address in the browser's address bar"
                 .into(),
-        );
+        ));
     }
     if let Some(origin) = header_str(headers, &header::ORIGIN) {
         let own = host.map(|h| format!("http://{h}"));
         if own.as_deref() != Some(origin) {
-            return forbidden(format!(
+            return Some(forbidden(format!(
                 "this request comes from {origin:?}, not from this server's own pages ({}); \
                  requests of other origins are refused",
                 own.as_deref().unwrap_or("unknown")
-            ));
+            )));
         }
     }
-    let mut res = next.run(req).await;
+    None
+}
+
+/// The checks of every request (see the module doc), and the headers of every answer.
+pub async fn guard(State(at): State<Listening>, req: Request, next: Next) -> Response {
+    // A refusal carries the headers too: it is a page like any other.
+    let mut res = match refusal(&at, req.headers()) {
+        Some(refused) => refused,
+        None => next.run(req).await,
+    };
     let h = res.headers_mut();
     h.insert(header::X_FRAME_OPTIONS, HeaderValue::from_static("DENY"));
     h.insert(

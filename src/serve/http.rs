@@ -106,12 +106,14 @@ fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
     hay.windows(needle.len()).position(|w| w == needle)
 }
 
-/// A complete HTTP/1.1 answer of `status` with the error page for `message`.
+/// A complete HTTP/1.1 answer of `status` with the error page for `message`, carrying the
+/// same four security headers as every page the router answers (guard.rs).
 fn refusal(status: StatusCode, message: &str) -> Vec<u8> {
     let body = error_page(status, message);
     let mut out = format!(
         "HTTP/1.1 {} {}\r\ncontent-type: text/html; charset=utf-8\r\ncontent-length: {}\r\n\
-         connection: close\r\nx-frame-options: DENY\r\nx-content-type-options: nosniff\r\n\r\n",
+         connection: close\r\nx-frame-options: DENY\r\nx-content-type-options: nosniff\r\n\
+         referrer-policy: same-origin\r\ncross-origin-resource-policy: same-origin\r\n\r\n",
         status.as_u16(),
         status.canonical_reason().unwrap_or("Error"),
         body.len()
@@ -314,6 +316,23 @@ async fn connection(stream: TcpStream, app: Router) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_refusal_is_a_whole_answer_with_every_security_header() {
+        let answer = String::from_utf8(refusal(StatusCode::URI_TOO_LONG, "too long")).unwrap();
+        let (head, body) = answer.split_once("\r\n\r\n").unwrap();
+        assert!(head.starts_with("HTTP/1.1 414 URI Too Long\r\n"), "{head}");
+        for h in [
+            "x-frame-options: DENY",
+            "x-content-type-options: nosniff",
+            "referrer-policy: same-origin",
+            "cross-origin-resource-policy: same-origin",
+            &format!("content-length: {}", body.len()),
+        ] {
+            assert!(head.lines().any(|l| l == h), "{h} missing in {head}");
+        }
+        assert!(body.contains("too long"), "{body}");
+    }
 
     #[test]
     fn heads_pass_wait_or_are_refused_with_a_status() {
