@@ -35,7 +35,7 @@ pub fn threads_or_default(threads: Option<usize>) -> anyhow::Result<usize> {
 pub fn check_output(flag: &str, path: &Path) -> anyhow::Result<()> {
     if lamarck::store::is_database_file(path) {
         return Err(usage(format!(
-            "{flag} {}: is an SQLite database (or one's -wal, -shm or .lock file); lamarck \
+            "{flag} {}: is an SQLite database (or one's -wal, -shm, -journal or .lock file); lamarck \
              never writes output over one, so give another file name",
             path.display()
         )));
