@@ -138,4 +138,10 @@ for m in "${measures[@]}"; do
 done
 rm -rf "$merged"
 SET=$set_name BIN=$bin OUT=$out DOCS=$docs LAST=$last scripts/replicate.sh
+# The drawn per-generation curves must be the tasks' committed ones too (scripts/crossover.py
+# may have read them from the tasks before the merge, through scripts/tasks_report.py).
+if command -v python3 > /dev/null && ! python3 scripts/tasks_report.py "$docs" --check "$docs/report.csv"; then
+    echo "== $docs/report.csv differs from the tasks' committed curves; not marking $set_name drawn" >&2
+    exit 1
+fi
 echo "drawn $(date -u +%F) by $bin from $(ls "$out"/tasks/*.db | wc -l) task databases" > "$docs/finished.txt"
