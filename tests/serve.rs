@@ -1078,6 +1078,25 @@ async fn a_host_that_is_not_strictly_loopback_is_refused_with_a_page() {
         "a forwarded port"
     );
     assert_eq!(with_host("[::1]:8080").await.0, StatusCode::OK);
+    // A second Host, or an absolute-form target naming another host than Host (RFC 9112
+    // §3.2.2 gives the target's host precedence), would name a host the check never saw.
+    let (status, _, body) = get_with(&app, "/", &[("host", "evil.example")]).await;
+    let body = String::from_utf8_lossy(&body);
+    assert_eq!(status, StatusCode::BAD_REQUEST, "{body}");
+    assert!(body.contains("has 2 Host headers"), "{body}");
+    let (status, _, body) = get_with(&app, "http://evil.example/", &[]).await;
+    let body = String::from_utf8_lossy(&body);
+    assert_eq!(status, StatusCode::BAD_REQUEST, "{body}");
+    assert!(
+        body.contains("evil.example") && body.contains("send the path alone"),
+        "{body}"
+    );
+    let (status, ..) = get_with(&app, "http://127.0.0.1:8080/", &[]).await;
+    assert_eq!(
+        status,
+        StatusCode::OK,
+        "an absolute-form target naming Host itself"
+    );
 }
 
 #[test]
@@ -1105,6 +1124,20 @@ fn requests_hyper_would_refuse_with_an_empty_body_get_a_page_and_a_busy_port_exi
     );
     assert_eq!(code, 431, "{body}");
     assert!(body.contains("more than 100 headers"), "{body}");
+    for (request, says) in [
+        (
+            format!("GET / HTTP/1.1\r\nHost: {addr}\r\nHost: evil.example\r\n\r\n"),
+            "has 2 Host headers",
+        ),
+        (
+            format!("GET http://evil.example/ HTTP/1.1\r\nHost: {addr}\r\n\r\n"),
+            "send the path alone",
+        ),
+    ] {
+        let (code, body) = http_raw(&addr, request.as_bytes());
+        assert_eq!(code, 400, "{request}: {body}");
+        assert!(body.contains(says), "{body}");
+    }
     let (code, body) = http_raw(&addr, b"GET / HTTP/1.1\r\nHost\x01: x\r\n\r\n");
     assert_eq!(code, 400, "{body}");
     assert!(body.contains("not HTTP/1.1 this server can read"), "{body}");

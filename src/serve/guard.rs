@@ -18,7 +18,7 @@
 
 use super::error::PageError;
 use axum::extract::{Request, State};
-use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
+use axum::http::{HeaderMap, HeaderValue, StatusCode, Uri, header};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 use std::net::{Ipv4Addr, Ipv6Addr};
@@ -114,8 +114,37 @@ fn header_str<'a>(headers: &'a HeaderMap, name: &header::HeaderName) -> Option<&
 }
 
 /// The answer that refuses a request failing the checks of [`guard`], if it fails one.
-fn refusal(at: &Listening, headers: &HeaderMap) -> Option<Response> {
+fn refusal(at: &Listening, uri: &Uri, headers: &HeaderMap) -> Option<Response> {
+    // RFC 9112 §3.2: more than one Host is a 400. Checking only the first would let a second,
+    // unchecked one reach whatever reads the last.
+    let hosts = headers.get_all(header::HOST).iter().count();
+    if hosts > 1 {
+        return Some(
+            PageError::bad_request(format!(
+                "the request has {hosts} Host headers; HTTP/1.1 allows exactly one \
+                 (e.g. Host: localhost:8080)"
+            ))
+            .into_response(),
+        );
+    }
     let host = header_str(headers, &header::HOST);
+    // An absolute-form target (`GET http://name/ HTTP/1.1`, sent to proxies) names the host
+    // that RFC 9112 §3.2.2 says wins over `Host`; one that names another host than `Host`
+    // would pass the checks below under a name they never saw.
+    if let Some(authority) = uri.authority() {
+        if host != Some(authority.as_str()) {
+            return Some(
+                PageError::bad_request(format!(
+                    "the request target {uri} names the host {:?}, but its Host header is {}; \
+                     send the path alone (GET {} HTTP/1.1)",
+                    authority.as_str(),
+                    host.map_or("missing".to_string(), |h| format!("{h:?}")),
+                    uri.path_and_query().map_or("/", |p| p.as_str()),
+                ))
+                .into_response(),
+            );
+        }
+    }
     if at.loopback {
         match host {
             None => {
@@ -166,7 +195,7 @@ fn refusal(at: &Listening, headers: &HeaderMap) -> Option<Response> {
 /// The checks of every request (see the module doc), and the headers of every answer.
 pub async fn guard(State(at): State<Listening>, req: Request, next: Next) -> Response {
     // A refusal carries the headers too: it is a page like any other.
-    let mut res = match refusal(&at, req.headers()) {
+    let mut res = match refusal(&at, req.uri(), req.headers()) {
         Some(refused) => refused,
         None => next.run(req).await,
     };

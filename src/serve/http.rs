@@ -53,52 +53,85 @@ pub enum Verdict {
 
 /// Checks the bytes of a request received so far (see the module doc).
 pub fn check_head(buf: &[u8]) -> Verdict {
-    let line_end = buf.iter().position(|&b| b == b'\n');
-    let line_len = line_end.unwrap_or(buf.len());
-    if line_len > MAX_REQUEST_LINE {
-        return Verdict::Refuse(
-            StatusCode::URI_TOO_LONG,
-            format!(
-                "the request's address is longer than {MAX_REQUEST_LINE} bytes; an SQL statement \
-                 is at most {} bytes, and no page needs a longer address",
-                super::lockdown::MAX_SQL
-            ),
-        );
-    }
-    if line_end.is_none() {
-        return Verdict::More;
-    }
-    let end = find(buf, b"\r\n\r\n")
-        .map(|i| i + 4)
-        .or_else(|| find(buf, b"\n\n").map(|i| i + 2));
-    let Some(end) = end else {
-        if buf.len() > MAX_HEAD {
+    Scan::default().check(buf)
+}
+
+/// How far a head in the making has been searched, so that a chunk costs the gate only its
+/// own bytes: rescanning the whole buffer on every chunk made a head sent one byte at a time
+/// cost 1.8 s of CPU at [`MAX_HEAD`].
+#[derive(Debug, Default)]
+pub struct Scan {
+    /// Where the request line ends (its `\n`), once seen.
+    line_end: Option<usize>,
+    /// Bytes searched for the first `\n`, or, once the line has ended, the offset from which
+    /// the end of the head is still to be searched.
+    searched: usize,
+}
+
+impl Scan {
+    /// [`check_head`] of `buf`, given that every earlier call of this scan saw a prefix of it
+    /// and answered [`Verdict::More`].
+    pub fn check(&mut self, buf: &[u8]) -> Verdict {
+        if self.line_end.is_none() {
+            self.line_end = buf[self.searched..]
+                .iter()
+                .position(|&b| b == b'\n')
+                .map(|i| i + self.searched);
+            // A head's end holds a `\n`, so it cannot begin before the line's end minus 1.
+            self.searched = match self.line_end {
+                Some(at) => at.saturating_sub(1),
+                None => buf.len(),
+            };
+        }
+        let line_len = self.line_end.unwrap_or(buf.len());
+        if line_len > MAX_REQUEST_LINE {
+            return Verdict::Refuse(
+                StatusCode::URI_TOO_LONG,
+                format!(
+                    "the request's address is longer than {MAX_REQUEST_LINE} bytes; an SQL \
+                     statement is at most {} bytes, and no page needs a longer address",
+                    super::lockdown::MAX_SQL
+                ),
+            );
+        }
+        if self.line_end.is_none() {
+            return Verdict::More;
+        }
+        let from = self.searched;
+        let end = find(&buf[from..], b"\r\n\r\n")
+            .map(|i| from + i + 4)
+            .or_else(|| find(&buf[from..], b"\n\n").map(|i| from + i + 2));
+        let Some(end) = end else {
+            if buf.len() > MAX_HEAD {
+                return Verdict::Refuse(
+                    StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE,
+                    format!("the request's headers are longer than {MAX_HEAD} bytes in all"),
+                );
+            }
+            // An end straddling this chunk and the next starts at most 3 bytes back.
+            self.searched = buf.len().saturating_sub(3).max(from);
+            return Verdict::More;
+        };
+        if end > MAX_HEAD {
             return Verdict::Refuse(
                 StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE,
                 format!("the request's headers are longer than {MAX_HEAD} bytes in all"),
             );
         }
-        return Verdict::More;
-    };
-    if end > MAX_HEAD {
-        return Verdict::Refuse(
-            StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE,
-            format!("the request's headers are longer than {MAX_HEAD} bytes in all"),
-        );
-    }
-    let mut headers = [httparse::EMPTY_HEADER; MAX_HEADERS];
-    let mut req = httparse::Request::new(&mut headers);
-    match req.parse(&buf[..end]) {
-        Ok(httparse::Status::Complete(_)) => Verdict::Pass,
-        Ok(httparse::Status::Partial) => Verdict::More,
-        Err(httparse::Error::TooManyHeaders) => Verdict::Refuse(
-            StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE,
-            format!("the request has more than {MAX_HEADERS} headers"),
-        ),
-        Err(e) => Verdict::Refuse(
-            StatusCode::BAD_REQUEST,
-            format!("the request is not HTTP/1.1 this server can read ({e})"),
-        ),
+        let mut headers = [httparse::EMPTY_HEADER; MAX_HEADERS];
+        let mut req = httparse::Request::new(&mut headers);
+        match req.parse(&buf[..end]) {
+            Ok(httparse::Status::Complete(_)) => Verdict::Pass,
+            Ok(httparse::Status::Partial) => Verdict::More,
+            Err(httparse::Error::TooManyHeaders) => Verdict::Refuse(
+                StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE,
+                format!("the request has more than {MAX_HEADERS} headers"),
+            ),
+            Err(e) => Verdict::Refuse(
+                StatusCode::BAD_REQUEST,
+                format!("the request is not HTTP/1.1 this server can read ({e})"),
+            ),
+        }
     }
 }
 
@@ -125,7 +158,7 @@ fn refusal(status: StatusCode, message: &str) -> Vec<u8> {
 
 enum State {
     /// Reading the head.
-    Head(Vec<u8>),
+    Head(Vec<u8>, Scan),
     /// Handing the checked head (and anything read after it) to hyper.
     Replay(Vec<u8>, usize),
     /// Reads go straight to the socket.
@@ -151,7 +184,7 @@ impl<IO> Gate<IO> {
     pub fn new(io: IO) -> Gate<IO> {
         Gate {
             io,
-            state: State::Head(Vec::new()),
+            state: State::Head(Vec::new(), Scan::default()),
             deadline: Box::pin(tokio::time::sleep(HEAD_TIMEOUT)),
         }
     }
@@ -172,7 +205,7 @@ impl<IO: AsyncRead + AsyncWrite + Unpin> AsyncRead for Gate<IO> {
         let me = self.get_mut();
         loop {
             match &mut me.state {
-                State::Head(buf) => {
+                State::Head(buf, scan) => {
                     if me.deadline.as_mut().poll(cx).is_ready() {
                         me.refuse(
                             StatusCode::REQUEST_TIMEOUT,
@@ -193,7 +226,7 @@ impl<IO: AsyncRead + AsyncWrite + Unpin> AsyncRead for Gate<IO> {
                         continue;
                     }
                     buf.extend_from_slice(rb.filled());
-                    match check_head(buf) {
+                    match scan.check(buf) {
                         Verdict::More => {}
                         Verdict::Pass => {
                             let head = std::mem::take(buf);
@@ -332,6 +365,60 @@ mod tests {
             assert!(head.lines().any(|l| l == h), "{h} missing in {head}");
         }
         assert!(body.contains("too long"), "{body}");
+    }
+
+    #[test]
+    fn a_head_checked_chunk_by_chunk_gets_the_verdict_of_the_whole() {
+        let long_line = format!(
+            "GET /{} HTTP/1.1\r\nHost: x\r\n\r\n",
+            "x".repeat(MAX_REQUEST_LINE)
+        );
+        let many: String = (0..=MAX_HEADERS).map(|i| format!("h{i}: v\r\n")).collect();
+        let many = format!("GET / HTTP/1.1\r\n{many}\r\n");
+        let big = format!("GET / HTTP/1.1\r\nx: {}\r\n\r\n", "y".repeat(MAX_HEAD));
+        let heads: Vec<&[u8]> = vec![
+            b"GET / HTTP/1.1\r\nHost: x\r\n\r\n",
+            b"GET / HTTP/1.1\nHost: x\n\n",
+            b"GET / HTTP/1.1\r\n\r\n",
+            b"GET / HTTP/1.1\n\nrest",
+            b"\r\n\r\n",
+            b"\n\n",
+            b"GET / HTTP/1.1\r\nHost\x01: x\r\n\r\n",
+            long_line.as_bytes(),
+            many.as_bytes(),
+            big.as_bytes(),
+        ];
+        for head in heads {
+            // The whole-buffer check below is quadratic in chunks: small chunks for short heads.
+            let chunks: &[usize] = if head.len() < 4096 {
+                &[1, 2, 3, 5, 4096]
+            } else {
+                &[997, 4096]
+            };
+            for &chunk in chunks {
+                let mut scan = Scan::default();
+                let mut at = 0;
+                let verdict = loop {
+                    at = (at + chunk).min(head.len());
+                    let v = scan.check(&head[..at]);
+                    if v != Verdict::More || at == head.len() {
+                        break (at, v);
+                    }
+                };
+                // The first prefix the whole-buffer check does not wait on, and its verdict.
+                let whole = (1..=head.len())
+                    .filter(|n| n % chunk == 0 || *n == head.len())
+                    .map(|n| (n, check_head(&head[..n])))
+                    .find(|(n, v)| *v != Verdict::More || *n == head.len())
+                    .unwrap();
+                assert_eq!(
+                    verdict,
+                    whole,
+                    "{:?} in chunks of {chunk}",
+                    String::from_utf8_lossy(&head[..head.len().min(40)])
+                );
+            }
+        }
     }
 
     #[test]
