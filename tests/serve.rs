@@ -489,7 +489,11 @@ async fn bad_ids_and_unknown_paths_get_a_4xx_page_that_says_what_was_wrong() {
         &app,
         "/db/0/run/%FF",
         S::BAD_REQUEST,
-        &["the path /db/0/run/%FF is not valid", "lamarck"],
+        &[
+            "the path /db/0/run/%FF is not valid",
+            "is not UTF-8 text",
+            "lamarck",
+        ],
     )
     .await;
     refused(
@@ -1155,6 +1159,44 @@ fn requests_hyper_would_refuse_with_an_empty_body_get_a_page_and_a_busy_port_exi
     );
     assert!(out.contains("already in use"), "{out}");
     drop(server);
+}
+
+#[tokio::test]
+async fn a_database_damaged_under_the_server_is_a_500_that_names_it_not_a_query_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("damaged.db");
+    std::fs::copy(fixture(), &db).unwrap();
+    let app = lamarck::serve::app(std::slice::from_ref(&db))
+        .await
+        .unwrap();
+    // Damage its last pages (robot and trial data; opening checked a sound file).
+    let mut bytes = std::fs::read(&db).unwrap();
+    let page = 4096;
+    let pages = bytes.len() / page;
+    assert!(pages > 8, "fixture too small: {} bytes", bytes.len());
+    for b in &mut bytes[(pages - 3) * page..] {
+        *b = 0xa5;
+    }
+    std::fs::write(&db, &bytes).unwrap();
+    let q = enc(
+        "SELECT (SELECT sum(length(genome)) FROM robots), (SELECT sum(fitness) FROM trial_rows), \
+         (SELECT count(*) FROM generations)",
+    );
+    let (status, _, body) = get_with(&app, &format!("/sql?q={q}"), &[]).await;
+    let body = String::from_utf8_lossy(&body);
+    assert_eq!(status, StatusCode::INTERNAL_SERVER_ERROR, "{body}");
+    assert!(
+        body.contains("damaged.db could not be read") && body.contains("status --check"),
+        "{body}"
+    );
+    // A query's own error is still the query's: a 400.
+    let (status, ..) = get_with(
+        &app,
+        &format!("/sql?q={}", enc("SELECT nope FROM runs")),
+        &[],
+    )
+    .await;
+    assert_eq!(status, StatusCode::BAD_REQUEST);
 }
 
 /// A copy of the fixture whose runs are stored as `running` (as a writer killed with

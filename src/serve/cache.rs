@@ -33,10 +33,11 @@ impl ReplayCache {
     }
 
     /// The fragment for `key`, rendering it with `make` unless it is cached or being
-    /// rendered.
+    /// rendered. `make` gives `Ok` for an answer to keep and `Err` for one to show but not
+    /// keep (a failure to read the database may pass: the next request renders again).
     pub async fn get<F>(&self, key: Key, make: F) -> Arc<String>
     where
-        F: std::future::Future<Output = String> + Send + 'static,
+        F: std::future::Future<Output = Result<String, String>> + Send + 'static,
     {
         let cell = {
             let mut guard = self.entries.lock().expect("not poisoned");
@@ -56,13 +57,19 @@ impl ReplayCache {
                 }
             }
         };
-        // A rendering task that failed is said, not kept: the next request renders again.
+        // A rendering that failed is said, not kept: the next request renders again.
         match cell
-            .get_or_try_init(|| async { self.run(make).await.map(Arc::new) })
+            .get_or_try_init(|| async {
+                match self.run(make).await {
+                    Ok(Ok(fragment)) => Ok(Arc::new(fragment)),
+                    Ok(Err(fragment)) => Err(fragment),
+                    Err(e) => Err(e.message),
+                }
+            })
             .await
         {
             Ok(fragment) => fragment.clone(),
-            Err(e) => Arc::new(e.message),
+            Err(fragment) => Arc::new(fragment),
         }
     }
 
@@ -135,7 +142,7 @@ mod tests {
                         made.fetch_add(1, Ordering::SeqCst);
                         tokio::time::sleep(Duration::from_millis(30)).await;
                         running.fetch_sub(1, Ordering::SeqCst);
-                        format!("replay {}", i % 4)
+                        Ok(format!("replay {}", i % 4))
                     })
                     .await
             }));
@@ -192,10 +199,27 @@ mod tests {
     }
 
     #[tokio::test]
+    async fn a_failed_rendering_is_shown_but_rendered_again_next_time() {
+        let cache = ReplayCache::new(1);
+        let shown = cache
+            .get((0, 1, 0), async {
+                Err("the database is locked".to_string())
+            })
+            .await;
+        assert_eq!(*shown, "the database is locked");
+        assert!(!cache.is_cached(&(0, 1, 0)));
+        let shown = cache
+            .get((0, 1, 0), async { Ok("replay".to_string()) })
+            .await;
+        assert_eq!(*shown, "replay");
+        assert!(cache.is_cached(&(0, 1, 0)));
+    }
+
+    #[tokio::test]
     async fn the_oldest_replays_are_dropped_beyond_the_capacity() {
         let cache = ReplayCache::new(1);
         for k in 0..(CAPACITY as u32 + 3) {
-            cache.get((0, 1, k), async { String::new() }).await;
+            cache.get((0, 1, k), async { Ok(String::new()) }).await;
         }
         assert!(!cache.is_cached(&(0, 1, 0)) && !cache.is_cached(&(0, 1, 2)));
         assert!(cache.is_cached(&(0, 1, 3)) && cache.is_cached(&(0, 1, CAPACITY as u32 + 2)));

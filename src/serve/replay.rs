@@ -119,8 +119,10 @@ async fn render_gif(db: PathBuf, robot: i64, idx: u32) -> Result<Vec<u8>, PageEr
 static GIFS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 /// Re-simulates and draws one trial; failures (a mismatch included) become the fragment's
-/// message, since they are the answer to "does this replay reproduce the database".
-async fn render(db: PathBuf, robot: i64, idx: u32) -> String {
+/// message, since they are the answer to "does this replay reproduce the database". `Err`
+/// for a failure to read the database (locked, damaged, gone), which the cache must not
+/// keep: it may pass, where a mismatch or another world's trial is the answer for good.
+async fn render(db: PathBuf, robot: i64, idx: u32) -> Result<String, String> {
     let result: Result<(Recorded, f64, String), ReportError> = async {
         let t = load_trial(&db, robot, TrialChoice::Index(idx)).await?;
         let stored = t.trial().trial.fitness;
@@ -132,6 +134,13 @@ async fn render(db: PathBuf, robot: i64, idx: u32) -> String {
             .map(|r| (r, stored, kind))
     }
     .await;
+    let keep = match &result {
+        Ok(_) => true,
+        Err(e) => matches!(
+            e,
+            ReportError::Mismatch { .. } | ReportError::OtherWorld { .. }
+        ),
+    };
     let m = match result {
         Ok((r, stored, kind)) => html! {
             div.replay {
@@ -154,5 +163,9 @@ async fn render(db: PathBuf, robot: i64, idx: u32) -> String {
             }
         },
     };
-    m.into_string()
+    if keep {
+        Ok(m.into_string())
+    } else {
+        Err(m.into_string())
+    }
 }

@@ -4,6 +4,8 @@
 
 use super::error::PageError;
 use crate::ids::{robot_id_layout, split_robot_id};
+use axum::extract::path::ErrorKind;
+use axum::extract::rejection::PathRejection;
 use axum::extract::{FromRequestParts, Path, Query};
 use axum::http::request::Parts;
 
@@ -56,6 +58,18 @@ impl<S: Send + Sync, T: serde::de::DeserializeOwned + Send> FromRequestParts<S> 
     async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, PageError> {
         match Path::<T>::from_request_parts(parts, state).await {
             Ok(Path(t)) => Ok(Segments(t)),
+            // Every segment is read as text, so the one way to fail is a segment whose
+            // %-escapes are not UTF-8; axum's own text would name the route's internal
+            // parameter (`Invalid UTF-8 in `d``).
+            Err(PathRejection::FailedToDeserializePathParams(e))
+                if matches!(e.kind(), ErrorKind::InvalidUtf8InPathParam { .. }) =>
+            {
+                Err(PageError::bad_request(format!(
+                    "the path {} is not valid: one of its segments is not UTF-8 text once its \
+                     %-escapes are decoded",
+                    parts.uri.path()
+                )))
+            }
             Err(e) => Err(PageError::bad_request(format!(
                 "the path {} is not valid: {}",
                 parts.uri.path(),

@@ -36,6 +36,7 @@ use libsqlite3_sys as ffi;
 use maud::{Markup, html};
 
 use std::ffi::{CStr, c_char, c_int};
+use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -240,12 +241,27 @@ enum Failure {
     NoMemory,
     /// The authorizer or the read-only check refused it.
     Denied(String),
+    /// The file could not be read as a database (SQLite's CORRUPT, NOTADB, IOERR or
+    /// CANTOPEN): a fault of the database or the disk, not of the query.
+    Damaged(String),
+    /// A writer held a lock the read could not wait out (BUSY or LOCKED).
+    Busy(String),
     /// Anything else (a syntax error, an unknown column, …).
     Sqlite(String),
 }
 
 impl Failure {
-    fn message(&self) -> String {
+    /// The status of the page that says it: the query's fault is a 400; the database's is a
+    /// 500 and a lock a 503, since the same query may work on a sound file or a moment later.
+    fn status(&self) -> StatusCode {
+        match self {
+            Failure::Damaged(_) => StatusCode::INTERNAL_SERVER_ERROR,
+            Failure::Busy(_) => StatusCode::SERVICE_UNAVAILABLE,
+            _ => StatusCode::BAD_REQUEST,
+        }
+    }
+
+    fn message(&self, db: &Path) -> String {
         match self {
             Failure::Interrupted => format!(
                 "the query ran longer than {} s and was stopped; add a LIMIT or a WHERE that \
@@ -265,6 +281,16 @@ impl Failure {
             Failure::Denied(m) => format!(
                 "not allowed here: {m}; the SQL page reads only (no ATTACH, PRAGMA, \
                  load_extension or writes)"
+            ),
+            Failure::Damaged(m) => format!(
+                "{} could not be read: SQLite: {m}; the file may be damaged (`lamarck status \
+                 --check {}` scans it), or the disk failed",
+                db.display(),
+                db.display()
+            ),
+            Failure::Busy(m) => format!(
+                "{} is locked by a writer (SQLite: {m}); try again in a moment",
+                db.display()
             ),
             Failure::Sqlite(m) => format!("SQLite: {m}"),
         }
@@ -323,7 +349,10 @@ pub async fn run_select(
     .map_err(|e| PageError::internal(format!("reading the database: {e}")))?;
     match outcome {
         Ok(table) => Ok(SqlResult { table, elapsed }),
-        Err(f) => Err(PageError::bad_request(f.message())),
+        Err(f) => Err(PageError {
+            status: f.status(),
+            message: f.message(&db.path),
+        }),
     }
 }
 
@@ -362,6 +391,10 @@ unsafe fn failure(db: *mut ffi::sqlite3, rc: c_int) -> Failure {
         ffi::SQLITE_TOOBIG => Failure::TooBig,
         ffi::SQLITE_NOMEM => Failure::NoMemory,
         ffi::SQLITE_AUTH => Failure::Denied(msg),
+        ffi::SQLITE_CORRUPT | ffi::SQLITE_NOTADB | ffi::SQLITE_IOERR | ffi::SQLITE_CANTOPEN => {
+            Failure::Damaged(msg)
+        }
+        ffi::SQLITE_BUSY | ffi::SQLITE_LOCKED => Failure::Busy(msg),
         _ if msg.contains("not authorized") || msg.contains("prohibited") => Failure::Denied(msg),
         _ => Failure::Sqlite(msg),
     }
