@@ -132,6 +132,37 @@ fn a_stored_bo_trial_replays_to_its_fitness_and_renders_a_gif_of_every_fifth_ste
     ]);
     let pngs = std::fs::read_dir(&frames).unwrap().count();
     assert_eq!(pngs, 15, "steps 0, 3, ..., 39 and 40");
+    // At most the episode's steps: more would draw the first and last frame only.
+    let args = |every: &'static str, out: &Path| {
+        run(&[
+            "replay",
+            "--db",
+            common::s(&db),
+            "--robot",
+            &id,
+            "--trial",
+            "0",
+            "--every",
+            every,
+            "--out",
+            common::s(out),
+        ])
+    };
+    let out = args("40", &dir.path().join("ok.svg"));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let too_far = dir.path().join("far.svg");
+    let out = args("41", &too_far);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--every 41 is more than the episode's 40"),
+        "{err}"
+    );
+    assert!(!too_far.exists());
 }
 
 #[test]

@@ -401,6 +401,14 @@ pub async fn replay(cfg: &ReplayConfig) -> Result<ReplaySummary, ReportError> {
     }
     let t = load_trial(&cfg.db, cfg.robot, cfg.trial).await?;
     let every = cfg.every.unwrap_or(t.life.spec.control_every);
+    if every > t.life.spec.steps {
+        // It would draw the first and the last frame only, which no one asks for on purpose.
+        return Err(ReportError::Usage(format!(
+            "--every {every} is more than the episode's {} simulation steps; give 1 to {} \
+             (the episode's control interval, the default, is {})",
+            t.life.spec.steps, t.life.spec.steps, t.life.spec.control_every
+        )));
+    }
     let Recorded {
         scene,
         fitness,
