@@ -131,19 +131,19 @@ fn refusal(at: &Listening, uri: &Uri, headers: &HeaderMap) -> Option<Response> {
     // An absolute-form target (`GET http://name/ HTTP/1.1`, sent to proxies) names the host
     // that RFC 9112 §3.2.2 says wins over `Host`; one that names another host than `Host`
     // would pass the checks below under a name they never saw.
-    if let Some(authority) = uri.authority() {
-        if host != Some(authority.as_str()) {
-            return Some(
-                PageError::bad_request(format!(
-                    "the request target {uri} names the host {:?}, but its Host header is {}; \
-                     send the path alone (GET {} HTTP/1.1)",
-                    authority.as_str(),
-                    host.map_or("missing".to_string(), |h| format!("{h:?}")),
-                    uri.path_and_query().map_or("/", |p| p.as_str()),
-                ))
-                .into_response(),
-            );
-        }
+    if let Some(authority) = uri.authority()
+        && host != Some(authority.as_str())
+    {
+        return Some(
+            PageError::bad_request(format!(
+                "the request target {uri} names the host {:?}, but its Host header is {}; \
+                 send the path alone (GET {} HTTP/1.1)",
+                authority.as_str(),
+                host.map_or("missing".to_string(), |h| format!("{h:?}")),
+                uri.path_and_query().map_or("/", |p| p.as_str()),
+            ))
+            .into_response(),
+        );
     }
     if at.loopback {
         match host {

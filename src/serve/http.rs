@@ -51,12 +51,8 @@ pub enum Verdict {
     Refuse(StatusCode, String),
 }
 
-/// Checks the bytes of a request received so far (see the module doc).
-pub fn check_head(buf: &[u8]) -> Verdict {
-    Scan::default().check(buf)
-}
-
-/// How far a head in the making has been searched, so that a chunk costs the gate only its
+/// The check of the bytes of a request received so far (see the module doc), and how far a
+/// head in the making has been searched, so that a chunk costs the gate only its
 /// own bytes: rescanning the whole buffer on every chunk made a head sent one byte at a time
 /// cost 1.8 s of CPU at [`MAX_HEAD`].
 #[derive(Debug, Default)]
@@ -69,7 +65,7 @@ pub struct Scan {
 }
 
 impl Scan {
-    /// [`check_head`] of `buf`, given that every earlier call of this scan saw a prefix of it
+    /// The verdict on `buf`, given that every earlier call of this scan saw a prefix of it
     /// and answered [`Verdict::More`].
     pub fn check(&mut self, buf: &[u8]) -> Verdict {
         if self.line_end.is_none() {
@@ -349,6 +345,11 @@ async fn connection(stream: TcpStream, app: Router) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A whole buffer checked at once.
+    fn check_head(buf: &[u8]) -> Verdict {
+        Scan::default().check(buf)
+    }
 
     #[test]
     fn a_refusal_is_a_whole_answer_with_every_security_header() {
