@@ -52,9 +52,9 @@ pub enum Verdict {
 }
 
 /// The check of the bytes of a request received so far (see the module doc), and how far a
-/// head in the making has been searched, so that a chunk costs the gate only its
-/// own bytes: rescanning the whole buffer on every chunk made a head sent one byte at a time
-/// cost 1.8 s of CPU at [`MAX_HEAD`].
+/// head in the making has been searched, so that a chunk costs the gate only its own bytes:
+/// rescanning the whole buffer on every chunk made a 60 KB head sent one byte at a time cost
+/// the server 2.3 s of CPU (0.5-1.0 s now, nearly all of it the read calls).
 #[derive(Debug, Default)]
 pub struct Scan {
     /// Where the request line ends (its `\n`), once seen.
