@@ -1137,6 +1137,11 @@ fn requests_hyper_would_refuse_with_an_empty_body_get_a_page_and_a_busy_port_exi
             format!("GET http://evil.example/ HTTP/1.1\r\nHost: {addr}\r\n\r\n"),
             "send the path alone",
         ),
+        // hyper's own answer to these was an empty 400.
+        (
+            format!("GET / HTTP/1.1\r\nHost: {addr}\r\nContent-Length: abc\r\n\r\n"),
+            "is not a number of bytes",
+        ),
     ] {
         let (code, body) = http_raw(&addr, request.as_bytes());
         assert_eq!(code, 400, "{request}: {body}");

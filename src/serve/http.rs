@@ -117,7 +117,7 @@ impl Scan {
         let mut headers = [httparse::EMPTY_HEADER; MAX_HEADERS];
         let mut req = httparse::Request::new(&mut headers);
         match req.parse(&buf[..end]) {
-            Ok(httparse::Status::Complete(_)) => Verdict::Pass,
+            Ok(httparse::Status::Complete(_)) => content_length(req.headers),
             Ok(httparse::Status::Partial) => Verdict::More,
             Err(httparse::Error::TooManyHeaders) => Verdict::Refuse(
                 StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE,
@@ -129,6 +129,36 @@ impl Scan {
             ),
         }
     }
+}
+
+/// A complete head passes unless its `Content-Length` is one hyper would refuse with its bare
+/// 400: not a decimal number, or given twice with different values (RFC 9112 §6.3).
+fn content_length(headers: &[httparse::Header<'_>]) -> Verdict {
+    let mut seen: Option<&[u8]> = None;
+    for h in headers
+        .iter()
+        .filter(|h| h.name.eq_ignore_ascii_case("content-length"))
+    {
+        let v = h.value.trim_ascii();
+        if v.is_empty() || v.len() > 19 || !v.iter().all(u8::is_ascii_digit) {
+            return Verdict::Refuse(
+                StatusCode::BAD_REQUEST,
+                format!(
+                    "the request's Content-Length {:?} is not a number of bytes; the pages are \
+                     read with GET, which needs no body",
+                    String::from_utf8_lossy(h.value)
+                ),
+            );
+        }
+        if seen.is_some_and(|s| s != v) {
+            return Verdict::Refuse(
+                StatusCode::BAD_REQUEST,
+                "the request has two Content-Length headers that differ".into(),
+            );
+        }
+        seen = Some(v);
+    }
+    Verdict::Pass
 }
 
 fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
@@ -467,5 +497,26 @@ mod tests {
             check_head(b"\x16\x03\x01 binary\r\n\r\n"),
             Verdict::Refuse(StatusCode::BAD_REQUEST, _)
         ));
+        for bad in ["abc", "-1", "", "1 2", "99999999999999999999"] {
+            let head = format!("POST / HTTP/1.1\r\nHost: x\r\nContent-Length: {bad}\r\n\r\n");
+            assert!(
+                matches!(check_head(head.as_bytes()), Verdict::Refuse(StatusCode::BAD_REQUEST, ref m) if m.contains("Content-Length")),
+                "{bad:?}"
+            );
+        }
+        let two = |a: &str, b: &str| {
+            format!(
+                "POST / HTTP/1.1\r\nHost: x\r\nContent-Length: {a}\r\ncontent-length: {b}\r\n\r\n"
+            )
+        };
+        assert!(matches!(
+            check_head(two("1", "2").as_bytes()),
+            Verdict::Refuse(StatusCode::BAD_REQUEST, _)
+        ));
+        assert_eq!(check_head(two("0", "0").as_bytes()), Verdict::Pass);
+        assert_eq!(
+            check_head(b"POST / HTTP/1.1\r\nHost: x\r\nContent-Length: 12\r\n\r\n"),
+            Verdict::Pass
+        );
     }
 }
